@@ -1,0 +1,216 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Reading demonstrations from CSV files (`t,<signal>...`), one file per demonstration.
+#pragma once
+
+#include <prescient/promp/demonstration.hpp>
+#include <prescient/status.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace prescient {
+
+namespace detail {
+
+inline std::string_view trim(std::string_view s) noexcept {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  return s;
+}
+
+inline std::vector<std::string_view> split_commas(std::string_view line) {
+  std::vector<std::string_view> cells;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = line.find(',', start);
+    cells.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  return cells;
+}
+
+/// Parses a whole cell as a double; false if it is not entirely a number.
+inline bool parse_double(std::string_view cell, double& out) noexcept {
+  if (!cell.empty() && cell.front() == '+') cell.remove_prefix(1);
+  if (cell.empty()) return false;
+  const auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), out);
+  return ec == std::errc() && ptr == cell.data() + cell.size();
+}
+
+/// "demo2" < "demo10": digit runs compare by value.
+inline bool natural_less(const std::string& a, const std::string& b) {
+  std::size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
+      std::size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      std::string_view da(a.data() + i, i2 - i), db(b.data() + j, j2 - j);
+      while (da.size() > 1 && da.front() == '0') da.remove_prefix(1);
+      while (db.size() > 1 && db.front() == '0') db.remove_prefix(1);
+      if (da.size() != db.size()) return da.size() < db.size();
+      if (da != db) return da < db;
+      i = i2;
+      j = j2;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  return a.size() - i < b.size() - j;
+}
+
+inline std::string join_names(const std::vector<std::string>& names) {
+  std::string s;
+  for (std::size_t i = 0; i < names.size(); ++i) s += (i ? "," : "") + names[i];
+  return s;
+}
+
+}  // namespace detail
+
+/// Parses a demonstration from CSV text. `source` names it in error messages.
+///
+/// Format: a header `t,<name>,...` (first column `t`, seconds), then one row per sample with the
+/// same number of numeric, finite cells and strictly increasing time; at least two rows. Blank
+/// lines are ignored, `\r\n` line ends accepted. `select` picks signal columns by name, in the
+/// given order (empty: all). Throws Error "source:line: problem" on any violation.
+[[nodiscard]] inline Demonstration parse_demonstration_csv(std::string_view text, const std::string& source,
+                                                           const std::vector<std::string>& select = {}) {
+  Demonstration demo;
+  demo.source = source;
+  std::vector<std::string> header;
+  std::vector<Eigen::Index> columns;  // header column index of each selected signal
+  std::vector<double> times;
+  std::vector<double> values;
+  std::size_t line_no = 0;
+  std::size_t pos = 0;
+  double previous_time = 0.0;
+  const auto fail = [&](const std::string& what) -> Error {
+    return Error(source + ":" + std::to_string(line_no) + ": " + what);
+  };
+  while (pos <= text.size()) {
+    const std::size_t end = text.find('\n', pos);
+    std::string_view line = text.substr(pos, end == std::string_view::npos ? std::string_view::npos : end - pos);
+    pos = end == std::string_view::npos ? text.size() + 1 : end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (detail::trim(line).empty()) continue;
+    const auto cells = detail::split_commas(line);
+    if (header.empty()) {
+      double probe = 0.0;
+      if (detail::parse_double(cells.front(), probe))
+        throw fail("missing header: expected 't,<signal>,...' but the first line is numeric");
+      if (cells.front() != "t") throw fail("the first header column must be 't', got '" + std::string(cells.front()) + "'");
+      if (cells.size() < 2) throw fail("the header names no signal after 't'");
+      for (const auto c : cells) {
+        if (c.empty()) throw fail("empty column name in the header");
+        const std::string name(c);
+        if (std::find(header.begin(), header.end(), name) != header.end())
+          throw fail("duplicate column name '" + name + "' in the header");
+        header.push_back(name);
+      }
+      if (select.empty()) {
+        for (std::size_t i = 1; i < header.size(); ++i) columns.push_back(Eigen::Index(i));
+      } else {
+        for (const auto& s : select) {
+          const auto it = std::find(header.begin() + 1, header.end(), s);
+          if (it == header.end())
+            throw fail("unknown signal '" + s + "' (the file has: " +
+                       detail::join_names(std::vector<std::string>(header.begin() + 1, header.end())) + ")");
+          columns.push_back(Eigen::Index(it - header.begin()));
+        }
+      }
+      for (const auto c : columns) demo.names.push_back(header[std::size_t(c)]);
+      continue;
+    }
+    if (cells.size() != header.size())
+      throw fail("ragged row: " + std::to_string(cells.size()) + " cells, expected " + std::to_string(header.size()));
+    std::vector<double> row(cells.size());
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      if (!detail::parse_double(cells[i], row[i]))
+        throw fail("column '" + header[i] + "': '" + std::string(cells[i]) + "' is not a number");
+      if (!std::isfinite(row[i])) throw fail("column '" + header[i] + "': value is not finite (" + std::string(cells[i]) + ")");
+    }
+    if (!times.empty() && !(row[0] > previous_time))
+      throw fail("time " + std::string(cells[0]) + " is not greater than the previous time");
+    previous_time = row[0];
+    times.push_back(row[0]);
+    for (const auto c : columns) values.push_back(row[std::size_t(c)]);
+  }
+  if (header.empty()) throw Error(source + ": empty file (expected a header 't,<signal>,...' and data rows)");
+  if (times.size() < 2)
+    throw Error(source + ": needs at least 2 data rows, got " + std::to_string(times.size()));
+  const Eigen::Index t = Eigen::Index(times.size());
+  const Eigen::Index n = Eigen::Index(columns.size());
+  demo.time_s = Eigen::Map<const Eigen::VectorXd>(times.data(), t);
+  demo.values = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(values.data(), t, n);
+  return demo;
+}
+
+/// Reads one demonstration CSV file; see parse_demonstration_csv().
+[[nodiscard]] inline Demonstration read_demonstration_csv(const std::filesystem::path& path,
+                                                          const std::vector<std::string>& select = {}) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot open file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_demonstration_csv(text, path.string(), select);
+}
+
+/// Reads every `*.csv` of a folder (natural order: demo2 before demo10) as one task named after
+/// the folder. All files must have the same signals. Throws on a missing folder or no CSV.
+[[nodiscard]] inline Task read_task_folder(const std::filesystem::path& dir, const std::vector<std::string>& select = {}) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a folder");
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path().filename().string());
+  if (files.empty()) throw Error(dir.string() + ": task folder has no .csv demonstration");
+  std::sort(files.begin(), files.end(), detail::natural_less);
+  Task task;
+  task.name = dir.filename().string();
+  if (task.name.empty()) task.name = dir.parent_path().filename().string();
+  for (const auto& f : files) {
+    task.demonstrations.push_back(read_demonstration_csv(dir / f, select));
+    const auto& d = task.demonstrations.back();
+    if (d.names != task.demonstrations.front().names)
+      throw Error(d.source + ": signals (" + detail::join_names(d.names) + ") differ from " +
+                  task.demonstrations.front().source + " (" + detail::join_names(task.demonstrations.front().names) + ")");
+  }
+  return task;
+}
+
+/// Reads a data set laid out as `DIR/<task>/<demo>.csv`: every sub-folder is a task (natural
+/// order). All tasks must have the same signals. Throws on a missing folder, no task, or a task
+/// without demonstrations.
+[[nodiscard]] inline std::vector<Task> read_task_set(const std::filesystem::path& dir,
+                                                     const std::vector<std::string>& select = {}) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(dir)) throw Error(dir.string() + ": data folder does not exist");
+  std::vector<std::string> subdirs;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_directory()) subdirs.push_back(e.path().filename().string());
+  if (subdirs.empty()) throw Error(dir.string() + ": no task folder (expected DIR/<task>/<demo>.csv)");
+  std::sort(subdirs.begin(), subdirs.end(), detail::natural_less);
+  std::vector<Task> tasks;
+  for (const auto& s : subdirs) {
+    tasks.push_back(read_task_folder(dir / s, select));
+    const auto& names = tasks.back().demonstrations.front().names;
+    const auto& first = tasks.front().demonstrations.front().names;
+    if (names != first)
+      throw Error((dir / s).string() + ": task signals (" + detail::join_names(names) + ") differ from task '" +
+                  tasks.front().name + "' (" + detail::join_names(first) + ")");
+  }
+  return tasks;
+}
+
+}  // namespace prescient

@@ -1,0 +1,202 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Versioned text file for learned ProMPs; saving then loading reproduces the model exactly.
+#pragma once
+
+#include <prescient/promp/promp.hpp>
+#include <prescient/status.hpp>
+
+#include <charconv>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace prescient {
+
+/// Current model file format version.
+inline constexpr int model_file_version = 1;
+
+namespace detail {
+
+inline std::string format_double(double v) {
+  char buf[64];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), v);  // shortest exact round trip
+  return std::string(buf, ptr);
+}
+
+class LineReader {
+ public:
+  LineReader(std::string text, std::string source) : text_(std::move(text)), source_(std::move(source)) {}
+  /// Next non-empty line split into whitespace-separated tokens; throws at end of file.
+  std::vector<std::string> next(const char* expected) {
+    while (pos_ < text_.size()) {
+      const std::size_t end = std::min(text_.find('\n', pos_), text_.size());
+      std::string line = text_.substr(pos_, end - pos_);
+      pos_ = end + 1;
+      ++line_;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      last_ = line;
+      std::istringstream ss(line);
+      std::vector<std::string> tok;
+      for (std::string t; ss >> t;) tok.push_back(t);
+      if (!tok.empty()) return tok;
+    }
+    throw Error(source_ + ": unexpected end of file, expected " + expected);
+  }
+  /// The raw text after the first token of the last line (for names with spaces).
+  [[nodiscard]] std::string rest_of_last_line() const {
+    const std::size_t first = last_.find_first_not_of(" \t");
+    const std::size_t space = last_.find_first_of(" \t", first);
+    if (space == std::string::npos) return {};
+    const std::size_t start = last_.find_first_not_of(" \t", space);
+    return start == std::string::npos ? std::string() : last_.substr(start);
+  }
+  [[nodiscard]] Error error(const std::string& what) const {
+    return Error(source_ + ":" + std::to_string(line_) + ": " + what);
+  }
+  double number(const std::string& tok) const {
+    double v = 0.0;
+    const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+    if (ec != std::errc() || ptr != tok.data() + tok.size()) throw error("'" + tok + "' is not a number");
+    return v;
+  }
+  long integer(const std::string& tok) const {
+    long v = 0;
+    const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+    if (ec != std::errc() || ptr != tok.data() + tok.size()) throw error("'" + tok + "' is not an integer");
+    return v;
+  }
+  std::vector<std::string> expect(const char* key, std::size_t count, const char* form) {
+    auto tok = next(form);
+    if (tok.front() != key || tok.size() != count) throw error(std::string("expected '") + form + "'");
+    return tok;
+  }
+
+ private:
+  std::string text_, source_, last_;
+  std::size_t pos_ = 0, line_ = 0;
+};
+
+}  // namespace detail
+
+/// Writes a model as versioned text. All numbers use the shortest decimal form that reads back
+/// to the identical double, so save → load reproduces the model bit for bit.
+template <typename Scalar, int Bases>
+std::string format_promp(const ProMP<Scalar, Bases>& model) {
+  const auto& p = model.parameters();
+  std::string s;
+  s += "prescient-promp " + std::to_string(model_file_version) + "\n";
+  s += std::string("coupling ") + (p.coupling == Coupling::full ? "full" : "per_signal") + "\n";
+  s += "basis normalised_gaussian " + std::to_string(p.basis.size()) + " " + detail::format_double(double(p.basis.width())) + "\n";
+  s += "ridge " + detail::format_double(double(p.ridge)) + "\n";
+  s += "signals " + std::to_string(p.names.size()) + "\n";
+  for (const auto& n : p.names) {
+    if (n.empty() || n.find('\n') != std::string::npos) throw Error("format_promp: signal names must be non-empty single lines");
+    s += "signal " + n + "\n";
+  }
+  const auto row = [&](const char* key, const auto& v) {
+    s += key;
+    for (Eigen::Index i = 0; i < Eigen::Index(v.size()); ++i) s += " " + detail::format_double(double(v[std::size_t(i)]));
+    s += "\n";
+  };
+  row("floor_variance", std::vector<Scalar>(p.floor_variance.data(), p.floor_variance.data() + p.floor_variance.size()));
+  row("noise_variance", std::vector<Scalar>(p.noise_variance.data(), p.noise_variance.data() + p.noise_variance.size()));
+  s += "demonstrations " + std::to_string(p.demo_weights.cols()) + "\n";
+  for (Eigen::Index i = 0; i < p.demo_weights.cols(); ++i) {
+    s += "demo " + detail::format_double(double(p.durations_s[std::size_t(i)]));
+    for (Eigen::Index k = 0; k < p.demo_weights.rows(); ++k) s += " " + detail::format_double(double(p.demo_weights(k, i)));
+    s += "\n";
+  }
+  s += "end\n";
+  return s;
+}
+
+/// Saves a model to a file (see format_promp()).
+template <typename Scalar, int Bases>
+void save_promp(const std::filesystem::path& path, const ProMP<Scalar, Bases>& model) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw Error(path.string() + ": cannot open for writing");
+  out << format_promp(model);
+  if (!out) throw Error(path.string() + ": write failed");
+}
+
+/// Parses a model file's text. Throws Error "source:line: problem" on any malformed content,
+/// an unsupported version, or values that do not make a valid model.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] ProMP<Scalar, Bases> parse_promp(std::string text, const std::string& source) {
+  detail::LineReader r(std::move(text), source);
+  auto tok = r.next("'prescient-promp <version>'");
+  if (tok.size() != 2 || tok[0] != "prescient-promp") throw r.error("not a prescient model file (expected 'prescient-promp <version>')");
+  if (r.integer(tok[1]) != model_file_version)
+    throw r.error("unsupported model file version " + tok[1] + " (this build reads " + std::to_string(model_file_version) + ")");
+  tok = r.expect("coupling", 2, "coupling full|per_signal");
+  Coupling coupling;
+  if (tok[1] == "full") coupling = Coupling::full;
+  else if (tok[1] == "per_signal") coupling = Coupling::per_signal;
+  else throw r.error("unknown coupling '" + tok[1] + "'");
+  tok = r.expect("basis", 4, "basis normalised_gaussian <m> <width>");
+  if (tok[1] != "normalised_gaussian") throw r.error("unknown basis '" + tok[1] + "'");
+  const long m = r.integer(tok[2]);
+  const double width = r.number(tok[3]);
+  if (m < 2 || !(width > 0)) throw r.error("basis needs m >= 2 and width > 0");
+  typename ProMP<Scalar, Bases>::Basis basis = [&] {
+    try {
+      return typename ProMP<Scalar, Bases>::Basis(m, Scalar(width));
+    } catch (const Error& e) {
+      throw r.error(e.what());
+    }
+  }();
+  tok = r.expect("ridge", 2, "ridge <lambda>");
+  const double ridge = r.number(tok[1]);
+  tok = r.expect("signals", 2, "signals <N>");
+  const long n = r.integer(tok[1]);
+  if (n < 1) throw r.error("need at least one signal");
+  std::vector<std::string> names;
+  for (long i = 0; i < n; ++i) {
+    tok = r.next("'signal <name>'");
+    if (tok[0] != "signal" || tok.size() < 2) throw r.error("expected 'signal <name>'");
+    names.push_back(r.rest_of_last_line());
+  }
+  const auto values = [&](const char* key, std::size_t count) {
+    auto t = r.next(key);
+    if (t[0] != key || t.size() != count + 1)
+      throw r.error(std::string("expected '") + key + "' with " + std::to_string(count) + " values");
+    typename ProMP<Scalar, Bases>::Vector v(static_cast<Eigen::Index>(count));
+    for (std::size_t i = 0; i < count; ++i) v(Eigen::Index(i)) = Scalar(r.number(t[i + 1]));
+    return v;
+  };
+  auto floor = values("floor_variance", std::size_t(n));
+  auto noise = values("noise_variance", std::size_t(n));
+  tok = r.expect("demonstrations", 2, "demonstrations <D>");
+  const long d = r.integer(tok[1]);
+  if (d < 1) throw r.error("need at least one demonstration");
+  typename ProMP<Scalar, Bases>::Matrix w(n * m, d);
+  std::vector<Scalar> durations;
+  for (long i = 0; i < d; ++i) {
+    auto v = values("demo", std::size_t(n * m + 1));
+    durations.push_back(v(0));
+    w.col(i) = v.tail(n * m);
+  }
+  tok = r.next("'end'");
+  if (tok[0] != "end") throw r.error("expected 'end' after " + std::to_string(d) + " demonstrations");
+  try {
+    return ProMP<Scalar, Bases>(
+        typename ProMP<Scalar, Bases>::Parameters{basis, names, w, floor, noise, durations, coupling, Scalar(ridge)});
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+/// Loads a model saved by save_promp().
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] ProMP<Scalar, Bases> load_promp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot open model file");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_promp<Scalar, Bases>(std::move(text), path.string());
+}
+
+}  // namespace prescient

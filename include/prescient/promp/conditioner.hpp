@@ -1,0 +1,292 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Real-time, allocation-free conditioning of a ProMP on streamed observations (Eq. (11)–(14)).
+#pragma once
+
+#include <prescient/detail/linalg.hpp>
+#include <prescient/promp/promp.hpp>
+#include <prescient/concepts.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Core>
+#include <cmath>
+
+namespace prescient {
+
+/// Exact Bayesian conditioning of a ProMP, one observation at a time, without allocation.
+///
+/// The learned prior is low-rank plus a floor, Σ_w = U Uᵀ + F (see ProMP). Write
+/// w = μ_w + U a + e with a ~ N(0, I_D) shared by the coupled signals and e_n ~ N(0, f_n I_m)
+/// independent per signal. Observations of signal n at phases z_k with noise r_k enter through
+///
+///     P_n = I / f_n + Σ_k φ_k φ_kᵀ / r_k,        g_n = Σ_k φ_k (y_k − φ_kᵀ μ_n) / r_k,
+///
+/// and with S_n = P_n⁻¹, K_n = S_n U_n / f_n, the exact posterior (identical to Eq. (12)–(14)
+/// with the dense Σ_w) is
+///
+///     Λ = I + Σ_n U_nᵀ (I/f_n − S_n/f_n²) U_n,     m = Λ⁻¹ Σ_n K_nᵀ g_n,
+///     E[w_n]     = μ_n + S_n g_n + K_n m,
+///     Cov(w_n, w_l) = K_n Λ⁻¹ K_lᵀ + δ_nl S_n.
+///
+/// One observation of one signal is a rank-one change of P_n, S_n, K_n and Λ, so folding in a
+/// sample of all N signals costs O(N (m² + m D)) instead of the O((N m)² N) of the dense update.
+/// P_n is kept as a Cholesky factor updated by rotations (it only grows), so the posterior stays
+/// symmetric positive definite however many samples arrive; no matrix is ever inverted.
+/// With Coupling::per_signal each signal has its own latent a_n: the paper's independent ProMPs.
+///
+/// Construct (allocates) → reset() → observe()… → mean_at()/covariance_at(). All methods after
+/// construction are noexcept and allocation-free. The model must outlive the conditioner.
+/// Prediction methods refresh a cached posterior mean, so they are not thread-safe.
+template <typename Scalar_ = double, int Bases = Eigen::Dynamic>
+class ProMPConditioner {
+ public:
+  using Scalar = Scalar_;
+  using Model = ProMP<Scalar, Bases>;
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using BasisVector = typename Model::Basis::Vector;
+
+  explicit ProMPConditioner(const Model& model)
+      : model_(&model),
+        n_(model.signals()),
+        m_(model.bases()),
+        d_(model.demonstrations()),
+        groups_(model.coupling() == Coupling::full ? 1 : model.signals()),
+        chol_(m_, n_ * m_),
+        k_(n_ * m_, d_),
+        g_(n_ * m_),
+        t_(n_ * m_),
+        wmean_(n_ * m_),
+        lambda_(d_, d_ * groups_),
+        lambda_chol_(d_, d_ * groups_),
+        latent_(d_, groups_),
+        phi_(m_),
+        s_(m_),
+        x_(m_),
+        us_(d_),
+        us_scaled_(d_),
+        cov_scratch_(d_, n_) {
+    reset();
+  }
+
+  /// Back to the prior. Allocation-free.
+  void reset() noexcept {
+    chol_.setZero();
+    for (Eigen::Index n = 0; n < n_; ++n)
+      chol_.diagonal(n * m_).head(m_).setConstant(Scalar(1) / std::sqrt(model_->floor_variance()(n)));
+    k_ = model_->deviations();
+    g_.setZero();
+    t_.setZero();
+    lambda_.setZero();
+    for (Eigen::Index g = 0; g < groups_; ++g) lambda_.block(0, g * d_, d_, d_).diagonal().setOnes();
+    latent_.setZero();
+    wmean_ = model_->mean_weights();
+    lambda_chol_ = lambda_;
+    dirty_ = false;
+    count_ = 0;
+  }
+
+  [[nodiscard]] const Model& model() const noexcept { return *model_; }
+  [[nodiscard]] Eigen::Index signals() const noexcept { return n_; }
+  /// Number of scalar observations folded in since reset().
+  [[nodiscard]] Eigen::Index observations() const noexcept { return count_; }
+
+  /// Folds in one sample of all N signals at phase z with the model's observation noise.
+  [[nodiscard]] Status observe(Scalar z, const Eigen::Ref<const Vector>& y) noexcept {
+    return observe(z, y, model_->noise_variance());
+  }
+
+  /// Folds in one sample of all N signals at phase z with per-signal noise variances Σ*_y.
+  /// Returns invalid_input (state unchanged) on a size mismatch, a non-finite value or a
+  /// non-positive noise variance.
+  [[nodiscard]] Status observe(Scalar z, const Eigen::Ref<const Vector>& y,
+                               const Eigen::Ref<const Vector>& noise_variance) noexcept {
+    if (y.size() != n_ || noise_variance.size() != n_ || !std::isfinite(z)) return Status::invalid_input;
+    for (Eigen::Index n = 0; n < n_; ++n)
+      if (!std::isfinite(y(n)) || !(noise_variance(n) > 0) || !std::isfinite(noise_variance(n)))
+        return Status::invalid_input;
+    model_->basis().evaluate(z, phi_);
+    for (Eigen::Index n = 0; n < n_; ++n) fold(n, y(n), noise_variance(n));
+    return Status::ok;
+  }
+
+  /// Folds in one observation of signal n only (a subset observation).
+  [[nodiscard]] Status observe_signal(Eigen::Index n, Scalar z, Scalar y, Scalar noise_variance) noexcept {
+    if (n < 0 || n >= n_ || !std::isfinite(z) || !std::isfinite(y) || !(noise_variance > 0) ||
+        !std::isfinite(noise_variance))
+      return Status::invalid_input;
+    model_->basis().evaluate(z, phi_);
+    fold(n, y, noise_variance);
+    return Status::ok;
+  }
+
+  /// Posterior mean of the N signals at phase z (clamped to [0, 1]).
+  [[nodiscard]] Status mean_at(Scalar z, Eigen::Ref<Vector> out) const noexcept {
+    if (out.size() != n_ || std::isnan(z)) return Status::invalid_input;
+    if (const Status s = refresh(); is_error(s)) return s;
+    model_->basis().evaluate(z, phi_);
+    for (Eigen::Index n = 0; n < n_; ++n) out(n) = phi_.dot(segment(wmean_, n));
+    return Status::ok;
+  }
+
+  /// Posterior variance of each signal at phase z (weight uncertainty, no observation noise).
+  [[nodiscard]] Status variance_at(Scalar z, Eigen::Ref<Vector> out) const noexcept {
+    if (out.size() != n_ || std::isnan(z)) return Status::invalid_input;
+    if (const Status s = refresh(); is_error(s)) return s;
+    model_->basis().evaluate(z, phi_);
+    for (Eigen::Index n = 0; n < n_; ++n) out(n) = own_variance(n) + latent_column(n).squaredNorm();
+    return Status::ok;
+  }
+
+  /// Posterior N × N covariance of the signals at phase z (no observation noise).
+  [[nodiscard]] Status covariance_at(Scalar z, Eigen::Ref<Matrix> out) const noexcept {
+    if (out.rows() != n_ || out.cols() != n_ || std::isnan(z)) return Status::invalid_input;
+    if (const Status s = refresh(); is_error(s)) return s;
+    model_->basis().evaluate(z, phi_);
+    for (Eigen::Index n = 0; n < n_; ++n) cov_scratch_.col(n) = latent_column(n);
+    if (groups_ == 1) {
+      out.noalias() = cov_scratch_.transpose() * cov_scratch_;
+    } else {
+      out.setZero();
+      for (Eigen::Index n = 0; n < n_; ++n) out(n, n) = cov_scratch_.col(n).squaredNorm();
+    }
+    for (Eigen::Index n = 0; n < n_; ++n) out(n, n) += own_variance(n);
+    return Status::ok;
+  }
+
+  /// Posterior mean of the weights (N·m), refreshed if needed.
+  [[nodiscard]] const Vector& mean_weights() const noexcept {
+    static_cast<void>(refresh());
+    return wmean_;
+  }
+
+  /// The posterior as a dense distribution. Allocates; for checks and the offline path.
+  [[nodiscard]] typename Model::Distribution posterior() const {
+    if (is_error(refresh())) throw Error("ProMPConditioner: posterior is not numerically valid");
+    const Eigen::Index nw = n_ * m_;
+    Matrix cov = Matrix::Zero(nw, nw);
+    for (Eigen::Index a = 0; a < n_; ++a) {
+      for (Eigen::Index b = 0; b < n_; ++b) {
+        if (group(a) != group(b)) continue;
+        const auto lc = lambda_chol_.block(0, group(a) * d_, d_, d_);
+        Matrix ka = k_.middleRows(a * m_, m_).transpose();
+        Matrix kb = k_.middleRows(b * m_, m_).transpose();
+        lc.template triangularView<Eigen::Lower>().solveInPlace(ka);
+        lc.template triangularView<Eigen::Lower>().solveInPlace(kb);
+        cov.block(a * m_, b * m_, m_, m_) = ka.transpose() * kb;
+      }
+      Matrix s = Matrix::Identity(m_, m_);
+      const auto l = chol_.block(0, a * m_, m_, m_);
+      detail::cholesky_solve_in_place(l, s);
+      cov.block(a * m_, a * m_, m_, m_) += s;
+    }
+    cov = Scalar(0.5) * (cov + cov.transpose()).eval();
+    return typename Model::Distribution(model_->basis(), n_, wmean_, std::move(cov), model_->noise_variance());
+  }
+
+ private:
+  [[nodiscard]] Eigen::Index group(Eigen::Index n) const noexcept { return groups_ == 1 ? 0 : n; }
+
+  template <typename V>
+  [[nodiscard]] static auto segment_of(V& v, Eigen::Index n, Eigen::Index m) noexcept {
+    return v.template segment<Bases>(n * m, m);
+  }
+  [[nodiscard]] auto segment(Vector& v, Eigen::Index n) const noexcept { return segment_of(v, n, m_); }
+  [[nodiscard]] auto segment(const Vector& v, Eigen::Index n) const noexcept { return segment_of(v, n, m_); }
+  [[nodiscard]] auto chol_block(Eigen::Index n) noexcept { return chol_.template block<Bases, Bases>(0, n * m_, m_, m_); }
+  [[nodiscard]] auto chol_block(Eigen::Index n) const noexcept {
+    return chol_.template block<Bases, Bases>(0, n * m_, m_, m_);
+  }
+  [[nodiscard]] auto k_block(Eigen::Index n) noexcept { return k_.template middleRows<Bases>(n * m_, m_); }
+  [[nodiscard]] auto k_block(Eigen::Index n) const noexcept { return k_.template middleRows<Bases>(n * m_, m_); }
+
+  /// One scalar observation y of signal n at the phase whose basis values are in phi_.
+  void fold(Eigen::Index n, Scalar y, Scalar r) noexcept {
+    const Scalar f = model_->floor_variance()(n);
+    auto l = chol_block(n);
+    s_ = phi_;
+    detail::cholesky_solve_in_place(l, s_);  // s = S_n φ
+    const Scalar c = r + phi_.dot(s_);        // innovation variance of the e-part
+    const auto un = model_->deviations().template middleRows<Bases>(n * m_, m_);
+    us_.noalias() = un.transpose() * s_;
+    // K_n ← K_n − s (Uᵀ s)ᵀ / (c f)
+    x_ = s_ * (Scalar(1) / (c * f));
+    k_block(n).noalias() -= x_ * us_.transpose();
+    // Λ ← Λ + (Uᵀ s)(Uᵀ s)ᵀ / (c f²)
+    us_scaled_ = us_ * (Scalar(1) / (c * f * f));
+    lambda_.block(0, group(n) * d_, d_, d_).noalias() += us_scaled_ * us_.transpose();
+    // g_n and t_n = S_n g_n
+    auto gn = segment(g_, n);
+    const Scalar delta = y - phi_.dot(segment(model_->mean_weights(), n));
+    gn += phi_ * (delta / r);
+    const Scalar coef = delta / r - s_.dot(gn) / c;
+    segment(t_, n) += s_ * coef;
+    // P_n ← P_n + φ φᵀ / r (Cholesky rotation update)
+    x_ = phi_ * (Scalar(1) / std::sqrt(r));
+    detail::cholesky_rank_one_update(l, x_);
+    dirty_ = true;
+    ++count_;
+  }
+
+  /// Recomputes Λ's factor, the latent mean and the posterior mean weights if stale.
+  [[nodiscard]] Status refresh() const noexcept {
+    if (!dirty_) return valid_ ? Status::ok : Status::numerical_failure;
+    latent_.setZero();
+    for (Eigen::Index n = 0; n < n_; ++n) latent_.col(group(n)).noalias() += k_block(n).transpose() * segment(g_, n);
+    lambda_chol_ = lambda_;
+    for (Eigen::Index g = 0; g < groups_; ++g) {
+      auto lc = lambda_chol_.block(0, g * d_, d_, d_);
+      if (!detail::cholesky_in_place(lc)) {
+        valid_ = false;
+        dirty_ = false;
+        return Status::numerical_failure;
+      }
+      auto col = latent_.col(g);
+      detail::cholesky_solve_in_place(lc, col);
+    }
+    wmean_ = model_->mean_weights() + t_;
+    if (groups_ == 1) {
+      wmean_.noalias() += k_ * latent_.col(0);
+    } else {
+      for (Eigen::Index n = 0; n < n_; ++n) segment(wmean_, n).noalias() += k_block(n) * latent_.col(n);
+    }
+    valid_ = detail::all_finite(wmean_);
+    dirty_ = false;
+    return valid_ ? Status::ok : Status::numerical_failure;
+  }
+
+  /// φᵀ S_n φ for the phase in phi_.
+  [[nodiscard]] Scalar own_variance(Eigen::Index n) const noexcept {
+    x_ = phi_;
+    chol_block(n).template triangularView<Eigen::Lower>().solveInPlace(x_);
+    return x_.squaredNorm();
+  }
+
+  /// L_Λ⁻¹ K_nᵀ φ for the phase in phi_ (its squared norm is the latent part of the variance).
+  [[nodiscard]] const Vector& latent_column(Eigen::Index n) const noexcept {
+    us_.noalias() = k_block(n).transpose() * phi_;
+    lambda_chol_.block(0, group(n) * d_, d_, d_).template triangularView<Eigen::Lower>().solveInPlace(us_);
+    return us_;
+  }
+
+  const Model* model_;
+  Eigen::Index n_, m_, d_, groups_;
+  Eigen::Matrix<Scalar, Bases, Eigen::Dynamic> chol_;  ///< m × N·m: Cholesky factors of P_n.
+  Matrix k_;                                          ///< N·m × D: K_n blocks.
+  Vector g_, t_;                                      ///< N·m: g_n and S_n g_n.
+  mutable Vector wmean_;                              ///< N·m: cached posterior mean weights.
+  Matrix lambda_;                                     ///< D × D·groups: Λ per group.
+  mutable Matrix lambda_chol_;
+  mutable Matrix latent_;                             ///< D × groups: latent posterior means.
+  mutable BasisVector phi_, s_, x_;
+  mutable Vector us_, us_scaled_;
+  mutable Matrix cov_scratch_;
+  mutable bool dirty_ = false;
+  mutable bool valid_ = true;
+  Eigen::Index count_ = 0;
+};
+
+}  // namespace prescient
+
+static_assert(prescient::TrajectoryPredictor<prescient::ProMPConditioner<double>>);
+static_assert(prescient::TrajectoryPredictor<prescient::ProMPConditioner<double, 20>>);

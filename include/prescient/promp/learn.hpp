@@ -1,0 +1,142 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Offline learning of a ProMP from demonstrations (ridge regression Eq. (7), MLE Eq. (8)).
+#pragma once
+
+#include <prescient/promp/demonstration.hpp>
+#include <prescient/promp/promp.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace prescient {
+
+/// Settings of learn_promp(). The defaults are used unchanged for every dataset in this project.
+struct LearningSettings {
+  Eigen::Index bases = 20;              ///< m basis functions per signal.
+  double width = 0.0;                   ///< Basis width h in phase units; ≤ 0: 1 / (m − 1).
+  double ridge = 1e-12;                 ///< λ of Eq. (7), as in the paper.
+  Coupling coupling = Coupling::full;   ///< Full cross-signal covariance or per-signal ProMPs.
+  /// Covariance floor, per signal n (a variance in the signal's squared unit):
+  ///     f_n = max(floor_relative · v_n, (floor_range · R_n)², ε_n),
+  /// with v_n = ‖U_n‖²_F / m the mean demonstrated weight variance of the signal, R_n its range
+  /// (max − min over all demonstrations) and ε_n = 1e-12 · max(1, max |y_n|²). It keeps Σ_w
+  /// positive definite with one or two demonstrations and lets conditioning follow an operator
+  /// slightly outside the span of the demonstrations.
+  double floor_relative = 1e-2;
+  double floor_range = 1e-2;
+  /// Default observation noise Σ*_y per signal: r_n = max(e_n, (noise_range · R_n)², ε_n),
+  /// with e_n the mean squared residual of the regression (7) over all samples of signal n.
+  double noise_range = 1e-3;
+};
+
+namespace detail {
+
+inline void check_demonstration(const Demonstration& d, const std::vector<std::string>& names) {
+  const std::string where = d.source.empty() ? std::string("demonstration") : d.source;
+  if (d.names != names) throw Error(where + ": its signals differ from the first demonstration's");
+  if (d.values.cols() != Eigen::Index(names.size()))
+    throw Error(where + ": " + std::to_string(d.values.cols()) + " value columns for " +
+                std::to_string(names.size()) + " signal names");
+  if (d.time_s.size() != d.values.rows())
+    throw Error(where + ": " + std::to_string(d.time_s.size()) + " times for " + std::to_string(d.values.rows()) +
+                " rows");
+  if (d.samples() < 2) throw Error(where + ": needs at least 2 samples, got " + std::to_string(d.samples()));
+  for (Eigen::Index k = 0; k < d.samples(); ++k) {
+    if (!std::isfinite(d.time_s(k))) throw Error(where + ": sample " + std::to_string(k) + " has a non-finite time");
+    if (k > 0 && !(d.time_s(k) > d.time_s(k - 1)))
+      throw Error(where + ": time is not strictly increasing at sample " + std::to_string(k));
+    for (Eigen::Index n = 0; n < d.values.cols(); ++n)
+      if (!std::isfinite(d.values(k, n)))
+        throw Error(where + ": sample " + std::to_string(k) + " of signal '" + names[std::size_t(n)] +
+                    "' is not finite");
+  }
+}
+
+}  // namespace detail
+
+/// Learns a ProMP from demonstrations of one task.
+///
+/// Each demonstration i is regressed on its own phases z_k = (t_k − t_0) / T_i (Eq. (7),
+/// Φᵀ Φ + λ I solved by Cholesky/LDLᵀ, no resampling); μ_w and Σ_w follow Eq. (8) plus the floor
+/// of LearningSettings. The durations T_i are kept: they are the time-modulation set S_α of
+/// Eq. (10) (α_i = T̄ / T_i). Throws Error naming the demonstration on bad input.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] ProMP<Scalar, Bases> learn_promp(const std::vector<Demonstration>& demos,
+                                               const LearningSettings& settings = {}) {
+  using Model = ProMP<Scalar, Bases>;
+  using Matrix = typename Model::Matrix;
+  using Vector = typename Model::Vector;
+  if (demos.empty()) throw Error("learn_promp: no demonstrations");
+  if (!(settings.ridge >= 0) || !std::isfinite(settings.ridge)) throw Error("learn_promp: ridge must be >= 0");
+  if (!(settings.floor_relative >= 0) || !(settings.floor_range >= 0) || !(settings.noise_range >= 0))
+    throw Error("learn_promp: floor and noise settings must be >= 0");
+  const std::vector<std::string>& names = demos.front().names;
+  if (names.empty()) throw Error("learn_promp: the demonstrations have no signals");
+  for (const auto& d : demos) detail::check_demonstration(d, names);
+
+  typename Model::Basis basis(settings.bases, Scalar(settings.width));
+  const Eigen::Index m = basis.size();
+  const Eigen::Index n_sig = Eigen::Index(names.size());
+  const Eigen::Index n_demo = Eigen::Index(demos.size());
+
+  Matrix weights(n_sig * m, n_demo);
+  Vector sq_residual = Vector::Zero(n_sig);
+  Vector lo = Vector::Constant(n_sig, std::numeric_limits<Scalar>::infinity());
+  Vector hi = -lo;
+  Vector max_abs = Vector::Zero(n_sig);
+  Eigen::Index total_samples = 0;
+  std::vector<Scalar> durations;
+  durations.reserve(demos.size());
+
+  for (Eigen::Index i = 0; i < n_demo; ++i) {
+    const Demonstration& d = demos[std::size_t(i)];
+    const Eigen::Index t = d.samples();
+    const Scalar t0 = Scalar(d.time_s(0));
+    const Scalar duration = Scalar(d.duration_s());
+    durations.push_back(duration);
+    Matrix phi(t, m);
+    for (Eigen::Index k = 0; k < t; ++k) phi.row(k) = basis((Scalar(d.time_s(k)) - t0) / duration).transpose();
+    const Matrix y = d.values.template cast<Scalar>();
+    Matrix gram = phi.transpose() * phi;
+    gram.diagonal().array() += Scalar(settings.ridge);
+    const Eigen::LDLT<Matrix> ldlt(gram);
+    if (ldlt.info() != Eigen::Success)
+      throw Error(d.source + ": the regression of Eq. (7) is singular (too few samples for " + std::to_string(m) +
+                  " basis functions?)");
+    const Matrix w = ldlt.solve(phi.transpose() * y);  // m × N, column n = w_{i,n}
+    if (!detail::all_finite(w))
+      throw Error(d.source + ": the regression of Eq. (7) gave non-finite weights (too few samples for " +
+                  std::to_string(m) + " basis functions?)");
+    for (Eigen::Index n = 0; n < n_sig; ++n) weights.block(n * m, i, m, 1) = w.col(n);
+    sq_residual += (y - phi * w).colwise().squaredNorm().transpose();
+    lo = lo.cwiseMin(y.colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(y.colwise().maxCoeff().transpose());
+    max_abs = max_abs.cwiseMax(y.cwiseAbs().colwise().maxCoeff().transpose());
+    total_samples += t;
+  }
+
+  const Vector mean = weights.rowwise().mean();
+  const Matrix u = (weights.colwise() - mean) / std::sqrt(Scalar(n_demo));
+  Vector floor(n_sig), noise(n_sig);
+  for (Eigen::Index n = 0; n < n_sig; ++n) {
+    const Scalar range = hi(n) - lo(n);
+    const Scalar eps = Scalar(1e-12) * std::max(Scalar(1), max_abs(n) * max_abs(n));
+    const Scalar v = u.middleRows(n * m, m).squaredNorm() / Scalar(m);
+    const Scalar fr = Scalar(settings.floor_range) * range;
+    floor(n) = std::max({Scalar(settings.floor_relative) * v, fr * fr, eps});
+    const Scalar nr = Scalar(settings.noise_range) * range;
+    noise(n) = std::max({sq_residual(n) / Scalar(total_samples), nr * nr, eps});
+  }
+
+  typename Model::Parameters p{basis, names, weights, floor, noise, durations, settings.coupling, Scalar(settings.ridge)};
+  return Model(std::move(p));
+}
+
+}  // namespace prescient

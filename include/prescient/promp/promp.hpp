@@ -1,0 +1,286 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief A learned ProMP over N signals (Eq. (3)–(8)) and the dense trajectory distribution.
+#pragma once
+
+#include <prescient/detail/linalg.hpp>
+#include <prescient/promp/basis.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace prescient {
+
+/// How the signals of one ProMP share information.
+enum class Coupling {
+  full,        ///< One weight covariance over all signals: observing the hands informs the torso.
+  per_signal,  ///< Block-diagonal covariance: exactly the paper's N independent ProMPs.
+};
+
+/// One time-stamped observation used by the batch (offline) conditioning.
+///
+/// `signals` lists the observed signal indices (empty means all N, in order); `value` has one
+/// entry per observed signal; `noise_variance` (Σ*_y of Eq. (11), one variance per value) may be
+/// empty to use the model's default observation noise.
+template <typename Scalar = double>
+struct Observation {
+  Scalar phase{};
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> value;
+  std::vector<Eigen::Index> signals;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> noise_variance;
+};
+
+/// A Gaussian over ProMP weights with a dense covariance, for the setup path and for checks.
+///
+/// Weights are signal-major: w = [w₁; …; w_N], w_n ∈ ℝᵐ, and y_n(z) = φ(z)ᵀ w_n (Eq. (3)).
+/// Every method allocates; the real-time path is ProMPConditioner.
+template <typename Scalar_ = double, int Bases = Eigen::Dynamic>
+class TrajectoryDistribution {
+ public:
+  using Scalar = Scalar_;
+  using Basis = NormalisedGaussianBasis<Scalar, Bases>;
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+
+  TrajectoryDistribution(Basis basis, Eigen::Index signals, Vector mean, Matrix covariance, Vector noise_variance)
+      : basis_(std::move(basis)),
+        signals_(signals),
+        mean_(std::move(mean)),
+        covariance_(std::move(covariance)),
+        noise_(std::move(noise_variance)) {
+    const Eigen::Index n = signals_ * basis_.size();
+    if (signals_ < 1 || mean_.size() != n || covariance_.rows() != n || covariance_.cols() != n ||
+        noise_.size() != signals_)
+      throw Error("TrajectoryDistribution: sizes do not match " + std::to_string(signals_) + " signals x " +
+                  std::to_string(basis_.size()) + " basis functions");
+  }
+
+  [[nodiscard]] const Basis& basis() const noexcept { return basis_; }
+  [[nodiscard]] Eigen::Index signals() const noexcept { return signals_; }
+  [[nodiscard]] const Vector& mean_weights() const noexcept { return mean_; }
+  [[nodiscard]] const Matrix& weight_covariance() const noexcept { return covariance_; }
+  [[nodiscard]] const Vector& noise_variance() const noexcept { return noise_; }
+
+  /// Observation matrix H(z) of Eq. (3) for all signals: N × N·m, block-diagonal φ(z)ᵀ.
+  [[nodiscard]] Matrix observation_matrix(Scalar z) const {
+    const Eigen::Index m = basis_.size();
+    Matrix h = Matrix::Zero(signals_, signals_ * m);
+    const auto phi = basis_(z);
+    for (Eigen::Index n = 0; n < signals_; ++n) h.block(n, n * m, 1, m) = phi.transpose();
+    return h;
+  }
+
+  /// Mean of the N signals at phase z.
+  [[nodiscard]] Vector mean_at(Scalar z) const { return observation_matrix(z) * mean_; }
+
+  /// N × N covariance of the signals at phase z (weight uncertainty only, no observation noise).
+  [[nodiscard]] Matrix covariance_at(Scalar z) const {
+    const Matrix h = observation_matrix(z);
+    return h * covariance_ * h.transpose();
+  }
+
+  /// Posterior given observations, Eq. (11)–(14) in batch form with a Cholesky solve of the
+  /// innovation covariance. Throws Error on bad sizes, non-finite values or non-positive noise.
+  [[nodiscard]] TrajectoryDistribution condition(const std::vector<Observation<Scalar>>& observations) const {
+    const Eigen::Index m = basis_.size();
+    const Eigen::Index nw = signals_ * m;
+    Eigen::Index rows = 0;
+    for (const auto& o : observations) rows += o.signals.empty() ? signals_ : Eigen::Index(o.signals.size());
+    Matrix h = Matrix::Zero(rows, nw);
+    Vector y(rows), r(rows);
+    Eigen::Index row = 0;
+    for (std::size_t k = 0; k < observations.size(); ++k) {
+      const auto& o = observations[k];
+      const Eigen::Index count = o.signals.empty() ? signals_ : Eigen::Index(o.signals.size());
+      const std::string where = "observation " + std::to_string(k);
+      if (o.value.size() != count)
+        throw Error("condition: " + where + " has " + std::to_string(o.value.size()) + " values, expected " +
+                    std::to_string(count));
+      if (o.noise_variance.size() != 0 && o.noise_variance.size() != count)
+        throw Error("condition: " + where + " has " + std::to_string(o.noise_variance.size()) +
+                    " noise variances, expected " + std::to_string(count) + " or none");
+      if (!std::isfinite(o.phase) || !detail::all_finite(o.value))
+        throw Error("condition: " + where + " has a non-finite phase or value");
+      const auto phi = basis_(o.phase);
+      for (Eigen::Index i = 0; i < count; ++i) {
+        const Eigen::Index n = o.signals.empty() ? i : o.signals[std::size_t(i)];
+        if (n < 0 || n >= signals_)
+          throw Error("condition: " + where + " names signal " + std::to_string(n) + ", the model has " +
+                      std::to_string(signals_));
+        const Scalar noise = o.noise_variance.size() ? o.noise_variance(i) : noise_(n);
+        if (!(noise > Scalar(0)) || !std::isfinite(noise))
+          throw Error("condition: " + where + " has a non-positive or non-finite noise variance");
+        h.block(row, n * m, 1, m) = phi.transpose();
+        y(row) = o.value(i);
+        r(row) = noise;
+        ++row;
+      }
+    }
+    if (rows == 0) return *this;
+    const Matrix sigma_ht = covariance_ * h.transpose();  // Σ Φ
+    Matrix innovation = h * sigma_ht;                     // Φᵀ Σ Φ
+    innovation.diagonal() += r;                           // + Σ*_y
+    const Eigen::LLT<Matrix> llt(innovation);
+    if (llt.info() != Eigen::Success) throw Error("condition: innovation covariance is not positive definite");
+    const Matrix gain_t = llt.solve(sigma_ht.transpose());  // Lᵀ of Eq. (14)
+    Vector mean = mean_ + gain_t.transpose() * (y - h * mean_);           // Eq. (12)
+    Matrix cov = covariance_ - sigma_ht * gain_t;                          // Eq. (13)
+    cov = Scalar(0.5) * (cov + cov.transpose()).eval();
+    return TrajectoryDistribution(basis_, signals_, std::move(mean), std::move(cov), noise_);
+  }
+
+ private:
+  Basis basis_;
+  Eigen::Index signals_;
+  Vector mean_;
+  Matrix covariance_;
+  Vector noise_;
+};
+
+/// A learned Probabilistic Movement Primitive over N signals (Eq. (3)–(8)).
+///
+/// The weight distribution is p(w) = N(μ_w, Σ_w) with μ_w the mean of the D demonstration
+/// weights and (Eq. (8), maximum likelihood, divided by D)
+///
+///     Σ_w = U Uᵀ + F,   U = [w₁ − μ_w, …, w_D − μ_w] / √D,   F = diag(f_n ⊗ 1_m),
+///
+/// where f_n > 0 is the covariance floor of signal n that keeps Σ_w positive definite with one or
+/// two demonstrations (see LearningSettings). With Coupling::per_signal the cross-signal blocks
+/// of U Uᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs.
+///
+/// The model is immutable; ProMPConditioner is the real-time workspace that conditions it.
+template <typename Scalar_ = double, int Bases = Eigen::Dynamic>
+class ProMP {
+ public:
+  using Scalar = Scalar_;
+  using Basis = NormalisedGaussianBasis<Scalar, Bases>;
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using Distribution = TrajectoryDistribution<Scalar, Bases>;
+
+  /// Everything that defines a model; this is what a model file stores.
+  struct Parameters {
+    Basis basis;
+    std::vector<std::string> names;   ///< N signal names.
+    Matrix demo_weights;              ///< N·m × D: the weights w_i of Eq. (7), one column a demo.
+    Vector floor_variance;            ///< N: f_n > 0.
+    Vector noise_variance;            ///< N: default observation noise Σ*_y > 0 (Eq. (11)).
+    std::vector<Scalar> durations_s;  ///< D: demonstration durations in seconds.
+    Coupling coupling = Coupling::full;
+    Scalar ridge = Scalar(1e-12);     ///< λ of Eq. (7) used when learning (kept for provenance).
+  };
+
+  explicit ProMP(Parameters p) : p_(std::move(p)) {
+    const Eigen::Index m = p_.basis.size();
+    const Eigen::Index n = Eigen::Index(p_.names.size());
+    const Eigen::Index d = p_.demo_weights.cols();
+    if (n < 1) throw Error("ProMP: no signals");
+    if (d < 1) throw Error("ProMP: no demonstrations");
+    if (p_.demo_weights.rows() != n * m)
+      throw Error("ProMP: demo weights have " + std::to_string(p_.demo_weights.rows()) + " rows, expected " +
+                  std::to_string(n * m) + " (" + std::to_string(n) + " signals x " + std::to_string(m) + " bases)");
+    if (p_.floor_variance.size() != n || p_.noise_variance.size() != n)
+      throw Error("ProMP: floor and noise variances need one value per signal (" + std::to_string(n) + ")");
+    if (Eigen::Index(p_.durations_s.size()) != d)
+      throw Error("ProMP: " + std::to_string(p_.durations_s.size()) + " durations for " + std::to_string(d) +
+                  " demonstrations");
+    if (!detail::all_finite(p_.demo_weights)) throw Error("ProMP: demo weights are not finite");
+    for (Eigen::Index i = 0; i < n; ++i) {
+      if (!(p_.floor_variance(i) > 0) || !std::isfinite(p_.floor_variance(i)))
+        throw Error("ProMP: floor variance of signal '" + p_.names[std::size_t(i)] + "' must be positive and finite");
+      if (!(p_.noise_variance(i) > 0) || !std::isfinite(p_.noise_variance(i)))
+        throw Error("ProMP: noise variance of signal '" + p_.names[std::size_t(i)] + "' must be positive and finite");
+    }
+    mean_duration_ = 0;
+    for (Scalar t : p_.durations_s) {
+      if (!(t > 0) || !std::isfinite(t)) throw Error("ProMP: demonstration durations must be positive and finite");
+      mean_duration_ += t;
+    }
+    mean_duration_ /= Scalar(d);
+    mean_ = p_.demo_weights.rowwise().mean();                                              // Eq. (8)
+    deviations_ = (p_.demo_weights.colwise() - mean_) / std::sqrt(Scalar(d));              // Eq. (8)
+  }
+
+  [[nodiscard]] const Parameters& parameters() const noexcept { return p_; }
+  [[nodiscard]] const Basis& basis() const noexcept { return p_.basis; }
+  [[nodiscard]] Eigen::Index signals() const noexcept { return Eigen::Index(p_.names.size()); }
+  [[nodiscard]] Eigen::Index bases() const noexcept { return p_.basis.size(); }
+  [[nodiscard]] Eigen::Index demonstrations() const noexcept { return p_.demo_weights.cols(); }
+  [[nodiscard]] Coupling coupling() const noexcept { return p_.coupling; }
+  [[nodiscard]] const std::vector<std::string>& names() const noexcept { return p_.names; }
+  [[nodiscard]] const std::vector<Scalar>& durations_s() const noexcept { return p_.durations_s; }
+  /// Mean demonstrated duration T̄ in seconds (the duration of the unmodulated ProMP).
+  [[nodiscard]] Scalar mean_duration_s() const noexcept { return mean_duration_; }
+  /// μ_w (N·m).
+  [[nodiscard]] const Vector& mean_weights() const noexcept { return mean_; }
+  /// U (N·m × D), Σ_w = U Uᵀ + F in full coupling.
+  [[nodiscard]] const Matrix& deviations() const noexcept { return deviations_; }
+  [[nodiscard]] const Vector& floor_variance() const noexcept { return p_.floor_variance; }
+  [[nodiscard]] const Vector& noise_variance() const noexcept { return p_.noise_variance; }
+
+  /// Index of a signal by name, or −1.
+  [[nodiscard]] Eigen::Index signal_index(const std::string& name) const noexcept {
+    for (std::size_t i = 0; i < p_.names.size(); ++i)
+      if (p_.names[i] == name) return Eigen::Index(i);
+    return -1;
+  }
+
+  /// Dense Σ_w (N·m × N·m). Allocates; for checks and the offline path.
+  [[nodiscard]] Matrix weight_covariance() const {
+    const Eigen::Index m = bases();
+    Matrix s = Matrix::Zero(mean_.size(), mean_.size());
+    if (p_.coupling == Coupling::full) {
+      s = deviations_ * deviations_.transpose();
+    } else {
+      for (Eigen::Index n = 0; n < signals(); ++n) {
+        const auto un = deviations_.middleRows(n * m, m);
+        s.block(n * m, n * m, m, m) = un * un.transpose();
+      }
+    }
+    for (Eigen::Index n = 0; n < signals(); ++n) s.diagonal().segment(n * m, m).array() += p_.floor_variance(n);
+    return s;
+  }
+
+  /// The prior as a dense distribution.
+  [[nodiscard]] Distribution distribution() const {
+    return Distribution(p_.basis, signals(), mean_, weight_covariance(), p_.noise_variance);
+  }
+
+  /// Mean of the N signals at phase z, allocation-free given scratch φ (m values).
+  void mean_at(Scalar z, Eigen::Ref<Vector> out, Eigen::Ref<typename Basis::Vector> phi) const noexcept {
+    PRESCIENT_ASSERT(out.size() == signals(), "mean_at output has the wrong size");
+    p_.basis.evaluate(z, phi);
+    const Eigen::Index m = bases();
+    for (Eigen::Index n = 0; n < signals(); ++n) out(n) = phi.dot(mean_.segment(n * m, m));
+  }
+
+  /// Mean of the N signals at phase z (allocates).
+  [[nodiscard]] Vector mean_at(Scalar z) const {
+    Vector out(signals());
+    typename Basis::Vector phi(bases());
+    mean_at(z, out, phi);
+    return out;
+  }
+
+  /// Phase of time t [s] since the motion start for a motion lasting `duration_s`,
+  /// z = t / duration, clamped to [0, 1]. With duration = T̄ / α this is the time modulation
+  /// of Eq. (10): z = α t / T̄.
+  [[nodiscard]] static Scalar phase(Scalar t_s, Scalar duration_s) noexcept {
+    if (!(duration_s > 0)) return Scalar(0);
+    const Scalar z = t_s / duration_s;
+    return std::isnan(z) ? Scalar(0) : std::clamp(z, Scalar(0), Scalar(1));
+  }
+
+ private:
+  Parameters p_;
+  Vector mean_;
+  Matrix deviations_;
+  Scalar mean_duration_{};
+};
+
+}  // namespace prescient

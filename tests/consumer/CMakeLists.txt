@@ -1,0 +1,21 @@
+# A tiny project that uses prescient the three documented ways:
+#   -DMODE=find_package      (after `cmake --install`, with CMAKE_PREFIX_PATH)
+#   -DMODE=add_subdirectory  (-DPRESCIENT_SOURCE_DIR=...)
+#   -DMODE=fetchcontent      (-DPRESCIENT_SOURCE_DIR=..., as a local FetchContent source)
+cmake_minimum_required(VERSION 3.21)
+project(prescient_consumer LANGUAGES CXX)
+
+if(MODE STREQUAL "find_package")
+  find_package(prescient 0.1 REQUIRED)
+elseif(MODE STREQUAL "add_subdirectory")
+  add_subdirectory(${PRESCIENT_SOURCE_DIR} prescient)
+elseif(MODE STREQUAL "fetchcontent")
+  include(FetchContent)
+  FetchContent_Declare(prescient SOURCE_DIR ${PRESCIENT_SOURCE_DIR})
+  FetchContent_MakeAvailable(prescient)
+else()
+  message(FATAL_ERROR "MODE must be find_package, add_subdirectory or fetchcontent")
+endif()
+
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE prescient::prescient)

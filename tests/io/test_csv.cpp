@@ -1,0 +1,97 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of the CSV demonstration reader: good files, folders and every bad file.
+#include <prescient/io/csv.hpp>
+
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+
+using namespace prescient;
+namespace fs = std::filesystem;
+
+namespace {
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("prescient_csv_" + std::to_string(std::rand()) + "_" +
+                                        std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  void write(const fs::path& rel, const std::string& text) const {
+    fs::create_directories((path / rel).parent_path());
+    std::ofstream(path / rel) << text;
+  }
+};
+}  // namespace
+
+TEST_CASE("a well-formed CSV demonstration is read with its names and uneven times", "[csv]") {
+  const auto d = parse_demonstration_csv("t,x,y\r\n0,1,2\r\n0.5,3,4\n\n1.75,5,+6e-1\n", "mem.csv");
+  CHECK(d.names == std::vector<std::string>{"x", "y"});
+  REQUIRE(d.samples() == 3);
+  CHECK(d.time_s(2) == 1.75);
+  CHECK(d.values(2, 1) == 0.6);
+  CHECK(d.duration_s() == 1.75);
+  const auto sel = parse_demonstration_csv("t,x,y,z\n0,1,2,3\n1,4,5,6\n", "mem.csv", {"z", "x"});
+  CHECK(sel.names == std::vector<std::string>{"z", "x"});
+  CHECK(sel.values(1, 0) == 6.0);
+  CHECK(sel.values(1, 1) == 4.0);
+}
+
+TEST_CASE("every bad CSV gives an error naming file, line and problem", "[csv][errors]") {
+  using Catch::Contains;
+  const auto bad = [](const std::string& text) { return parse_demonstration_csv(text, "demo.csv"); };
+  CHECK_THROWS_WITH(bad(""), Contains("demo.csv") && Contains("empty file"));
+  CHECK_THROWS_WITH(bad("0,1,2\n1,2,3\n"), Contains("demo.csv:1") && Contains("missing header"));
+  CHECK_THROWS_WITH(bad("time,x\n0,1\n1,2\n"), Contains("demo.csv:1") && Contains("must be 't'"));
+  CHECK_THROWS_WITH(bad("t\n0\n1\n"), Contains("demo.csv:1") && Contains("no signal"));
+  CHECK_THROWS_WITH(bad("t,x,x\n0,1,1\n1,2,2\n"), Contains("duplicate column name 'x'"));
+  CHECK_THROWS_WITH(bad("t,x,y\n0,1,2\n1,2\n"), Contains("demo.csv:3") && Contains("ragged row: 2 cells, expected 3"));
+  CHECK_THROWS_WITH(bad("t,x,y\n0,1,2\n1,abc,3\n"), Contains("demo.csv:3") && Contains("column 'x'") && Contains("'abc' is not a number"));
+  CHECK_THROWS_WITH(bad("t,x,y\n0,1,2\n1,,3\n"), Contains("demo.csv:3") && Contains("is not a number"));
+  CHECK_THROWS_WITH(bad("t,x,y\n0,1,2\n1,nan,3\n"), Contains("demo.csv:3") && Contains("not finite"));
+  CHECK_THROWS_WITH(bad("t,x,y\n0,1,2\n1,inf,3\n"), Contains("demo.csv:3") && Contains("not finite"));
+  CHECK_THROWS_WITH(bad("t,x,y\n0,1,2\n"), Contains("demo.csv") && Contains("at least 2 data rows, got 1"));
+  CHECK_THROWS_WITH(bad("t,x,y\n"), Contains("at least 2 data rows, got 0"));
+  CHECK_THROWS_WITH(bad("t,x\n0,1\n1,2\n1,3\n"), Contains("demo.csv:4") && Contains("not greater than the previous"));
+  CHECK_THROWS_WITH(bad("t,x\n0,1\n1,2\n0.5,3\n"), Contains("demo.csv:4") && Contains("not greater"));
+  CHECK_THROWS_WITH(parse_demonstration_csv("t,x\n0,1\n1,2\n", "demo.csv", {"y"}),
+                    Contains("unknown signal 'y'") && Contains("the file has: x"));
+}
+
+TEST_CASE("task folders are read in natural order and checked for consistent signals", "[csv]") {
+  TempDir dir;
+  for (int i : {10, 2, 1}) dir.write("set/reach/demo" + std::to_string(i) + ".csv", "t,x,y\n0,1,2\n1," + std::to_string(i) + ",3\n");
+  dir.write("set/reach/notes.txt", "ignored");
+  dir.write("set/grasp/a.csv", "t,x,y\n0,1,2\n2,3,4\n");
+  const auto task = read_task_folder(dir.path / "set/reach");
+  CHECK(task.name == "reach");
+  REQUIRE(task.demonstrations.size() == 3);
+  CHECK(task.demonstrations[0].values(1, 0) == 1.0);
+  CHECK(task.demonstrations[1].values(1, 0) == 2.0);
+  CHECK(task.demonstrations[2].values(1, 0) == 10.0);
+  const auto tasks = read_task_set(dir.path / "set");
+  REQUIRE(tasks.size() == 2);
+  CHECK(tasks[0].name == "grasp");
+  CHECK(tasks[1].name == "reach");
+
+  using Catch::Contains;
+  CHECK_THROWS_WITH(read_task_set(dir.path / "missing"), Contains("does not exist"));
+  CHECK_THROWS_WITH(read_task_folder(dir.path / "missing"), Contains("not a folder"));
+  dir.write("empty/none/readme.txt", "x");
+  CHECK_THROWS_WITH(read_task_set(dir.path / "empty"), Contains("none") && Contains("no .csv"));
+  dir.write("flat/a.csv", "t,x\n0,1\n1,2\n");
+  CHECK_THROWS_WITH(read_task_set(dir.path / "flat"), Contains("no task folder"));
+  dir.write("mixed/t1/a.csv", "t,x,y\n0,1,2\n1,2,3\n");
+  dir.write("mixed/t1/b.csv", "t,x,z\n0,1,2\n1,2,3\n");
+  CHECK_THROWS_WITH(read_task_folder(dir.path / "mixed/t1"), Contains("b.csv") && Contains("differ"));
+  dir.write("mixed2/t1/a.csv", "t,x,y\n0,1,2\n1,2,3\n");
+  dir.write("mixed2/t2/a.csv", "t,x\n0,1\n1,2\n");
+  CHECK_THROWS_WITH(read_task_set(dir.path / "mixed2"), Contains("t2") && Contains("differ from task 't1'"));
+  CHECK_THROWS_WITH(read_demonstration_csv(dir.path / "nofile.csv"), Contains("cannot open"));
+  // Column selection applies to every file of the set.
+  const auto xs = read_task_set(dir.path / "set", {"y"});
+  CHECK(xs[1].demonstrations[0].names == std::vector<std::string>{"y"});
+  CHECK_THROWS_WITH(read_task_set(dir.path / "set", {"w"}), Contains("unknown signal 'w'"));
+}

@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of the versioned model file: exact round trips and clear errors on bad files.
+#include <prescient/io/model_file.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <catch2/catch.hpp>
+#include <filesystem>
+
+using namespace prescient;
+
+TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
+  auto demos = test::correlated_demos(4, 3, 71);
+  demos[0].names = {"r hand x", "r_hand_y", "com.z"};  // names with spaces and punctuation
+  for (auto& d : demos) d.names = demos[0].names;
+  for (const Coupling coupling : {Coupling::full, Coupling::per_signal}) {
+    LearningSettings s;
+    s.bases = 13;
+    s.width = 0.0731;
+    s.ridge = 3e-9;
+    s.coupling = coupling;
+    const auto promp = learn_promp(demos, s);
+    const auto path = std::filesystem::temp_directory_path() / "prescient_model_roundtrip.txt";
+    save_promp(path, promp);
+    const auto back = load_promp(path);
+    std::filesystem::remove(path);
+    const auto& a = promp.parameters();
+    const auto& b = back.parameters();
+    CHECK(b.basis == a.basis);
+    CHECK(b.names == a.names);
+    CHECK(b.demo_weights == a.demo_weights);
+    CHECK(b.floor_variance == a.floor_variance);
+    CHECK(b.noise_variance == a.noise_variance);
+    CHECK(b.durations_s == a.durations_s);
+    CHECK(b.coupling == a.coupling);
+    CHECK(b.ridge == a.ridge);
+    CHECK(back.mean_at(0.37) == promp.mean_at(0.37));
+    CHECK(format_promp(back) == format_promp(promp));
+  }
+}
+
+TEST_CASE("bad model files give an error naming the line and problem", "[model_file][errors]") {
+  const auto promp = learn_promp(test::correlated_demos(2, 2, 1), LearningSettings{4});
+  const std::string good = format_promp(promp);
+  const auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    const auto at = s.find(from);
+    REQUIRE(at != std::string::npos);
+    return s.replace(at, from.size(), to);
+  };
+  using Catch::Contains;
+  CHECK_NOTHROW(parse_promp(good, "m.txt"));
+  CHECK_THROWS_WITH(parse_promp("", "m.txt"), Contains("m.txt") && Contains("unexpected end of file"));
+  CHECK_THROWS_WITH(parse_promp("hello 1\n", "m.txt"), Contains("m.txt:1") && Contains("not a prescient model file"));
+  CHECK_THROWS_WITH(parse_promp(replaced("prescient-promp 1", "prescient-promp 7"), "m.txt"),
+                    Contains("m.txt:1") && Contains("unsupported model file version 7"));
+  CHECK_THROWS_WITH(parse_promp(replaced("coupling full", "coupling weird"), "m.txt"), Contains("m.txt:2") && Contains("unknown coupling"));
+  CHECK_THROWS_WITH(parse_promp(replaced("normalised_gaussian 4", "normalised_gaussian x"), "m.txt"),
+                    Contains("m.txt:3") && Contains("'x' is not an integer"));
+  CHECK_THROWS_WITH(parse_promp(replaced("signals 2", "signals 3"), "m.txt"), Contains("expected 'signal <name>'"));
+  CHECK_THROWS_WITH(parse_promp(replaced("floor_variance", "floor_variance 1"), "m.txt"),
+                    Contains("expected 'floor_variance' with 2 values"));
+  CHECK_THROWS_WITH(parse_promp(replaced("demonstrations 2", "demonstrations 3"), "m.txt"),
+                    Contains("m.txt:13") && Contains("expected 'demo' with 9 values"));
+  CHECK_THROWS_WITH(parse_promp(good.substr(0, good.size() - 4), "m.txt"), Contains("unexpected end of file"));
+  std::string negative = good;
+  const auto at = negative.find("noise_variance ") + std::string("noise_variance ").size();
+  negative.insert(at, "-");
+  CHECK_THROWS_WITH(parse_promp(negative, "m.txt"), Contains("m.txt") && Contains("noise variance"));
+  CHECK_THROWS_WITH(load_promp("/nonexistent/model.txt"), Contains("cannot open model file"));
+}

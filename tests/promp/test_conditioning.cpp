@@ -1,0 +1,266 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of conditioning (Eq. (11)–(14)): dense batch vs brute force vs the real-time
+/// structured update, order independence, PSD, subsets and bad input.
+#include <prescient/promp/conditioner.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <random>
+
+using namespace prescient;
+
+namespace {
+
+struct Sample {
+  double z;
+  Eigen::Index signal;  // −1: all signals
+  Eigen::VectorXd y;
+  Eigen::VectorXd r;
+};
+
+/// Brute-force posterior in information form with explicit inverses: Σ' = (Σ⁻¹ + Hᵀ R⁻¹ H)⁻¹.
+std::pair<Eigen::VectorXd, Eigen::MatrixXd> brute_force(const ProMP<double>& p, const std::vector<Sample>& obs) {
+  const Eigen::Index m = p.bases(), n = p.signals();
+  const Eigen::MatrixXd prior_inv = p.weight_covariance().inverse();
+  Eigen::MatrixXd info = prior_inv;
+  Eigen::VectorXd vec = prior_inv * p.mean_weights();
+  for (const auto& o : obs) {
+    const Eigen::VectorXd phi = p.basis()(o.z);
+    for (Eigen::Index s = 0; s < n; ++s) {
+      if (o.signal >= 0 && s != o.signal) continue;
+      const Eigen::Index k = o.signal >= 0 ? 0 : s;
+      Eigen::VectorXd h = Eigen::VectorXd::Zero(n * m);
+      h.segment(s * m, m) = phi;
+      info += h * h.transpose() / o.r(k);
+      vec += h * o.y(k) / o.r(k);
+    }
+  }
+  const Eigen::MatrixXd cov = info.inverse();
+  return {cov * vec, cov};
+}
+
+std::vector<Observation<double>> as_batch(const std::vector<Sample>& obs) {
+  std::vector<Observation<double>> out;
+  for (const auto& o : obs) {
+    Observation<double> b;
+    b.phase = o.z;
+    b.value = o.y;
+    b.noise_variance = o.r;
+    if (o.signal >= 0) b.signals = {o.signal};
+    out.push_back(b);
+  }
+  return out;
+}
+
+void fold(ProMPConditioner<double>& c, const std::vector<Sample>& obs) {
+  for (const auto& o : obs) {
+    const Status s = o.signal >= 0 ? c.observe_signal(o.signal, o.z, o.y(0), o.r(0)) : c.observe(o.z, o.y, o.r);
+    REQUIRE(s == Status::ok);
+  }
+}
+
+/// Observations drawn from a held-out demonstration, a mix of full and single-signal samples.
+std::vector<Sample> samples_from(const Demonstration& d, int count, std::uint32_t seed, double noise) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<Eigen::Index> pick(0, d.samples() - 1);
+  std::uniform_int_distribution<Eigen::Index> sig(-1, d.signals() - 1);
+  std::vector<Sample> out;
+  for (int k = 0; k < count; ++k) {
+    const Eigen::Index i = pick(rng);
+    Sample s;
+    s.z = (d.time_s(i) - d.time_s(0)) / d.duration_s();
+    s.signal = sig(rng);
+    if (s.signal >= 0) {
+      s.y = Eigen::VectorXd::Constant(1, d.values(i, s.signal));
+      s.r = Eigen::VectorXd::Constant(1, noise * (1 + s.signal));
+    } else {
+      s.y = d.values.row(i).transpose();
+      s.r = Eigen::VectorXd::LinSpaced(d.signals(), noise, 2 * noise);
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+double max_rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(1e-300, b.cwiseAbs().maxCoeff());
+}
+
+}  // namespace
+
+TEST_CASE("dense batch, brute force and the real-time update agree on the posterior", "[condition]") {
+  const auto demos = test::correlated_demos(7, 3, 21);
+  for (const Coupling coupling : {Coupling::full, Coupling::per_signal}) {
+    LearningSettings s;
+    s.bases = 7;
+    s.coupling = coupling;
+    const std::vector<Demonstration> train(demos.begin(), demos.begin() + 6);
+    const auto promp = learn_promp(train, s);
+    const auto obs = samples_from(demos[6], 25, 9, 1e-3);
+    const auto [bf_mean, bf_cov] = brute_force(promp, obs);
+    const auto dense = promp.distribution().condition(as_batch(obs));
+    ProMPConditioner<double> rt(promp);
+    fold(rt, obs);
+    const auto post = rt.posterior();
+    CAPTURE(int(coupling));
+    CHECK(max_rel(dense.mean_weights(), bf_mean) < 1e-7);
+    CHECK(max_rel(dense.weight_covariance(), bf_cov) < 1e-6);
+    CHECK(max_rel(post.mean_weights(), bf_mean) < 1e-7);
+    CHECK(max_rel(post.weight_covariance(), bf_cov) < 1e-6);
+    // The signal-space queries agree with the dense distribution.
+    Eigen::VectorXd mean(3), var(3);
+    Eigen::MatrixXd cov(3, 3);
+    for (double z : {0.0, 0.3, 0.77, 1.0}) {
+      REQUIRE(rt.mean_at(z, mean) == Status::ok);
+      REQUIRE(rt.variance_at(z, var) == Status::ok);
+      REQUIRE(rt.covariance_at(z, cov) == Status::ok);
+      CHECK(max_rel(mean, dense.mean_at(z)) < 1e-8);
+      CHECK(max_rel(cov, dense.covariance_at(z)) < 1e-6);
+      CHECK(max_rel(var, dense.covariance_at(z).diagonal()) < 1e-6);
+    }
+  }
+}
+
+TEST_CASE("sequential order and batch grouping do not change the posterior", "[condition]") {
+  const auto demos = test::correlated_demos(6, 2, 4);
+  LearningSettings s;
+  s.bases = 9;
+  const auto promp = learn_promp({demos.begin(), demos.begin() + 5}, s);
+  auto obs = samples_from(demos[5], 40, 2, 1e-2);
+  ProMPConditioner<double> a(promp), b(promp);
+  fold(a, obs);
+  std::shuffle(obs.begin(), obs.end(), std::mt19937(77));
+  fold(b, obs);
+  CHECK(max_rel(a.mean_weights(), b.mean_weights()) < 1e-9);
+  CHECK(max_rel(a.posterior().weight_covariance(), b.posterior().weight_covariance()) < 1e-8);
+  // Dense: one batch of all vs two chained batches.
+  const auto batch = as_batch(obs);
+  const auto once = promp.distribution().condition(batch);
+  const auto twice = promp.distribution()
+                         .condition({batch.begin(), batch.begin() + 17})
+                         .condition({batch.begin() + 17, batch.end()});
+  CHECK(max_rel(once.mean_weights(), twice.mean_weights()) < 1e-8);
+  CHECK(max_rel(once.weight_covariance(), twice.weight_covariance()) < 1e-7);
+}
+
+TEST_CASE("the posterior stays symmetric positive definite and shrinks", "[condition]") {
+  const auto demos = test::correlated_demos(4, 2, 8);
+  LearningSettings s;
+  s.bases = 10;
+  const auto promp = learn_promp({demos.begin(), demos.begin() + 3}, s);
+  ProMPConditioner<double> rt(promp);
+  // 2000 near-noiseless samples: the regime where explicit-inverse updates lose definiteness.
+  const auto obs = samples_from(demos[3], 2000, 5, 1e-10);
+  Eigen::VectorXd prior_var(2), var(2);
+  fold(rt, obs);
+  const Eigen::MatrixXd cov = rt.posterior().weight_covariance();
+  CHECK((cov - cov.transpose()).cwiseAbs().maxCoeff() == 0.0);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov);
+  CHECK(eig.eigenvalues().minCoeff() > 0.0);
+  ProMPConditioner<double> prior(promp);
+  for (double z = 0; z <= 1.0; z += 0.1) {
+    REQUIRE(prior.variance_at(z, prior_var) == Status::ok);
+    REQUIRE(rt.variance_at(z, var) == Status::ok);
+    CHECK((var.array() > 0).all());
+    CHECK((var.array() < prior_var.array()).all());
+  }
+}
+
+TEST_CASE("conditioning reproduces a near-noiseless sample and ignores the prior mean", "[condition]") {
+  const auto demos = test::correlated_demos(5, 3, 13);
+  LearningSettings s;
+  s.bases = 12;
+  const auto promp = learn_promp(demos, s);
+  ProMPConditioner<double> rt(promp);
+  const Eigen::Vector3d y(0.3, -1.2, 2.5);
+  REQUIRE(rt.observe(0.4, y, Eigen::Vector3d::Constant(1e-12)) == Status::ok);
+  Eigen::VectorXd out(3);
+  REQUIRE(rt.mean_at(0.4, out) == Status::ok);
+  CHECK((out - y).cwiseAbs().maxCoeff() < 1e-6);
+  // Observing exactly the prior mean leaves the mean unchanged everywhere.
+  ProMPConditioner<double> same(promp);
+  REQUIRE(same.observe(0.65, promp.mean_at(0.65)) == Status::ok);
+  for (double z : {0.0, 0.2, 0.65, 0.9}) {
+    REQUIRE(same.mean_at(z, out) == Status::ok);
+    CHECK((out - promp.mean_at(z)).cwiseAbs().maxCoeff() < 1e-10);
+  }
+}
+
+TEST_CASE("observing one signal informs the others only with full coupling", "[condition]") {
+  const auto demos = test::correlated_demos(8, 3, 17);
+  LearningSettings s;
+  s.bases = 8;
+  const auto full = learn_promp(demos, s);
+  s.coupling = Coupling::per_signal;
+  const auto per = learn_promp(demos, s);
+  for (const auto* model : {&full, &per}) {
+    ProMPConditioner<double> rt(*model);
+    REQUIRE(rt.observe_signal(0, 0.5, model->mean_at(0.5)(0) + 1.0, 1e-4) == Status::ok);
+    Eigen::VectorXd out(3);
+    REQUIRE(rt.mean_at(0.8, out) == Status::ok);
+    const Eigen::VectorXd moved = out - model->mean_at(0.8);
+    if (model == &full) {
+      CHECK(std::abs(moved(1)) > 0.1);  // the demos share a common amplitude and offset
+      CHECK(std::abs(moved(2)) > 0.1);
+    } else {
+      CHECK(moved(1) == 0.0);
+      CHECK(moved(2) == 0.0);
+      CHECK(std::abs(moved(0)) > 0.1);
+    }
+  }
+}
+
+TEST_CASE("conditioning helps: observing the first half predicts the second half better", "[condition]") {
+  const auto demos = test::correlated_demos(9, 2, 29);
+  LearningSettings s;
+  const auto promp = learn_promp({demos.begin(), demos.begin() + 8}, s);
+  const auto& test_demo = demos[8];
+  ProMPConditioner<double> rt(promp);
+  Eigen::VectorXd out(2);
+  double err_prior = 0, err_post = 0;
+  const Eigen::Index half = test_demo.samples() / 2;
+  for (Eigen::Index k = 0; k < half; ++k)
+    REQUIRE(rt.observe((test_demo.time_s(k) - test_demo.time_s(0)) / test_demo.duration_s(), test_demo.values.row(k).transpose()) ==
+            Status::ok);
+  for (Eigen::Index k = half; k < test_demo.samples(); ++k) {
+    const double z = (test_demo.time_s(k) - test_demo.time_s(0)) / test_demo.duration_s();
+    REQUIRE(rt.mean_at(z, out) == Status::ok);
+    err_post += (out - test_demo.values.row(k).transpose()).squaredNorm();
+    err_prior += (promp.mean_at(z) - test_demo.values.row(k).transpose()).squaredNorm();
+  }
+  CHECK(err_post < 0.1 * err_prior);
+}
+
+TEST_CASE("bad observations are rejected and leave the posterior unchanged", "[condition][errors]") {
+  const auto demos = test::correlated_demos(3, 2, 3);
+  const auto promp = learn_promp(demos);
+  ProMPConditioner<double> rt(promp);
+  REQUIRE(rt.observe(0.2, Eigen::Vector2d(0.1, 0.2)) == Status::ok);
+  const Eigen::VectorXd before = rt.mean_weights();
+  const double nan = std::nan("");
+  CHECK(rt.observe(0.3, Eigen::Vector3d(1, 2, 3)) == Status::invalid_input);
+  CHECK(rt.observe(0.3, Eigen::Vector2d(1, nan)) == Status::invalid_input);
+  CHECK(rt.observe(nan, Eigen::Vector2d(1, 2)) == Status::invalid_input);
+  CHECK(rt.observe(0.3, Eigen::Vector2d(1, 2), Eigen::Vector2d(1e-3, 0.0)) == Status::invalid_input);
+  CHECK(rt.observe_signal(2, 0.3, 1.0, 1e-3) == Status::invalid_input);
+  CHECK(rt.observe_signal(0, 0.3, 1.0, -1.0) == Status::invalid_input);
+  Eigen::VectorXd wrong(3);
+  CHECK(rt.mean_at(0.5, wrong) == Status::invalid_input);
+  CHECK(rt.observations() == 2);
+  CHECK(rt.mean_weights() == before);
+  // Batch conditioning throws with the observation's index.
+  Observation<double> o{0.5, Eigen::Vector2d(1, nan), {}, {}};
+  CHECK_THROWS_WITH(promp.distribution().condition({o}), Catch::Contains("observation 0"));
+  o.value = Eigen::Vector2d(1, 2);
+  o.signals = {0, 5};
+  CHECK_THROWS_WITH(promp.distribution().condition({o}), Catch::Contains("signal 5"));
+  rt.reset();
+  CHECK(rt.observations() == 0);
+  CHECK(rt.mean_weights() == promp.mean_weights());
+}

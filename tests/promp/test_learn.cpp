@@ -1,0 +1,171 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of learning a ProMP from demonstrations (Eq. (7)–(8)) and of the covariance floor.
+#include <prescient/promp/learn.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
+#include <catch2/catch.hpp>
+#include <random>
+
+using namespace prescient;
+
+namespace {
+
+/// A demonstration sampled unevenly from y_n(z) = φ(z)ᵀ w_n for known weights.
+Demonstration from_weights(const NormalisedGaussianBasis<double>& b, const Eigen::MatrixXd& w, double t0, double duration,
+                           int samples, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> z{0.0, 1.0};
+  for (int k = 0; k < samples - 2; ++k) z.push_back(u(rng));
+  std::sort(z.begin(), z.end());
+  Demonstration d;
+  d.source = "known-weights";
+  for (Eigen::Index n = 0; n < w.cols(); ++n) d.names.push_back("q" + std::to_string(n));
+  d.time_s.resize(samples);
+  d.values.resize(samples, w.cols());
+  for (int k = 0; k < samples; ++k) {
+    d.time_s(k) = t0 + z[std::size_t(k)] * duration;
+    d.values.row(k) = (w.transpose() * b(z[std::size_t(k)])).transpose();
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("ridge regression recovers known weights from uneven samples of different lengths", "[learn]") {
+  LearningSettings s;
+  s.bases = 8;
+  const NormalisedGaussianBasis<double> b(8);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  std::vector<Eigen::MatrixXd> truth;
+  std::vector<Demonstration> demos;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::MatrixXd w(8, 2);
+    for (Eigen::Index k = 0; k < w.size(); ++k) w.data()[k] = g(rng);
+    truth.push_back(w);
+    demos.push_back(from_weights(b, w, 0.1 * i, 1.5 + 0.7 * i, 60 + 37 * i, 10 + i));
+  }
+  const auto promp = learn_promp(demos, s);
+  REQUIRE(promp.demonstrations() == 3);
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::VectorXd expected = Eigen::Map<const Eigen::VectorXd>(truth[std::size_t(i)].data(), 16);
+    CHECK((promp.parameters().demo_weights.col(i) - expected).cwiseAbs().maxCoeff() < 1e-7);
+    CHECK(promp.durations_s()[std::size_t(i)] == Approx(1.5 + 0.7 * i));
+  }
+  CHECK(promp.mean_duration_s() == Approx((1.5 + 2.2 + 2.9) / 3));
+}
+
+TEST_CASE("mean and covariance follow Eq. (8) against an independent least-squares fit", "[learn]") {
+  const auto demos = test::correlated_demos(5, 3, 42);
+  LearningSettings s;
+  s.bases = 10;
+  s.floor_relative = 0.0;
+  s.floor_range = 0.0;  // leaves only the tiny ε floor: Σ_w ≈ Eq. (8)
+  const auto promp = learn_promp(demos, s);
+  const NormalisedGaussianBasis<double> b(10);
+  Eigen::MatrixXd w(30, 5);
+  for (int i = 0; i < 5; ++i) {
+    const auto& d = demos[std::size_t(i)];
+    Eigen::MatrixXd phi(d.samples(), 10);
+    for (Eigen::Index k = 0; k < d.samples(); ++k) phi.row(k) = b((d.time_s(k) - d.time_s(0)) / d.duration_s()).transpose();
+    const Eigen::MatrixXd wi = phi.colPivHouseholderQr().solve(d.values);
+    for (int n = 0; n < 3; ++n) w.block(n * 10, i, 10, 1) = wi.col(n);
+  }
+  const Eigen::VectorXd mu = w.rowwise().mean();
+  Eigen::MatrixXd sigma = Eigen::MatrixXd::Zero(30, 30);
+  for (int i = 0; i < 5; ++i) sigma += (w.col(i) - mu) * (w.col(i) - mu).transpose() / 5.0;
+  CHECK((promp.mean_weights() - mu).cwiseAbs().maxCoeff() < 1e-6);
+  const Eigen::MatrixXd learned = promp.weight_covariance();
+  CHECK((learned - sigma).cwiseAbs().maxCoeff() < 1e-6 * sigma.cwiseAbs().maxCoeff());
+}
+
+TEST_CASE("a time-stretched or subsampled demonstration has the same weights", "[learn]") {
+  // Data exactly in the span of the basis: every sampling of it must give the same weights,
+  // whatever the duration, start time or number of samples (no resampling anywhere).
+  const NormalisedGaussianBasis<double> basis(12);
+  Eigen::MatrixXd w = Eigen::MatrixXd::Random(12, 2);
+  const auto original = from_weights(basis, w, 0.0, 2.0, 300, 1);
+  Demonstration stretched = original;
+  stretched.time_s = 3.0 + 1.7 * original.time_s.array();
+  const auto sparse = from_weights(basis, w, 5.0, 2.0, 40, 2);  // 40 other uneven phases
+  LearningSettings s;
+  s.bases = 12;
+  const auto a = learn_promp({original}, s);
+  const auto b = learn_promp({stretched}, s);
+  const auto c = learn_promp({sparse}, s);
+  CHECK((a.mean_weights() - b.mean_weights()).cwiseAbs().maxCoeff() < 1e-8);
+  CHECK((a.mean_weights() - c.mean_weights()).cwiseAbs().maxCoeff() < 1e-7);
+  CHECK(b.mean_duration_s() == Approx(1.7 * a.mean_duration_s()));
+}
+
+TEST_CASE("one or two demonstrations give a positive-definite model with the documented floor", "[learn]") {
+  const auto demos = test::correlated_demos(2, 3, 11);
+  LearningSettings s;
+  s.bases = 15;
+  for (int count : {1, 2}) {
+    const std::vector<Demonstration> subset(demos.begin(), demos.begin() + count);
+    const auto promp = learn_promp(subset, s);
+    const Eigen::LLT<Eigen::MatrixXd> llt(promp.weight_covariance());
+    CAPTURE(count);
+    CHECK(llt.info() == Eigen::Success);
+    for (Eigen::Index n = 0; n < 3; ++n) {
+      double lo = 1e300, hi = -1e300;
+      for (const auto& d : subset) {
+        lo = std::min(lo, d.values.col(n).minCoeff());
+        hi = std::max(hi, d.values.col(n).maxCoeff());
+      }
+      const double v = promp.deviations().middleRows(n * 15, 15).squaredNorm() / 15.0;
+      const double expected = std::max(s.floor_relative * v, std::pow(s.floor_range * (hi - lo), 2));
+      CHECK(promp.floor_variance()(n) == Approx(expected).epsilon(1e-12));
+      CHECK(promp.noise_variance()(n) >= std::pow(s.noise_range * (hi - lo), 2) * (1 - 1e-12));
+    }
+  }
+}
+
+TEST_CASE("per-signal coupling is block-diagonal, full coupling is not", "[learn]") {
+  const auto demos = test::correlated_demos(6, 3, 5);
+  LearningSettings s;
+  s.bases = 6;
+  const auto full = learn_promp(demos, s);
+  s.coupling = Coupling::per_signal;
+  const auto per = learn_promp(demos, s);
+  const Eigen::MatrixXd cf = full.weight_covariance(), cp = per.weight_covariance();
+  CHECK(cp.block(0, 6, 6, 12).cwiseAbs().maxCoeff() == 0.0);
+  CHECK(cf.block(0, 6, 6, 12).cwiseAbs().maxCoeff() > 1e-3);
+  for (int n = 0; n < 3; ++n) CHECK(cf.block(6 * n, 6 * n, 6, 6).isApprox(cp.block(6 * n, 6 * n, 6, 6)));
+}
+
+TEST_CASE("learning rejects bad demonstrations with a message naming them", "[learn][errors]") {
+  auto demos = test::correlated_demos(3, 2, 1);
+  SECTION("no demonstrations") { CHECK_THROWS_WITH(learn_promp({}), Catch::Contains("no demonstrations")); }
+  SECTION("signals differ") {
+    demos[2].names[1] = "other";
+    CHECK_THROWS_WITH(learn_promp(demos), Catch::Contains("synthetic demo 2") && Catch::Contains("differ"));
+  }
+  SECTION("time not increasing") {
+    demos[1].time_s(5) = demos[1].time_s(4);
+    CHECK_THROWS_WITH(learn_promp(demos), Catch::Contains("synthetic demo 1") && Catch::Contains("strictly increasing"));
+  }
+  SECTION("NaN value") {
+    demos[0].values(3, 1) = std::nan("");
+    CHECK_THROWS_WITH(learn_promp(demos), Catch::Contains("synthetic demo 0") && Catch::Contains("not finite"));
+  }
+  SECTION("one sample") {
+    demos[0].time_s.conservativeResize(1);
+    demos[0].values.conservativeResize(1, 2);
+    CHECK_THROWS_WITH(learn_promp(demos), Catch::Contains("at least 2 samples"));
+  }
+  SECTION("bad settings") {
+    LearningSettings s;
+    s.ridge = -1;
+    CHECK_THROWS_WITH(learn_promp(demos, s), Catch::Contains("ridge"));
+    s = {};
+    s.bases = 1;
+    CHECK_THROWS_WITH(learn_promp(demos, s), Catch::Contains("at least 2 basis"));
+  }
+}

@@ -1,0 +1,68 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Proves that the real-time paths allocate nothing after setup.
+///
+/// Built as its own executable with EIGEN_RUNTIME_NO_MALLOC (so every translation unit sees the
+/// same Eigen configuration) and a heap-allocation counter.
+#include "../support/allocation_counter.hpp"
+
+#include <prescient/promp/conditioner.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <catch2/catch.hpp>
+
+using namespace prescient;
+
+namespace {
+/// Runs `body` with Eigen's malloc guard and the counter on; returns the allocations seen.
+template <typename F>
+long allocations_in(F&& body) {
+  test::AllocationScope scope;
+  Eigen::internal::set_is_malloc_allowed(false);
+  body();
+  Eigen::internal::set_is_malloc_allowed(true);
+  return scope.count();
+}
+}  // namespace
+
+TEST_CASE("the allocation counter sees allocations", "[realtime]") {
+  const long n = allocations_in([] {
+    auto* v = new std::vector<double>(100);
+    delete v;
+  });
+  CHECK(n >= 2);
+}
+
+TEMPLATE_TEST_CASE_SIG("folding observations in and predicting allocates nothing", "[realtime]", ((int M), M), 20,
+                       Eigen::Dynamic) {
+  const auto demos = test::correlated_demos(8, 12, 99);
+  for (const Coupling coupling : {Coupling::full, Coupling::per_signal}) {
+    LearningSettings s;
+    s.bases = 20;
+    s.coupling = coupling;
+    const auto promp = learn_promp<double, M>(demos, s);
+    ProMPConditioner<double, M> rt(promp);
+    Eigen::VectorXd y(12), mean(12), var(12), noise = promp.noise_variance();
+    Eigen::MatrixXd cov(12, 12);
+    bool all_ok = true;
+    const long count = allocations_in([&] {
+      for (int tick = 0; tick < 500; ++tick) {
+        if (tick == 250) rt.reset();
+        const double z = (tick % 250) / 250.0;
+        y = demos[3].values.row(tick % demos[3].samples()).transpose();
+        all_ok &= rt.observe(z, y) == Status::ok;
+        all_ok &= rt.observe(z, y, noise) == Status::ok;
+        all_ok &= rt.observe_signal(tick % 12, z, y(0), 1e-3) == Status::ok;
+        all_ok &= rt.mean_at(z, mean) == Status::ok;
+        all_ok &= rt.mean_at(z + 0.01, mean) == Status::ok;
+        all_ok &= rt.variance_at(z + 0.01, var) == Status::ok;
+        all_ok &= rt.covariance_at(z + 0.01, cov) == Status::ok;
+      }
+    });
+    CAPTURE(M, int(coupling));
+    CHECK(all_ok);
+    CHECK(count == 0);
+  }
+}

@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Synthetic demonstrations for unit tests (no external data).
+#pragma once
+
+#include <prescient/promp/demonstration.hpp>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace prescient::test {
+
+/// Smooth correlated signals: signal n of demo i is
+///   y_n(s) = A_n (1 + a_i) sin(π s (1 + 0.3 n)) + b_n c_i s² + o_n + e_i,   s = phase ∈ [0, 1],
+/// with per-demo random amplitude a_i, bend c_i and offset e_i shared by all signals (so the
+/// signals are correlated across demos), a random duration in [d_lo, d_hi] and uneven sampling.
+inline std::vector<Demonstration> correlated_demos(int demos, int signals, std::uint32_t seed, double d_lo = 2.0,
+                                                   double d_hi = 3.0, int samples = 200, bool uneven = true) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_real_distribution<double> dur(d_lo, d_hi);
+  std::vector<Demonstration> out;
+  for (int i = 0; i < demos; ++i) {
+    const double a = 0.2 * u(rng), c = u(rng), e = 0.3 * u(rng);
+    const double duration = dur(rng);
+    const int t = samples + int(20 * u(rng));
+    Demonstration d;
+    d.source = "synthetic demo " + std::to_string(i);
+    for (int n = 0; n < signals; ++n) d.names.push_back("s" + std::to_string(n));
+    d.time_s.resize(t);
+    d.values.resize(t, signals);
+    for (int k = 0; k < t; ++k) {
+      double s = double(k) / double(t - 1);
+      if (uneven && k > 0 && k < t - 1) s += 0.3 / double(t - 1) * u(rng);  // jittered sampling
+      d.time_s(k) = 0.5 + s * duration;  // does not start at zero on purpose
+      for (int n = 0; n < signals; ++n) {
+        const double amp = 1.0 + 0.5 * n;
+        d.values(k, n) = amp * (1 + a) * std::sin(M_PI * s * (1 + 0.3 * n)) + (0.5 + 0.1 * n) * c * s * s + 0.2 * n + e;
+      }
+    }
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+}  // namespace prescient::test
