@@ -1,1 +1,4 @@
-# benchmarks
+# Benchmarks print figures; they are never timed tests.
+add_executable(bench_promp bench_promp.cpp)
+target_compile_definitions(bench_promp PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_link_libraries(bench_promp PRIVATE prescient::prescient prescient_dev_flags)

@@ -11,7 +11,7 @@ foreach(mode find_package add_subdirectory fetchcontent)
   set(b ${WORK_DIR}/${mode})
   execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${b} -DMODE=${mode}
                           -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DPRESCIENT_SOURCE_DIR=${SOURCE_DIR}
-                          -DCMAKE_CXX_COMPILER=${CXX} -DCMAKE_BUILD_TYPE=Release
+                          -DCMAKE_CXX_COMPILER=${CXX}
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "${mode}: configure failed\n${out}\n${err}")

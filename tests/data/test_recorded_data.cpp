@@ -32,29 +32,61 @@ std::pair<double, double> half_errors(const ProMP<double>& promp, const Demonstr
 }
 }  // namespace
 
-TEST_CASE("put-aside-box: a coupled 66-signal ProMP learned from 6 demos predicts the 4 others", "[data]") {
+TEST_CASE("put-aside-box: with full coupling, observing the right arm predicts the other joints", "[data]") {
   const auto task = read_task_folder(test::data_dir() / "promp-putasidebox" / "joint_angles");
   REQUIRE(task.demonstrations.size() == 10);
   REQUIRE(task.demonstrations[0].signals() == 66);
   const std::vector<Demonstration> train(task.demonstrations.begin(), task.demonstrations.begin() + 6);
-  const auto promp = learn_promp(train);
-  CHECK(promp.signals() == 66);
+  LearningSettings s;
+  const auto full = learn_promp(train, s);
+  s.coupling = Coupling::per_signal;
+  const auto per = learn_promp(train, s);
+  // Right shoulder, elbow and wrist: 9 of the 66 angles (columns 21–29).
+  std::vector<Eigen::Index> arm;
+  for (Eigen::Index n = 21; n < 30; ++n) arm.push_back(n);
+  double prior_err = 0, full_err = 0, per_err = 0;
   for (std::size_t i = 6; i < 10; ++i) {
-    const auto [prior, post] = half_errors(promp, task.demonstrations[i]);
-    CAPTURE(i, prior, post);
-    CHECK(post < prior);
+    const auto& test = task.demonstrations[i];
+    ProMPConditioner<double> a(full), b(per);
+    for (Eigen::Index k = 0; k < test.samples(); k += 2) {
+      const double z = (test.time_s(k) - test.time_s(0)) / test.duration_s();
+      for (const auto n : arm) {
+        REQUIRE(a.observe_signal(n, z, test.values(k, n), full.noise_variance()(n)) == Status::ok);
+        REQUIRE(b.observe_signal(n, z, test.values(k, n), per.noise_variance()(n)) == Status::ok);
+      }
+    }
+    Eigen::VectorXd pa(66), pb(66);
+    for (Eigen::Index k = 0; k < test.samples(); ++k) {
+      const double z = (test.time_s(k) - test.time_s(0)) / test.duration_s();
+      REQUIRE(a.mean_at(z, pa) == Status::ok);
+      REQUIRE(b.mean_at(z, pb) == Status::ok);
+      const Eigen::VectorXd truth = test.values.row(k).transpose(), prior = full.mean_at(z);
+      for (Eigen::Index n = 0; n < 66; ++n) {
+        if (n >= 21 && n < 30) continue;  // only the unobserved joints
+        prior_err += std::pow(prior(n) - truth(n), 2);
+        full_err += std::pow(pa(n) - truth(n), 2);
+        per_err += std::pow(pb(n) - truth(n), 2);
+      }
+    }
   }
+  CAPTURE(prior_err, full_err, per_err);
+  CHECK(full_err < 0.8 * prior_err);        // the arm informs the torso and legs
+  CHECK(per_err == Approx(prior_err).epsilon(1e-9));  // independent ProMPs cannot
 }
 
-TEST_CASE("LASA: conditioning on half a shape improves the prediction of the rest", "[data]") {
-  for (const char* shape : {"Angle", "Sshape", "WShape"}) {
-    const auto task = read_task_folder(test::data_dir() / "lasa-handwriting" / shape, {"x", "y"});
+TEST_CASE("LASA: conditioning on half of each shape improves the prediction of the rest", "[data]") {
+  const auto tasks = read_task_set(test::data_dir() / "lasa-handwriting", {"x", "y"});
+  REQUIRE(tasks.size() == 18);
+  double prior_sum = 0, post_sum = 0;
+  for (const auto& task : tasks) {
     REQUIRE(task.demonstrations.size() == 7);
     const auto promp = learn_promp(std::vector<Demonstration>(task.demonstrations.begin(), task.demonstrations.begin() + 5));
     for (std::size_t i = 5; i < 7; ++i) {
       const auto [prior, post] = half_errors(promp, task.demonstrations[i]);
-      CAPTURE(shape, i, prior, post);
-      CHECK(post < prior);
+      prior_sum += prior;
+      post_sum += post;
     }
   }
+  CAPTURE(prior_sum / 36, post_sum / 36);
+  CHECK(post_sum < 0.8 * prior_sum);
 }

@@ -28,10 +28,11 @@ namespace prescient {
 ///     E[w_n]     = μ_n + S_n g_n + K_n m,
 ///     Cov(w_n, w_l) = K_n Λ⁻¹ K_lᵀ + δ_nl S_n.
 ///
-/// One observation of one signal is a rank-one change of P_n, S_n, K_n and Λ, so folding in a
-/// sample of all N signals costs O(N (m² + m D)) instead of the O((N m)² N) of the dense update.
-/// P_n is kept as a Cholesky factor updated by rotations (it only grows), so the posterior stays
-/// symmetric positive definite however many samples arrive; no matrix is ever inverted.
+/// One observation of one signal is a rank-one change of S_n, K_n and Λ, so folding in a sample
+/// of all N signals costs O(N (m² + m D)) instead of the O((N m)² N) of the dense update.
+/// S_n is kept in Potter's square-root form S_n = R_n R_nᵀ (R_n ← R_n − β (R_n v) vᵀ with
+/// v = R_nᵀ φ), so it is symmetric positive semi-definite by construction however many samples
+/// arrive; Λ ⪰ I is factorised by Cholesky. No matrix is ever inverted.
 /// With Coupling::per_signal each signal has its own latent a_n: the paper's independent ProMPs.
 ///
 /// Construct (allocates) → reset() → observe()… → mean_at()/covariance_at(). All methods after
@@ -52,7 +53,7 @@ class ProMPConditioner {
         m_(model.bases()),
         d_(model.demonstrations()),
         groups_(model.coupling() == Coupling::full ? 1 : model.signals()),
-        chol_(m_, n_ * m_),
+        root_(m_, n_ * m_),
         k_(n_ * m_, d_),
         g_(n_ * m_),
         t_(n_ * m_),
@@ -63,6 +64,7 @@ class ProMPConditioner {
         phi_(m_),
         s_(m_),
         x_(m_),
+        w_(m_),
         us_(d_),
         us_scaled_(d_),
         cov_scratch_(d_, n_) {
@@ -71,9 +73,9 @@ class ProMPConditioner {
 
   /// Back to the prior. Allocation-free.
   void reset() noexcept {
-    chol_.setZero();
+    root_.setZero();
     for (Eigen::Index n = 0; n < n_; ++n)
-      chol_.diagonal(n * m_).head(m_).setConstant(Scalar(1) / std::sqrt(model_->floor_variance()(n)));
+      root_.diagonal(n * m_).head(m_).setConstant(std::sqrt(model_->floor_variance()(n)));
     k_ = model_->deviations();
     g_.setZero();
     t_.setZero();
@@ -175,10 +177,8 @@ class ProMPConditioner {
         lc.template triangularView<Eigen::Lower>().solveInPlace(kb);
         cov.block(a * m_, b * m_, m_, m_) = ka.transpose() * kb;
       }
-      Matrix s = Matrix::Identity(m_, m_);
-      const auto l = chol_.block(0, a * m_, m_, m_);
-      detail::cholesky_solve_in_place(l, s);
-      cov.block(a * m_, a * m_, m_, m_) += s;
+      const auto r = root_.block(0, a * m_, m_, m_);
+      cov.block(a * m_, a * m_, m_, m_) += r * r.transpose();
     }
     cov = Scalar(0.5) * (cov + cov.transpose()).eval();
     return typename Model::Distribution(model_->basis(), n_, wmean_, std::move(cov), model_->noise_variance());
@@ -193,9 +193,9 @@ class ProMPConditioner {
   }
   [[nodiscard]] auto segment(Vector& v, Eigen::Index n) const noexcept { return segment_of(v, n, m_); }
   [[nodiscard]] auto segment(const Vector& v, Eigen::Index n) const noexcept { return segment_of(v, n, m_); }
-  [[nodiscard]] auto chol_block(Eigen::Index n) noexcept { return chol_.template block<Bases, Bases>(0, n * m_, m_, m_); }
-  [[nodiscard]] auto chol_block(Eigen::Index n) const noexcept {
-    return chol_.template block<Bases, Bases>(0, n * m_, m_, m_);
+  [[nodiscard]] auto root_block(Eigen::Index n) noexcept { return root_.template block<Bases, Bases>(0, n * m_, m_, m_); }
+  [[nodiscard]] auto root_block(Eigen::Index n) const noexcept {
+    return root_.template block<Bases, Bases>(0, n * m_, m_, m_);
   }
   [[nodiscard]] auto k_block(Eigen::Index n) noexcept { return k_.template middleRows<Bases>(n * m_, m_); }
   [[nodiscard]] auto k_block(Eigen::Index n) const noexcept { return k_.template middleRows<Bases>(n * m_, m_); }
@@ -203,27 +203,26 @@ class ProMPConditioner {
   /// One scalar observation y of signal n at the phase whose basis values are in phi_.
   void fold(Eigen::Index n, Scalar y, Scalar r) noexcept {
     const Scalar f = model_->floor_variance()(n);
-    auto l = chol_block(n);
-    s_ = phi_;
-    detail::cholesky_solve_in_place(l, s_);  // s = S_n φ
-    const Scalar c = r + phi_.dot(s_);        // innovation variance of the e-part
+    auto root = root_block(n);
+    x_.noalias() = root.transpose() * phi_;  // v = Rᵀ φ
+    s_.noalias() = root * x_;                // s = S_n φ = R v
+    const Scalar c = r + x_.squaredNorm();   // innovation variance of the e-part, φᵀ S φ + r
     const auto un = model_->deviations().template middleRows<Bases>(n * m_, m_);
     us_.noalias() = un.transpose() * s_;
-    // K_n ← K_n − s (Uᵀ s)ᵀ / (c f)
-    x_ = s_ * (Scalar(1) / (c * f));
-    k_block(n).noalias() -= x_ * us_.transpose();
     // Λ ← Λ + (Uᵀ s)(Uᵀ s)ᵀ / (c f²)
     us_scaled_ = us_ * (Scalar(1) / (c * f * f));
     lambda_.block(0, group(n) * d_, d_, d_).noalias() += us_scaled_ * us_.transpose();
-    // g_n and t_n = S_n g_n
+    // g_n and t_n = S_n g_n (with the updated S_n)
     auto gn = segment(g_, n);
     const Scalar delta = y - phi_.dot(segment(model_->mean_weights(), n));
     gn += phi_ * (delta / r);
-    const Scalar coef = delta / r - s_.dot(gn) / c;
-    segment(t_, n) += s_ * coef;
-    // P_n ← P_n + φ φᵀ / r (Cholesky rotation update)
-    x_ = phi_ * (Scalar(1) / std::sqrt(r));
-    detail::cholesky_rank_one_update(l, x_);
+    segment(t_, n) += s_ * (delta / r - s_.dot(gn) / c);
+    // Potter: S_n ← S_n − s sᵀ / c  as  R ← R − β s vᵀ,  β = 1 / (c + √(r c))
+    w_ = s_ * (Scalar(1) / (c + std::sqrt(r * c)));
+    root.noalias() -= w_ * x_.transpose();
+    // K_n ← K_n − s (Uᵀ s)ᵀ / (c f)
+    x_ = s_ * (Scalar(1) / (c * f));
+    k_block(n).noalias() -= x_ * us_.transpose();
     dirty_ = true;
     ++count_;
   }
@@ -257,8 +256,7 @@ class ProMPConditioner {
 
   /// φᵀ S_n φ for the phase in phi_.
   [[nodiscard]] Scalar own_variance(Eigen::Index n) const noexcept {
-    x_ = phi_;
-    chol_block(n).template triangularView<Eigen::Lower>().solveInPlace(x_);
+    x_.noalias() = root_block(n).transpose() * phi_;
     return x_.squaredNorm();
   }
 
@@ -271,14 +269,14 @@ class ProMPConditioner {
 
   const Model* model_;
   Eigen::Index n_, m_, d_, groups_;
-  Eigen::Matrix<Scalar, Bases, Eigen::Dynamic> chol_;  ///< m × N·m: Cholesky factors of P_n.
+  Eigen::Matrix<Scalar, Bases, Eigen::Dynamic> root_;  ///< m × N·m: square roots R_n, S_n = R_n R_nᵀ.
   Matrix k_;                                          ///< N·m × D: K_n blocks.
   Vector g_, t_;                                      ///< N·m: g_n and S_n g_n.
   mutable Vector wmean_;                              ///< N·m: cached posterior mean weights.
   Matrix lambda_;                                     ///< D × D·groups: Λ per group.
   mutable Matrix lambda_chol_;
   mutable Matrix latent_;                             ///< D × groups: latent posterior means.
-  mutable BasisVector phi_, s_, x_;
+  mutable BasisVector phi_, s_, x_, w_;
   mutable Vector us_, us_scaled_;
   mutable Matrix cov_scratch_;
   mutable bool dirty_ = false;
