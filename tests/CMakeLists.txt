@@ -5,30 +5,28 @@ include(Catch)
 add_library(prescient_catch_main OBJECT catch_main.cpp)
 target_link_libraries(prescient_catch_main PUBLIC Catch2::Catch2)
 
-# Unit tests (they generate their own data). The tree mirrors include/prescient/.
+# Unit tests (they generate their own data) and the tests on the recorded datasets in
+# ../shared/data (those print PRESCIENT_SKIP and are reported as skipped when it is absent).
+# The tree mirrors include/prescient/. Unity batches keep the Eigen-heavy build short.
 add_executable(prescient_tests
   test_concepts.cpp
   promp/test_basis.cpp
   promp/test_learn.cpp
   promp/test_conditioning.cpp
   io/test_csv.cpp
-  io/test_model_file.cpp)
+  io/test_model_file.cpp
+  data/test_recorded_data.cpp)
+set_target_properties(prescient_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
+target_compile_definitions(prescient_tests PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 target_link_libraries(prescient_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2)
-catch_discover_tests(prescient_tests)
+catch_discover_tests(prescient_tests PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP")
 
-# The no-allocation proof: its own executable so that every translation unit sees the same
-# Eigen configuration (EIGEN_RUNTIME_NO_MALLOC) and the allocation counter.
-add_executable(prescient_realtime_tests realtime/test_no_allocation.cpp catch_main.cpp)
+# The no-allocation proof: its own executable so that every translation unit that includes Eigen
+# sees the same configuration (EIGEN_RUNTIME_NO_MALLOC) and the allocation counter.
+add_executable(prescient_realtime_tests realtime/test_no_allocation.cpp)
 target_compile_definitions(prescient_realtime_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
-target_link_libraries(prescient_realtime_tests PRIVATE prescient::prescient prescient_dev_flags Catch2::Catch2)
+target_link_libraries(prescient_realtime_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2)
 catch_discover_tests(prescient_realtime_tests)
-
-# Tests on the recorded datasets in ../shared/data: skipped (exit 77) when the data is absent.
-add_executable(prescient_data_tests data/data_main.cpp data/test_recorded_data.cpp)
-target_compile_definitions(prescient_data_tests PRIVATE
-  PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-target_link_libraries(prescient_data_tests PRIVATE prescient::prescient prescient_dev_flags Catch2::Catch2)
-catch_discover_tests(prescient_data_tests PROPERTIES SKIP_RETURN_CODE 77)
 
 # A non-model passed where a concept is required must not compile.
 add_executable(prescient_compile_fail_non_model EXCLUDE_FROM_ALL compile_fail/non_model_predictor.cpp)
@@ -40,8 +38,10 @@ set_tests_properties(compile_fail.non_model_predictor PROPERTIES
 
 # The package is consumable by find_package (after install), add_subdirectory and FetchContent.
 if(PRESCIENT_INSTALL)
-  add_test(NAME package.consumer
-           COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
-                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -DCXX=${CMAKE_CXX_COMPILER}
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+  foreach(mode find_package add_subdirectory fetchcontent)
+    add_test(NAME package.${mode}
+             COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_${mode} -DCXX=${CMAKE_CXX_COMPILER}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+  endforeach()
 endif()

@@ -55,7 +55,7 @@ static_assert(!prescient::TrajectoryPredictor<archetype::ThrowingPredictor>);
 static_assert(!prescient::PhaseBasis<archetype::ThrowingBasis>);
 static_assert(!prescient::TrajectoryPredictor<prescient::ProMP<double>>);  // a model is not a workspace
 
-namespace {
+namespace concepts_test {
 template <prescient::TrajectoryPredictor P>
 double predict_constant(P& p) {
   Eigen::VectorXd y(1), out(1);
@@ -64,7 +64,8 @@ double predict_constant(P& p) {
   if (p.mean_at(0.9, out) != prescient::Status::ok) return -1;
   return out(0);
 }
-}  // namespace
+}  // namespace concepts_test
+using namespace concepts_test;
 
 TEST_CASE("generic code runs on the archetype", "[concepts]") {
   archetype::Predictor p;

@@ -1,13 +1,15 @@
-# Builds and runs the consumer project against prescient in the three supported ways.
-# Arguments: -DSOURCE_DIR=<prescient source> -DBUILD_DIR=<prescient build> -DWORK_DIR=<scratch>
-#            -DCXX=<compiler>
+# Builds and runs the consumer project against prescient in one of the supported ways.
+# Arguments: -DMODE=find_package|add_subdirectory|fetchcontent -DSOURCE_DIR=<prescient source>
+#            -DBUILD_DIR=<prescient build> -DWORK_DIR=<scratch> -DCXX=<compiler>
 file(REMOVE_RECURSE ${WORK_DIR})
-execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
-                RESULT_VARIABLE rc OUTPUT_QUIET)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "cmake --install failed (${rc})")
+if(MODE STREQUAL "find_package")
+  execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
+                  RESULT_VARIABLE rc OUTPUT_QUIET)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "cmake --install failed (${rc})")
+  endif()
 endif()
-foreach(mode find_package add_subdirectory fetchcontent)
+foreach(mode ${MODE})
   set(b ${WORK_DIR}/${mode})
   execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${b} -DMODE=${mode}
                           -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DPRESCIENT_SOURCE_DIR=${SOURCE_DIR}

@@ -11,7 +11,7 @@
 
 using namespace prescient;
 
-namespace {
+namespace data_test {
 /// RMS error (per signal, averaged over signals) of the prior and of the posterior after
 /// observing the first half of `test` at its true duration.
 std::pair<double, double> half_errors(const ProMP<double>& promp, const Demonstration& test) {
@@ -30,9 +30,10 @@ std::pair<double, double> half_errors(const ProMP<double>& promp, const Demonstr
   const double count = double(test.samples() - half);
   return {(prior / count).sqrt().mean(), (post / count).sqrt().mean()};
 }
-}  // namespace
+}  // namespace data_test
 
 TEST_CASE("put-aside-box: with full coupling, observing the right arm predicts the other joints", "[data]") {
+  PRESCIENT_REQUIRE_DATA();
   const auto task = read_task_folder(test::data_dir() / "promp-putasidebox" / "joint_angles");
   REQUIRE(task.demonstrations.size() == 10);
   REQUIRE(task.demonstrations[0].signals() == 66);
@@ -75,6 +76,7 @@ TEST_CASE("put-aside-box: with full coupling, observing the right arm predicts t
 }
 
 TEST_CASE("LASA: conditioning on half of each shape improves the prediction of the rest", "[data]") {
+  PRESCIENT_REQUIRE_DATA();
   const auto tasks = read_task_set(test::data_dir() / "lasa-handwriting", {"x", "y"});
   REQUIRE(tasks.size() == 18);
   double prior_sum = 0, post_sum = 0;
@@ -82,7 +84,7 @@ TEST_CASE("LASA: conditioning on half of each shape improves the prediction of t
     REQUIRE(task.demonstrations.size() == 7);
     const auto promp = learn_promp(std::vector<Demonstration>(task.demonstrations.begin(), task.demonstrations.begin() + 5));
     for (std::size_t i = 5; i < 7; ++i) {
-      const auto [prior, post] = half_errors(promp, task.demonstrations[i]);
+      const auto [prior, post] = data_test::half_errors(promp, task.demonstrations[i]);
       prior_sum += prior;
       post_sum += post;
     }

@@ -10,7 +10,7 @@
 using namespace prescient;
 namespace fs = std::filesystem;
 
-namespace {
+namespace csv_test {
 struct TempDir {
   fs::path path;
   TempDir() {
@@ -24,7 +24,8 @@ struct TempDir {
     std::ofstream(path / rel) << text;
   }
 };
-}  // namespace
+}  // namespace csv_test
+using namespace csv_test;
 
 TEST_CASE("a well-formed CSV demonstration is read with its names and uneven times", "[csv]") {
   const auto d = parse_demonstration_csv("t,x,y\r\n0,1,2\r\n0.5,3,4\n\n1.75,5,+6e-1\n", "mem.csv");

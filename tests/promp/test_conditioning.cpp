@@ -15,7 +15,7 @@
 
 using namespace prescient;
 
-namespace {
+namespace conditioning_test {
 
 struct Sample {
   double z;
@@ -92,7 +92,8 @@ double max_rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(1e-300, b.cwiseAbs().maxCoeff());
 }
 
-}  // namespace
+}  // namespace conditioning_test
+using namespace conditioning_test;
 
 TEST_CASE("dense batch, brute force and the real-time update agree on the posterior", "[condition]") {
   const auto demos = test::correlated_demos(7, 3, 21);

@@ -12,7 +12,7 @@
 
 using namespace prescient;
 
-namespace {
+namespace learn_test {
 
 /// A demonstration sampled unevenly from y_n(z) = φ(z)ᵀ w_n for known weights.
 Demonstration from_weights(const NormalisedGaussianBasis<double>& b, const Eigen::MatrixXd& w, double t0, double duration,
@@ -34,7 +34,8 @@ Demonstration from_weights(const NormalisedGaussianBasis<double>& b, const Eigen
   return d;
 }
 
-}  // namespace
+}  // namespace learn_test
+using namespace learn_test;
 
 TEST_CASE("ridge regression recovers known weights from uneven samples of different lengths", "[learn]") {
   LearningSettings s;

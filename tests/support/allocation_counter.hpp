@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Counts heap allocations (malloc family and operator new) inside a scope.
+/// @brief Counts heap allocations (the malloc family, which operator new uses) inside a scope.
 ///
 /// Include in exactly one translation unit of a test executable. Without AddressSanitizer the
-/// malloc family is interposed (glibc's __libc_* entry points), so allocations made by Eigen,
-/// the standard library or anything else are seen; under ASan (which owns malloc) only operator
-/// new is counted, and Eigen's own EIGEN_RUNTIME_NO_MALLOC check covers Eigen.
+/// malloc family is interposed (glibc's __libc_* entry points; operator new calls malloc), so allocations
+/// made by Eigen, the standard library or anything else are seen. Under ASan, which owns the
+/// allocator, ASan's malloc hook counts every allocation instead.
 #pragma once
 
 #include <atomic>
@@ -41,7 +41,15 @@ inline void note_allocation() noexcept {
 }
 }  // namespace prescient::test
 
-#ifndef PRESCIENT_TEST_ASAN
+#ifdef PRESCIENT_TEST_ASAN
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, std::size_t),
+                                                        void (*)(const volatile void*));
+namespace prescient::test {
+inline void asan_malloc_hook(const volatile void*, std::size_t) { note_allocation(); }
+inline void asan_free_hook(const volatile void*) {}
+inline const int asan_hooks_installed = __sanitizer_install_malloc_and_free_hooks(asan_malloc_hook, asan_free_hook);
+}  // namespace prescient::test
+#else
 extern "C" {
 void* __libc_malloc(std::size_t) noexcept;
 void* __libc_calloc(std::size_t, std::size_t) noexcept;
@@ -69,22 +77,5 @@ void* aligned_alloc(std::size_t align, std::size_t n) noexcept {
   return __libc_memalign(align, n);
 }
 }
-#endif
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // new/delete here are malloc/free on purpose
 #endif
-void* operator new(std::size_t n) {
-  prescient::test::note_allocation();
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  prescient::test::note_allocation();
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
