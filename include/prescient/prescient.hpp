@@ -3,6 +3,9 @@
 /// @brief Umbrella header: the whole prescient library.
 #pragma once
 
+#include <prescient/anticipation/anticipation.hpp>
+#include <prescient/anticipation/blender.hpp>
+#include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/io/csv.hpp>
 #include <prescient/io/model_file.hpp>
@@ -11,4 +14,8 @@
 #include <prescient/promp/demonstration.hpp>
 #include <prescient/promp/learn.hpp>
 #include <prescient/promp/promp.hpp>
+#include <prescient/pipeline/prescient_predictor.hpp>
+#include <prescient/recognition/recognizer.hpp>
+#include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
+#include <prescient/timing/time_modulation.hpp>

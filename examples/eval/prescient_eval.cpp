@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief prescient-eval: the Table 1 / Table 2 evaluation of the prescient predictor on
+/// recorded demonstrations. Prints exactly one JSON object on stdout; errors go to stderr with a
+/// non-zero exit. See docs/evaluation.md for the protocols.
+#include "table1.hpp"
+#include "table2.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+using namespace prescient;
+
+namespace {
+
+const char* usage =
+    "usage:\n"
+    "  prescient-eval table1 --train DIR --test DIR [--signals a,b,...]\n"
+    "  prescient-eval table2 --train DIR --test DIR --delay S --jitter S --seed N [--signals a,b,...]\n"
+    "                        [--loss P] [--duplicates P]\n"
+    "options for both:\n"
+    "  --train-demos A-B, --test-demos A-B   use only demos A..B (1-based, natural file order)\n"
+    "  --per-trial                           add a \"per_trial\" array to the JSON\n"
+    "DIR holds one folder per task, each with one CSV per demonstration (header t,<signal>,...).\n";
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t c = s.find(',', start);
+    out.push_back(s.substr(start, c == std::string::npos ? std::string::npos : c - start));
+    if (c == std::string::npos) break;
+    start = c + 1;
+  }
+  for (const auto& x : out)
+    if (x.empty()) throw Error("--signals: empty signal name in '" + s + "'");
+  return out;
+}
+
+double number(const std::map<std::string, std::string>& a, const std::string& key) {
+  const auto it = a.find(key);
+  if (it == a.end()) throw Error("missing " + key);
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (end == it->second.c_str() || *end != '\0' || !std::isfinite(v))
+    throw Error(key + ": '" + it->second + "' is not a number");
+  return v;
+}
+
+/// Keeps demos first..last (1-based) of every task.
+void select_demos(std::vector<Task>& tasks, const std::string& range, const char* flag) {
+  const auto dash = range.find('-');
+  char* end = nullptr;
+  const long a = std::strtol(range.c_str(), &end, 10);
+  const long b = dash == std::string::npos ? a : std::strtol(range.c_str() + dash + 1, &end, 10);
+  if (a < 1 || b < a || *end != '\0') throw Error(std::string(flag) + ": expected A-B with 1 <= A <= B, got '" + range + "'");
+  for (auto& t : tasks) {
+    if (long(t.demonstrations.size()) < b)
+      throw Error(std::string(flag) + ": task '" + t.name + "' has only " + std::to_string(t.demonstrations.size()) +
+                  " demonstrations");
+    t.demonstrations = std::vector<Demonstration>(t.demonstrations.begin() + (a - 1), t.demonstrations.begin() + b);
+  }
+}
+
+std::string json_number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o + "\"";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    if (argc < 2) throw Error("missing command (table1 or table2)");
+    const std::string command = argv[1];
+    if (command == "--help" || command == "-h") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
+    if (command != "table1" && command != "table2") throw Error("unknown command '" + command + "'");
+    std::map<std::string, std::string> args;
+    bool per_trial = false;
+    for (int i = 2; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--per-trial") {
+        per_trial = true;
+        continue;
+      }
+      if (a.rfind("--", 0) != 0 || i + 1 >= argc) throw Error("bad argument '" + a + "'");
+      args[a] = argv[++i];
+    }
+    static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
+                                  "--loss", "--duplicates", "--train-demos", "--test-demos"};
+    for (const auto& [k, v] : args) {
+      bool ok = false;
+      for (const char* n : known) ok |= k == n;
+      if (!ok) throw Error("unknown option '" + k + "'");
+    }
+    if (!args.count("--train")) throw Error("missing --train DIR");
+    if (!args.count("--test")) throw Error("missing --test DIR");
+    const std::vector<std::string> signals = args.count("--signals") ? split(args["--signals"]) : std::vector<std::string>{};
+    auto train = read_task_set(args["--train"], signals);
+    auto test = read_task_set(args["--test"], signals);
+    if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
+    if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
+    const eval::Settings settings;
+    std::string json;
+    if (command == "table1") {
+      const auto r = eval::table1(train, test, settings);
+      json = "{\"no_obs\": " + json_number(r.no_obs) + ", \"recognition\": " + json_number(r.recognition) +
+             ", \"quarter\": " + json_number(r.quarter) + ", \"half\": " + json_number(r.half) +
+             ", \"recognized\": " + std::to_string(r.recognised) + ", \"trials\": " + std::to_string(r.trials);
+      if (per_trial) {
+        json += ", \"per_trial\": [";
+        for (std::size_t i = 0; i < r.per_trial.size(); ++i) {
+          const auto& t = r.per_trial[i];
+          json += std::string(i ? ", " : "") + "{\"task\": " + json_string(t.task) + ", \"demo\": " + json_string(t.demo) +
+                  ", \"no_obs\": " + json_number(t.no_obs) + ", \"recognition\": " + json_number(t.recognition) +
+                  ", \"quarter\": " + json_number(t.quarter) + ", \"half\": " + json_number(t.half) +
+                  ", \"recognized\": " + (t.recognised ? "true" : "false") + "}";
+        }
+        json += "]";
+      }
+      json += "}";
+    } else {
+      eval::Table2Options o;
+      o.delay_s = number(args, "--delay");
+      o.jitter_s = number(args, "--jitter");
+      const double seed = number(args, "--seed");
+      if (seed < 0 || seed != std::floor(seed)) throw Error("--seed: expected a non-negative integer");
+      o.seed = std::uint64_t(seed);
+      if (args.count("--loss")) o.loss = number(args, "--loss");
+      if (args.count("--duplicates")) o.duplicates = number(args, "--duplicates");
+      const auto r = eval::table2(train, test, settings, o);
+      json = "{\"compensation\": " + json_number(r.compensation) + ", \"no_compensation\": " + json_number(r.no_compensation) +
+             ", \"ratio\": " + json_number(r.ratio) + ", \"trials\": " + std::to_string(r.trials);
+      if (per_trial) {
+        json += ", \"per_trial\": [";
+        for (std::size_t i = 0; i < r.per_trial.size(); ++i) {
+          const auto& t = r.per_trial[i];
+          json += std::string(i ? ", " : "") + "{\"task\": " + json_string(t.task) + ", \"demo\": " + json_string(t.demo) +
+                  ", \"compensation\": " + json_number(t.compensation) + ", \"no_compensation\": " + json_number(t.no_compensation) +
+                  ", \"compensated_fraction\": " + json_number(t.compensated_fraction) + "}";
+        }
+        json += "]";
+      }
+      json += "}";
+    }
+    std::printf("%s\n", json.c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "prescient-eval: %s\n%s", e.what(), usage);
+    return 1;
+  }
+}

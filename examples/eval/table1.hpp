@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief The Table 1 protocol of prescient-eval: prediction error after observing the first
+/// 1 s, 1/4 and 1/2 of each held-out demonstration (see docs/evaluation.md).
+#pragma once
+
+#include <prescient/prescient.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace prescient::eval {
+
+/// Everything the evaluation uses; defaults are the library defaults.
+struct Settings {
+  LearningSettings learning;
+  RecognitionSettings recognition;
+  TimeModulationSettings timing;
+};
+
+/// The learned task set of a training folder.
+inline TaskSet<double> learn_tasks(const std::vector<Task>& train, const Settings& s) {
+  std::vector<ProMP<double>> models;
+  std::vector<std::string> names;
+  for (const auto& t : train) {
+    if (t.demonstrations.empty()) throw Error("task '" + t.name + "' has no demonstration");
+    models.push_back(learn_promp(t.demonstrations, s.learning));
+    names.push_back(t.name);
+  }
+  return TaskSet<double>(std::move(models), std::move(names));
+}
+
+/// RMS over the samples [from, end) of a demo, per signal, then averaged over signals, of the
+/// difference between the demo and `predict(t_since_start, out)`.
+template <typename F>
+double rms_after(const Demonstration& d, Eigen::Index from, F&& predict) {
+  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(d.signals());
+  Eigen::VectorXd out(d.signals());
+  if (from >= d.samples()) return 0.0;
+  for (Eigen::Index k = from; k < d.samples(); ++k) {
+    predict(d.time_s(k) - d.time_s(0), out);
+    sq += (out - d.values.row(k).transpose()).array().square();
+  }
+  return (sq / double(d.samples() - from)).sqrt().mean();
+}
+
+struct Table1Trial {
+  std::string task, demo;
+  double no_obs = 0, recognition = 0, quarter = 0, half = 0;
+  Eigen::Index recognised_task = -1;
+  bool recognised = false;
+};
+
+struct Table1 {
+  double no_obs = 0, recognition = 0, quarter = 0, half = 0;
+  int recognised = 0, trials = 0;
+  std::vector<Table1Trial> per_trial;
+};
+
+/// Recognises, time-modulates and conditions on the samples before `cut` (index), then returns
+/// the RMS error of the prediction of the remaining samples; `task_out` gets the recognised task.
+inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s, const Demonstration& d, Eigen::Index cut,
+                                Eigen::Index& task_out) {
+  // Table 1 recognises from every sample before the cut: no early decision.
+  RecognitionSettings rs = s.recognition;
+  rs.early_margin = std::numeric_limits<double>::infinity();
+  rs.early_probability = 2.0;
+  TaskRecognizer<double> recognizer(tasks, rs);
+  Eigen::VectorXd y(d.signals());
+  for (Eigen::Index k = 0; k < cut; ++k) {
+    y = d.values.row(k).transpose();
+    static_cast<void>(recognizer.observe(d.time_s(k) - d.time_s(0), y));
+  }
+  recognizer.decide_now();
+  const Eigen::Index task = recognizer.result().task;
+  task_out = task;
+  ContinuousAlphaEstimator<double> timing(tasks, s.timing);
+  static_cast<void>(timing.set_task(task));
+  for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
+  const double duration = timing.duration_s();
+  ProMPConditioner<double> rt(tasks.model(task));
+  for (Eigen::Index k = 0; k < cut; ++k) {
+    y = d.values.row(k).transpose();
+    if (rt.observe(ProMP<double>::phase(d.time_s(k) - d.time_s(0), duration), y) != Status::ok)
+      throw Error(d.source + ": observation rejected");
+  }
+  return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
+    if (rt.mean_at(ProMP<double>::phase(t, duration), out) != Status::ok) throw Error("prediction failed");
+  });
+}
+
+/// The Table 1 protocol over every demonstration of `test` (task names must match `train`'s).
+inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s) {
+  const auto tasks = learn_tasks(train, s);
+  Table1 out;
+  for (const auto& task : test) {
+    Eigen::Index truth = -1;
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
+      if (tasks.name(k) == task.name) truth = k;
+    if (truth < 0) throw Error("test task '" + task.name + "' is not among the training tasks");
+    for (const auto& d : task.demonstrations) {
+      Table1Trial r;
+      r.task = task.name;
+      r.demo = d.source;
+      const auto& prior = tasks.model(truth);
+      r.no_obs = rms_after(d, 0, [&](double t, Eigen::VectorXd& o) { o = prior.mean_at(ProMP<double>::phase(t, prior.mean_duration_s())); });
+      Eigen::Index one_s = 0;
+      while (one_s < d.samples() && d.time_s(one_s) - d.time_s(0) < 1.0) ++one_s;
+      const Eigen::Index cuts[3] = {one_s, d.samples() / 4, d.samples() / 2};
+      double* errs[3] = {&r.recognition, &r.quarter, &r.half};
+      for (int c = 0; c < 3; ++c) {
+        Eigen::Index k = -1;
+        *errs[c] = predict_after_cut(tasks, s, d, std::max<Eigen::Index>(cuts[c], 2), k);
+        if (c == 0) {
+          r.recognised_task = k;
+          r.recognised = k == truth;
+        }
+      }
+      out.no_obs += r.no_obs;
+      out.recognition += r.recognition;
+      out.quarter += r.quarter;
+      out.half += r.half;
+      out.recognised += r.recognised;
+      ++out.trials;
+      out.per_trial.push_back(r);
+    }
+  }
+  if (out.trials == 0) throw Error("no test demonstration");
+  out.no_obs /= out.trials;
+  out.recognition /= out.trials;
+  out.quarter /= out.trials;
+  out.half /= out.trials;
+  return out;
+}
+
+}  // namespace prescient::eval

@@ -1,0 +1,136 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief The Table 2 protocol of prescient-eval: stream each held-out demonstration through the
+/// delayed channel at 100 Hz and compare the forward-compensated reference and the newest
+/// received sample with the operator's current sample (see docs/evaluation.md).
+#pragma once
+
+#include "table1.hpp"
+
+#include <prescient/pipeline/prescient_predictor.hpp>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace prescient::eval {
+
+struct Table2Options {
+  double delay_s = 0.75;
+  double jitter_s = 0.3;  ///< = 3σ of the forward delay (the paper's convention)
+  std::uint64_t seed = 1;
+  double loss = 0;
+  double duplicates = 0;
+  double rate_hz = 100;
+};
+
+struct Table2Trial {
+  std::string task, demo;
+  double compensation = 0, no_compensation = 0;
+  double compensated_fraction = 0;  ///< Fraction of ticks whose reference used the prediction.
+};
+
+struct Table2 {
+  double compensation = 0, no_compensation = 0, ratio = 0;
+  int trials = 0;
+  std::vector<Table2Trial> per_trial;
+};
+
+/// Linear interpolation of a demonstration at time t since its start (held at the ends).
+inline void sample_at(const Demonstration& d, double t, Eigen::VectorXd& out) {
+  const double abs_t = d.time_s(0) + t;
+  if (abs_t <= d.time_s(0)) {
+    out = d.values.row(0).transpose();
+    return;
+  }
+  const Eigen::Index last = d.samples() - 1;
+  if (abs_t >= d.time_s(last)) {
+    out = d.values.row(last).transpose();
+    return;
+  }
+  const auto it = std::upper_bound(d.time_s.data(), d.time_s.data() + d.samples(), abs_t);
+  const Eigen::Index i = Eigen::Index(it - d.time_s.data()) - 1;
+  const double a = (abs_t - d.time_s(i)) / (d.time_s(i + 1) - d.time_s(i));
+  out = ((1 - a) * d.values.row(i) + a * d.values.row(i + 1)).transpose();
+}
+
+/// Streams one demonstration; returns the two RMS errors and the compensated fraction.
+inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s, const Table2Options& o,
+                                const Demonstration& d, std::uint64_t seed) {
+  DelayModel model = DelayModel::with_jitter(o.delay_s, o.jitter_s);
+  model.loss_probability = o.loss;
+  model.duplicate_probability = o.duplicates;
+  const double period = 1.0 / o.rate_hz;
+  const double duration = d.duration_s();
+  const auto capacity = std::size_t(std::ceil((o.delay_s + 4 * o.jitter_s + 1.0) * o.rate_hz)) * 2 + 16;
+  DelayedChannel<double> channel(model, seed, capacity, d.signals());
+  PredictorSettings ps;
+  ps.recognition = s.recognition;
+  ps.timing = s.timing;
+  ps.compensation = Compensation::forward;  // Table 2: forward delay only
+  ps.period_s = period;
+  PrescientPredictor<double> predictor(tasks, ps);
+  Eigen::VectorXd y(d.signals()), truth(d.signals()), reference(d.signals());
+  Eigen::ArrayXd comp = Eigen::ArrayXd::Zero(d.signals()), delayed = comp;
+  long ticks = 0, compensated = 0;
+  const long sends = long(std::floor(duration / period + 1e-9)) + 1;
+  bool any_arrived = false;
+  for (long k = 0;; ++k) {
+    const double now = double(k) * period;
+    if (k < sends) {
+      sample_at(d, now, y);
+      if (is_error(channel.send(now, y))) throw Error("channel capacity exceeded");
+    }
+    channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+    const Status st = predictor.tick(now, reference);
+    if (predictor.receiver().has_sample()) {
+      any_arrived = true;
+      sample_at(d, now, truth);  // the operator's current sample (held after the end)
+      comp += (reference - truth).array().square();
+      delayed += (predictor.receiver().newest() - truth).array().square();
+      compensated += st == Status::ok;
+      ++ticks;
+    }
+    if (k >= sends && channel.in_flight() == 0 && any_arrived) break;
+    if (k > sends + long(o.rate_hz * (o.delay_s + 10 * o.jitter_s + 5))) break;  // every packet lost
+  }
+  Table2Trial r;
+  r.demo = d.source;
+  if (ticks == 0) throw Error(d.source + ": no packet arrived (loss probability too high?)");
+  r.compensation = (comp / double(ticks)).sqrt().mean();
+  r.no_compensation = (delayed / double(ticks)).sqrt().mean();
+  r.compensated_fraction = double(compensated) / double(ticks);
+  return r;
+}
+
+/// The Table 2 protocol over every demonstration of `test`.
+inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s,
+                     const Table2Options& o) {
+  if (!(o.delay_s >= 0) || !(o.jitter_s >= 0)) throw Error("--delay and --jitter must be >= 0 (seconds)");
+  if (o.delay_s > 60 || o.jitter_s > 60) throw Error("--delay and --jitter above 60 s are not a teleoperation channel");
+  if (!(o.loss >= 0 && o.loss < 1) || !(o.duplicates >= 0 && o.duplicates < 1))
+    throw Error("--loss and --duplicates must be probabilities in [0, 1)");
+  const auto tasks = learn_tasks(train, s);
+  Table2 out;
+  std::uint64_t index = 0;
+  for (const auto& task : test) {
+    bool known = false;
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) known |= tasks.name(k) == task.name;
+    if (!known) throw Error("test task '" + task.name + "' is not among the training tasks");
+    for (const auto& d : task.demonstrations) {
+      auto r = stream_trial(tasks, s, o, d, o.seed * 1000003u + index++);
+      r.task = task.name;
+      out.compensation += r.compensation;
+      out.no_compensation += r.no_compensation;
+      ++out.trials;
+      out.per_trial.push_back(r);
+    }
+  }
+  if (out.trials == 0) throw Error("no test demonstration");
+  out.compensation /= out.trials;
+  out.no_compensation /= out.trials;
+  out.ratio = out.no_compensation > 0 ? out.compensation / out.no_compensation : 0.0;
+  return out;
+}
+
+}  // namespace prescient::eval

@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Motion anticipation: which time of the prediction becomes the reference (Eq. (15)–(18)),
+/// and the buffer of following samples used when packets are late or lost.
+#pragma once
+
+#include <prescient/concepts.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+
+namespace prescient {
+
+/// What the reference compensates.
+enum class Compensation {
+  none,        ///< Eq. (16): reconstruct the last received sample, y(t − τ_f).
+  forward,     ///< Eq. (17): the operator's current command, y(t) (Table 2's protocol).
+  round_trip,  ///< Eq. (18): y(t + τ̂_b), so that the delayed video matches the operator now.
+};
+
+/// Times since the motion start t₀ used by anticipation.
+struct AnticipationTimes {
+  double conditioning_s = 0;  ///< t* = t − τ_f(t) − t₀ of the newest sample (Eq. (15)).
+  double reference_s = 0;     ///< The time whose prediction is the reference (Eq. (16)–(18)).
+};
+
+/// Eq. (15)–(18): `now_s` is the robot clock, `newest_send_s` the (receiver-clock) send time of
+/// the newest sample, `onset_s` the motion start, `backward_delay_s` the estimate τ̂_b.
+[[nodiscard]] inline AnticipationTimes anticipation_times(double now_s, double newest_send_s, double onset_s,
+                                                          double backward_delay_s, Compensation c) noexcept {
+  AnticipationTimes a;
+  a.conditioning_s = newest_send_s - onset_s;  // t − τ_f(t) − t₀
+  switch (c) {
+    case Compensation::none: a.reference_s = a.conditioning_s; break;
+    case Compensation::forward: a.reference_s = now_s - onset_s; break;  // t* + τ_f
+    case Compensation::round_trip: a.reference_s = now_s - onset_s + backward_delay_s; break;  // t* + τ_f + τ̂_b
+  }
+  return a;
+}
+
+/// The predicted samples following the current reference, one per control period, kept so that
+/// the controller still has a reference when no new prediction can be made (Eq. (18), "the
+/// remaining samples are given to the controller"). Preallocated; allocation-free.
+template <typename Scalar = double>
+class ReferenceBuffer {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+
+  ReferenceBuffer(Eigen::Index signals, Eigen::Index horizon, Scalar period_s)
+      : samples_(signals, horizon), period_(period_s) {
+    if (signals < 1 || horizon < 1 || !(period_s > 0)) throw Error("ReferenceBuffer: need signals, horizon >= 1 and period > 0");
+  }
+
+  /// Refills the buffer: sample i is `predict(start_s + i · period, column)`.
+  template <typename F>
+  void fill(Scalar start_s, F&& predict) noexcept {
+    start_ = start_s;
+    for (Eigen::Index i = 0; i < samples_.cols(); ++i) {
+      auto col = samples_.col(i);
+      predict(start_s + Scalar(i) * period_, col);
+    }
+    valid_ = true;
+  }
+  void invalidate() noexcept { valid_ = false; }
+  [[nodiscard]] bool valid() const noexcept { return valid_; }
+
+  /// The buffered reference at `time_s` (linear interpolation; held at the last sample past the
+  /// horizon). Returns saturated past the horizon, not_initialised if never filled.
+  [[nodiscard]] Status at(Scalar time_s, Eigen::Ref<Vector> out) const noexcept {
+    if (!valid_) return Status::not_initialised;
+    if (out.size() != samples_.rows()) return Status::invalid_input;
+    const Scalar x = (time_s - start_) / period_;
+    if (!(x >= 0)) {
+      out = samples_.col(0);
+      return Status::ok;
+    }
+    const Eigen::Index last = samples_.cols() - 1;
+    if (x >= Scalar(last)) {
+      out = samples_.col(last);
+      return x > Scalar(last) ? Status::saturated : Status::ok;
+    }
+    const Eigen::Index i = Eigen::Index(x);
+    const Scalar a = x - Scalar(i);
+    out = (Scalar(1) - a) * samples_.col(i) + a * samples_.col(i + 1);
+    return Status::ok;
+  }
+  [[nodiscard]] Eigen::Index horizon() const noexcept { return samples_.cols(); }
+
+ private:
+  Matrix samples_;
+  Scalar period_, start_ = 0;
+  bool valid_ = false;
+};
+
+}  // namespace prescient

@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Time-stamped packets, a stochastic delayed channel (loss, reordering, duplicates) and the
+/// receiver side: ordering, forward-delay measurement (Eq. (15)) and backward-delay estimates.
+#pragma once
+
+#include <prescient/concepts.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace prescient {
+
+/// One command sample sent by the operator side.
+template <typename Scalar = double>
+struct Packet {
+  std::uint64_t sequence = 0;  ///< Increasing send order (duplicates share it).
+  Scalar send_time_s = 0;      ///< Operator clock at sending (the time stamp of Eq. (15)).
+  Scalar arrival_time_s = 0;   ///< Receiver clock at arrival (set by the channel).
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> values;
+};
+
+/// Forward-delay model of the paper ("Hardware and communication setup"): τ_f ~ N(mean, σ)
+/// with jitter = 2/5 · mean = 3σ, truncated at `min_delay_s`, plus optional loss and duplicates.
+struct DelayModel {
+  double mean_s = 0.75;
+  double sigma_s = 0.1;          ///< Default: jitter 0.3 s = 3σ for the 0.75 s mean.
+  double min_delay_s = 0.0;      ///< Delays are never below this (a network cannot be faster).
+  double loss_probability = 0.0;
+  double duplicate_probability = 0.0;
+
+  /// The paper's convention for a mean delay: σ = jitter / 3 with jitter = 2/5 · mean.
+  [[nodiscard]] static DelayModel paper(double mean_s) { return DelayModel{mean_s, 0.4 * mean_s / 3.0}; }
+  /// A mean and an explicit jitter (= 3σ).
+  [[nodiscard]] static DelayModel with_jitter(double mean_s, double jitter_s) { return DelayModel{mean_s, jitter_s / 3.0}; }
+
+  /// Throws Error on negative, non-finite or absurd settings (a delay above one hour).
+  void validate() const {
+    const auto bad = [](double v) { return !std::isfinite(v) || v < 0; };
+    if (bad(mean_s) || bad(sigma_s) || bad(min_delay_s))
+      throw Error("DelayModel: delays must be finite and >= 0 (mean " + std::to_string(mean_s) + " s, sigma " +
+                  std::to_string(sigma_s) + " s)");
+    if (mean_s > 3600 || sigma_s > 3600) throw Error("DelayModel: a delay above one hour is not a teleoperation channel");
+    if (!(loss_probability >= 0 && loss_probability < 1) || !(duplicate_probability >= 0 && duplicate_probability < 1))
+      throw Error("DelayModel: loss and duplicate probabilities must be in [0, 1)");
+  }
+};
+
+/// A simulated delayed network: packets are sent with a time stamp and delivered after a
+/// random forward delay, so they may arrive out of order, twice, or never.
+///
+/// Preallocated: `reserve(capacity, signals)` sizes the in-flight buffer; send() and receive()
+/// never allocate afterwards (send() returns capacity_exceeded when full).
+template <typename Scalar = double>
+class DelayedChannel {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+
+  DelayedChannel(DelayModel model, std::uint64_t seed, std::size_t capacity, Eigen::Index signals)
+      : model_(model), rng_(seed) {
+    model_.validate();
+    if (signals < 1 || capacity < 1) throw Error("DelayedChannel: need at least one signal and a capacity >= 1");
+    flight_.resize(capacity);
+    for (auto& p : flight_) p.values.resize(signals);
+    used_.assign(capacity, false);
+  }
+
+  /// Sends a sample stamped `send_time_s`. Returns capacity_exceeded if too many are in flight.
+  [[nodiscard]] Status send(Scalar send_time_s, const Eigen::Ref<const Vector>& values) noexcept {
+    if (values.size() != flight_.front().values.size() || !std::isfinite(send_time_s)) return Status::invalid_input;
+    const std::uint64_t seq = next_sequence_++;
+    if (uniform_(rng_) < model_.loss_probability) return Status::ok;  // lost
+    const int copies = uniform_(rng_) < model_.duplicate_probability ? 2 : 1;
+    for (int c = 0; c < copies; ++c) {
+      const std::size_t slot = free_slot();
+      if (slot == flight_.size()) return Status::capacity_exceeded;
+      Scalar delay = Scalar(model_.mean_s + model_.sigma_s * normal_(rng_));
+      delay = std::max(delay, Scalar(model_.min_delay_s));
+      auto& p = flight_[slot];
+      p.sequence = seq;
+      p.send_time_s = send_time_s;
+      p.arrival_time_s = send_time_s + delay;
+      p.values = values;
+      used_[slot] = true;
+    }
+    return Status::ok;
+  }
+
+  /// Calls `on_packet(const Packet&)` for every packet that has arrived by `now_s`, in arrival
+  /// order, and removes it from the channel. Allocation-free.
+  template <typename F>
+  void receive(Scalar now_s, F&& on_packet) noexcept {
+    for (;;) {
+      std::size_t best = flight_.size();
+      for (std::size_t i = 0; i < flight_.size(); ++i)
+        if (used_[i] && flight_[i].arrival_time_s <= now_s &&
+            (best == flight_.size() || flight_[i].arrival_time_s < flight_[best].arrival_time_s))
+          best = i;
+      if (best == flight_.size()) return;
+      used_[best] = false;
+      on_packet(static_cast<const Packet<Scalar>&>(flight_[best]));
+    }
+  }
+
+  [[nodiscard]] std::size_t in_flight() const noexcept { return std::size_t(std::count(used_.begin(), used_.end(), true)); }
+  [[nodiscard]] const DelayModel& model() const noexcept { return model_; }
+
+ private:
+  std::size_t free_slot() const noexcept {
+    for (std::size_t i = 0; i < used_.size(); ++i)
+      if (!used_[i]) return i;
+    return used_.size();
+  }
+
+  DelayModel model_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+  std::vector<Packet<Scalar>> flight_;
+  std::vector<bool> used_;
+  std::uint64_t next_sequence_ = 0;
+};
+
+/// Backward-delay estimator of the paper: τ̂_b = mean of the measured forward delays.
+struct MeanDelayEstimator {
+  double sum_s = 0;
+  long count = 0;
+  void reset() noexcept { sum_s = 0, count = 0; }
+  void add(double measured_forward_s) noexcept { sum_s += measured_forward_s, ++count; }
+  [[nodiscard]] double estimate_s() const noexcept { return count ? sum_s / double(count) : 0.0; }
+};
+
+/// Time-varying backward-delay estimator: an exponentially weighted mean of the measured delays
+/// with outlier clipping at `clip_sigmas` standard deviations (so one very late packet does not
+/// move the estimate). `time_constant_samples` sets the forgetting.
+struct EwmaDelayEstimator {
+  double time_constant_samples = 100;
+  double clip_sigmas = 3;
+  double mean_s = 0, var_s2 = 0;
+  long count = 0;
+  void reset() noexcept { mean_s = 0, var_s2 = 0, count = 0; }
+  void add(double d) noexcept {
+    if (count == 0) {
+      mean_s = d, var_s2 = 0, count = 1;
+      return;
+    }
+    const double a = 1.0 / std::min<double>(double(count + 1), time_constant_samples);
+    const double sd = std::sqrt(var_s2);
+    if (count > 10 && sd > 0) d = std::clamp(d, mean_s - clip_sigmas * sd, mean_s + clip_sigmas * sd);
+    const double e = d - mean_s;
+    mean_s += a * e;
+    var_s2 = (1 - a) * (var_s2 + a * e * e);
+    ++count;
+  }
+  [[nodiscard]] double estimate_s() const noexcept { return mean_s; }
+};
+
+/// Clock-offset estimate for unsynchronised clocks from request/response time stamps (the NTP
+/// formula, keeping the exchange with the smallest round trip): offset = receiver − sender clock.
+struct ClockOffsetEstimator {
+  double best_round_trip_s = std::numeric_limits<double>::infinity();
+  double offset_s = 0;
+  /// t1: request sent (sender clock), t2: request received (receiver clock), t3: response sent
+  /// (receiver clock), t4: response received (sender clock).
+  void add_exchange(double t1, double t2, double t3, double t4) noexcept {
+    const double rtt = (t4 - t1) - (t3 - t2);
+    if (!(rtt >= 0) || !std::isfinite(rtt)) return;
+    if (rtt < best_round_trip_s) {
+      best_round_trip_s = rtt;
+      offset_s = ((t2 - t1) + (t3 - t4)) / 2;
+    }
+  }
+};
+
+/// Receiver side of the channel: keeps the newest sample (by send time), drops duplicates and
+/// stale packets that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)),
+/// counts losses from sequence gaps and maintains the backward-delay estimates.
+///
+/// Not a buffer of every packet: the caller decides what to keep (the predictor stores the
+/// observations it conditions on). Allocation-free after construction.
+template <typename Scalar = double>
+class PacketReceiver {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+
+  /// What receive() did with a packet.
+  enum class Verdict { newest, stale, duplicate, rejected };
+
+  explicit PacketReceiver(Eigen::Index signals, double max_delay_s = 30.0) : newest_(signals), max_delay_s_(max_delay_s) {
+    if (signals < 1) throw Error("PacketReceiver: need at least one signal");
+    if (!(max_delay_s > 0) || !std::isfinite(max_delay_s)) throw Error("PacketReceiver: max_delay_s must be > 0");
+  }
+
+  void reset() noexcept {
+    has_newest_ = false;
+    newest_sequence_ = 0;
+    received_ = stale_ = duplicates_ = rejected_ = 0;
+    mean_.reset();
+    ewma_.reset();
+  }
+
+  /// Processes one packet that arrived at `now_s` (receiver clock). `clock_offset_s` is added to
+  /// the send stamp when the clocks are not synchronised (receiver − sender). A packet with
+  /// non-finite content, wrong size, an arrival before its send time or a delay above
+  /// `max_delay_s` is rejected (counted, never used).
+  Verdict receive(const Packet<Scalar>& p, Scalar now_s, Scalar clock_offset_s = 0) noexcept {
+    const Scalar sent = p.send_time_s + clock_offset_s;
+    const Scalar delay = now_s - sent;
+    bool finite = p.values.size() == newest_.size() && std::isfinite(sent) && std::isfinite(now_s);
+    for (Eigen::Index i = 0; finite && i < p.values.size(); ++i) finite = std::isfinite(p.values(i));
+    if (!finite || delay < Scalar(-1e-9) || delay > Scalar(max_delay_s_)) {
+      ++rejected_;
+      return Verdict::rejected;
+    }
+    if (has_newest_ && p.sequence == newest_sequence_) {
+      ++duplicates_;
+      return Verdict::duplicate;
+    }
+    ++received_;
+    mean_.add(double(delay));
+    ewma_.add(double(delay));
+    if (has_newest_ && p.sequence < newest_sequence_) {
+      ++stale_;
+      return Verdict::stale;
+    }
+    has_newest_ = true;
+    newest_sequence_ = p.sequence;
+    newest_time_s_ = sent;
+    newest_delay_s_ = delay;
+    newest_ = p.values;
+    return Verdict::newest;
+  }
+
+  [[nodiscard]] bool has_sample() const noexcept { return has_newest_; }
+  /// The newest sample by send order: y(t − τ_f(t)).
+  [[nodiscard]] const Vector& newest() const noexcept { return newest_; }
+  /// Its send time on the receiver clock, t − τ_f(t).
+  [[nodiscard]] Scalar newest_send_time_s() const noexcept { return newest_time_s_; }
+  /// τ_f(t) of the newest sample, Eq. (15).
+  [[nodiscard]] Scalar newest_delay_s() const noexcept { return newest_delay_s_; }
+  /// τ̂_b as in the paper: the mean of all measured forward delays.
+  [[nodiscard]] double mean_forward_delay_s() const noexcept { return mean_.estimate_s(); }
+  /// A time-varying τ̂_b (EWMA with outlier clipping).
+  [[nodiscard]] double recent_forward_delay_s() const noexcept { return ewma_.estimate_s(); }
+  [[nodiscard]] long received() const noexcept { return received_; }
+  [[nodiscard]] long stale() const noexcept { return stale_; }
+  [[nodiscard]] long duplicates() const noexcept { return duplicates_; }
+  [[nodiscard]] long rejected() const noexcept { return rejected_; }
+  /// Packets never seen: sequence numbers up to the newest minus those received.
+  [[nodiscard]] long lost() const noexcept {
+    return has_newest_ ? std::max<long>(0, long(newest_sequence_) + 1 - received_) : 0;
+  }
+
+ private:
+  Vector newest_;
+  double max_delay_s_;
+  bool has_newest_ = false;
+  std::uint64_t newest_sequence_ = 0;
+  Scalar newest_time_s_ = 0, newest_delay_s_ = 0;
+  long received_ = 0, stale_ = 0, duplicates_ = 0, rejected_ = 0;
+  MeanDelayEstimator mean_;
+  EwmaDelayEstimator ewma_;
+};
+
+}  // namespace prescient

@@ -1,0 +1,399 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief The prescient predictor: receives delayed packets, detects the motion onset, recognises
+/// the task, estimates its duration, conditions the task's ProMP on what arrived and outputs the
+/// anticipated, blended reference for every control tick.
+#pragma once
+
+#include <prescient/anticipation/anticipation.hpp>
+#include <prescient/anticipation/blender.hpp>
+#include <prescient/channel/delayed_channel.hpp>
+#include <prescient/concepts.hpp>
+#include <prescient/promp/conditioner.hpp>
+#include <prescient/recognition/recognizer.hpp>
+#include <prescient/recognition/task_set.hpp>
+#include <prescient/status.hpp>
+#include <prescient/timing/time_modulation.hpp>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace prescient {
+
+/// Settings of PrescientPredictor. The defaults are used unchanged for every dataset.
+struct PredictorSettings {
+  RecognitionSettings recognition;
+  TimeModulationSettings timing;
+  Compensation compensation = Compensation::round_trip;
+  bool paper_backward_delay = true;  ///< τ̂_b = mean measured τ_f (paper); false: EWMA estimate.
+  double period_s = 0.01;            ///< Control period (100 Hz).
+  double onset_fraction = 0.05;      ///< Onset: speed above this fraction of the typical peak speed.
+  double stop_fraction = 0.02;       ///< Stopped: speed below this fraction of the peak speed …
+  double stop_time_s = 0.4;          ///< … for this long.
+  /// Fall back when the exponentially weighted mean (time constant divergence_time_s) of the
+  /// squared residual of the received samples, normalised by the demonstrated variance of the
+  /// recognised task, exceeds this: the operator left what was demonstrated.
+  double divergence_threshold = 16.0;
+  double divergence_time_s = 0.3;
+  double retime_interval_s = 0.1;   ///< Re-estimate the duration this often …
+  double retime_tolerance = 0.02;   ///< … and rebuild the posterior if it moved by more than 2 %.
+  int refold_per_tick = 6;          ///< Stored samples folded per tick while a posterior is built.
+  std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
+  Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets.
+  Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
+  long min_ramp_ticks = 5;
+  long max_ramp_ticks = 300;
+  double max_delay_s = 30.0;        ///< Packets later than this are rejected.
+};
+
+/// What the predictor is doing.
+enum class PredictorMode {
+  waiting,       ///< Nothing received yet.
+  delayed,       ///< Delayed teleoperation: the reference is the newest received sample.
+  preparing,     ///< Task recognised, posterior being built from the stored samples.
+  blending_in,   ///< Ramping from the delayed command to the prediction (Eq. (19)–(20)).
+  predicting,    ///< The reference is the anticipated prediction.
+  falling_back,  ///< Ramping back to the delayed command (divergence, stop or end of motion).
+};
+
+/// Diagnostics of the last tick.
+struct PredictorState {
+  PredictorMode mode = PredictorMode::waiting;
+  Eigen::Index task = -1;           ///< Recognised task, −1 if none.
+  double duration_s = 0;            ///< Current duration estimate T̂.
+  double onset_s = 0;               ///< Motion start t₀ (receiver clock).
+  double forward_delay_s = 0;       ///< τ_f of the newest sample (Eq. (15)).
+  double backward_delay_s = 0;      ///< τ̂_b.
+  double reference_time_s = 0;      ///< Time since t₀ whose prediction is the reference.
+  double divergence = 0;            ///< See PredictorSettings::divergence_threshold.
+  double blend = 0;                 ///< Mean β over signals.
+  bool unknown_task = false;        ///< Recognition said: not a demonstrated task.
+  bool used_buffer = false;         ///< The reference came from the buffer of following samples.
+  long fallbacks = 0;               ///< Fallbacks to delayed teleoperation since construction.
+};
+
+/// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
+///
+/// Per control tick: receive() every packet that arrived, then tick() once. Everything is
+/// preallocated at construction (two conditioners per task, the sample history, the buffers);
+/// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+class PrescientPredictor {
+ public:
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+
+  PrescientPredictor(const Tasks& tasks, PredictorSettings settings = {})
+      : tasks_(&tasks),
+        s_(std::move(settings)),
+        n_(tasks.signals()),
+        receiver_(tasks.signals(), s_.max_delay_s),
+        onset_(tasks.signals(), onset_threshold(tasks, s_.onset_fraction)),
+        recognizer_(tasks, s_.recognition),
+        timing_(tasks, s_.timing),
+        blender_(s_.ticks_per_unit.size() ? Vector(s_.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(tasks.signals()),
+                 s_.min_ramp_ticks, s_.max_ramp_ticks),
+        buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
+        history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
+        history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
+        delayed_(Vector::Zero(tasks.signals())),
+        predicted_(Vector::Zero(tasks.signals())),
+        reference_(Vector::Zero(tasks.signals())),
+        previous_(Vector::Zero(tasks.signals())),
+        mean_(tasks.signals()),
+        var_(tasks.signals()) {
+    if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
+      throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
+    if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
+        !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0))
+      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
+    peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
+    conditioners_.reserve(std::size_t(2 * tasks.tasks()));
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
+      conditioners_.emplace_back(tasks.model(k));
+      conditioners_.emplace_back(tasks.model(k));
+    }
+    reset();
+  }
+
+  /// Forgets the motion and every packet (a new session).
+  void reset() noexcept {
+    receiver_.reset();
+    new_motion();
+    state_ = {};
+    reference_.setZero();
+  }
+
+  /// Feeds one packet that arrived at `now_s` (robot clock). `clock_offset_s` (robot − operator
+  /// clock) is added to its stamp for unsynchronised clocks. Duplicates, stale (reordered)
+  /// packets and rejected ones (non-finite, wrong size, absurd delay) never become the newest
+  /// sample; stale ones still inform the posterior (conditioning is order-independent).
+  Status receive(const Packet<Scalar>& p, Scalar now_s, Scalar clock_offset_s = 0) noexcept {
+    const auto verdict = receiver_.receive(p, now_s, clock_offset_s);
+    if (verdict == PacketReceiver<Scalar>::Verdict::rejected) return Status::invalid_input;
+    if (verdict == PacketReceiver<Scalar>::Verdict::duplicate) return Status::ok;
+    const Scalar sent = p.send_time_s + clock_offset_s;
+    const bool newest = verdict == PacketReceiver<Scalar>::Verdict::newest;
+    store(sent, p.values);
+    if (newest) track_speed(sent, p.values);
+    if (!onset_.started()) {
+      if (newest && onset_.observe(sent, p.values) == Status::ok) {
+        // Onset confirmed: score every stored sample of this motion.
+        for (Eigen::Index i = 0; i < stored_; ++i)
+          if (history_time_(i) >= onset_.onset_time_s())
+            static_cast<void>(recognizer_.observe(history_time_(i) - onset_.onset_time_s(), history_values_.col(i)));
+      }
+      return Status::ok;
+    }
+    if (sent < onset_.onset_time_s()) return Status::ok;
+    const Scalar t = sent - onset_.onset_time_s();
+    static_cast<void>(recognizer_.observe(t, p.values));
+    if (task_ >= 0) {
+      static_cast<void>(timing_.observe(t, p.values));
+      update_divergence(t, p.values);
+      // Fold directly once a posterior has caught up with the history; otherwise the builder
+      // reaches this sample from the history.
+      if (active_built_ == stored_ - 1) {
+        if (is_success(active().observe(ProMP<Scalar, Bases>::phase(t, duration_), p.values))) ++active_built_;
+      }
+      if (rebuilding_ && shadow_built_ == stored_ - 1) {
+        if (is_success(shadow().observe(ProMP<Scalar, Bases>::phase(t, shadow_duration_), p.values))) ++shadow_built_;
+      }
+    }
+    return Status::ok;
+  }
+
+  /// One control tick at robot time `now_s`: writes the reference into `reference`.
+  /// Returns warming_up before the first sample, fallback while the reference is the delayed
+  /// command, ok when it is (partly) the prediction, unknown_task when recognition rejected the
+  /// motion; invalid_input if `reference` has the wrong size.
+  [[nodiscard]] Status tick(Scalar now_s, Eigen::Ref<Vector> reference) noexcept {
+    if (reference.size() != n_ || !std::isfinite(now_s)) return Status::invalid_input;
+    state_.used_buffer = false;
+    if (!receiver_.has_sample()) {
+      reference = reference_;
+      state_.mode = PredictorMode::waiting;
+      return Status::warming_up;
+    }
+    delayed_ = receiver_.newest();
+    state_.forward_delay_s = double(receiver_.newest_delay_s());
+    state_.backward_delay_s = s_.paper_backward_delay ? receiver_.mean_forward_delay_s() : receiver_.recent_forward_delay_s();
+    if (mode_ == PredictorMode::waiting) mode_ = PredictorMode::delayed;
+
+    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task) try_lock(now_s);
+    if (task_ >= 0) {
+      build(active(), active_built_, duration_);
+      if (mode_ == PredictorMode::preparing && active_built_ == stored_) {
+        predict(now_s);
+        static_cast<void>(blender_.start(Scalar(1), delayed_, predicted_));
+        mode_ = PredictorMode::blending_in;
+      }
+      if (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting) {
+        retime(now_s);
+        check_fallback();
+      }
+    }
+    if (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting || mode_ == PredictorMode::falling_back) {
+      predict(now_s);
+      static_cast<void>(blender_.step(delayed_, predicted_, reference_));
+      if (mode_ == PredictorMode::blending_in && blender_.settled()) mode_ = PredictorMode::predicting;
+      if (mode_ == PredictorMode::falling_back && blender_.settled()) {
+        new_motion();
+        mode_ = PredictorMode::delayed;
+      }
+    } else {
+      reference_ = delayed_;
+    }
+    reference = reference_;
+    state_.mode = mode_;
+    state_.task = task_;
+    state_.duration_s = double(duration_);
+    state_.onset_s = double(onset_.onset_time_s());
+    state_.divergence = double(divergence_);
+    state_.blend = double(blender_.weights().mean());
+    if (state_.unknown_task) return Status::unknown_task;
+    return (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting) ? Status::ok : Status::fallback;
+  }
+
+  [[nodiscard]] const PredictorState& state() const noexcept { return state_; }
+  [[nodiscard]] const PacketReceiver<Scalar>& receiver() const noexcept { return receiver_; }
+  [[nodiscard]] const TaskRecognizer<Scalar, Bases>& recognizer() const noexcept { return recognizer_; }
+  [[nodiscard]] const PolicyBlender<Scalar>& blender() const noexcept { return blender_; }
+  [[nodiscard]] const PredictorSettings& settings() const noexcept { return s_; }
+  /// The posterior of the recognised task (valid when state().task >= 0).
+  [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
+
+ private:
+  static Scalar onset_threshold(const Tasks& tasks, double fraction) {
+    if (!(fraction > 0)) throw Error("PrescientPredictor: onset_fraction must be > 0");
+    return Scalar(fraction) * MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
+  }
+
+  ProMPConditioner<Scalar, Bases>& active() noexcept { return conditioners_[active_index_]; }
+  ProMPConditioner<Scalar, Bases>& shadow() noexcept { return conditioners_[active_index_ ^ 1u]; }
+
+  /// Starts a new motion: everything but the receiver and the fallback count.
+  void new_motion() noexcept {
+    onset_.reset();
+    recognizer_.reset();
+    timing_.reset();
+    blender_.reset();
+    buffer_.invalidate();
+    stored_ = 0;
+    task_ = -1;
+    active_built_ = shadow_built_ = 0;
+    rebuilding_ = false;
+    divergence_ = 0;
+    still_since_ = -1;
+    has_previous_ = false;
+    state_.unknown_task = false;
+    mode_ = receiver_.has_sample() ? PredictorMode::delayed : PredictorMode::waiting;
+    // The newest sample starts the next motion's history (the operator may already be moving).
+    if (receiver_.has_sample()) {
+      store(receiver_.newest_send_time_s(), receiver_.newest());
+      static_cast<void>(onset_.observe(receiver_.newest_send_time_s(), receiver_.newest()));
+    }
+  }
+
+  void store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
+    if (stored_ >= history_time_.size()) return;  // full: later samples are still scored, not stored
+    history_time_(stored_) = t;
+    history_values_.col(stored_) = y;
+    ++stored_;
+  }
+
+  void track_speed(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
+    if (has_previous_ && t > previous_t_) {
+      const Scalar speed = (y - previous_).norm() / (t - previous_t_);
+      if (speed < Scalar(s_.stop_fraction) * peak_speed_) {
+        if (still_since_ < 0) still_since_ = previous_t_;
+      } else {
+        still_since_ = -1;
+      }
+    }
+    previous_ = y;
+    previous_t_ = t;
+    has_previous_ = true;
+  }
+
+  void try_lock(Scalar now_s) noexcept {
+    const Recognition& r = recognizer_.result();
+    if (r.status == Status::unknown_task) {
+      state_.unknown_task = true;
+      return;
+    }
+    if (r.status != Status::ok) return;
+    task_ = r.task;
+    active_index_ = std::size_t(2 * task_);
+    static_cast<void>(timing_.set_task(task_));
+    for (Eigen::Index i = 0; i < stored_; ++i)
+      if (history_time_(i) >= onset_.onset_time_s())
+        static_cast<void>(timing_.observe(history_time_(i) - onset_.onset_time_s(), history_values_.col(i)));
+    duration_ = timing_.duration_s();
+    active().reset();
+    active_built_ = 0;
+    last_retime_ = now_s;
+    mode_ = PredictorMode::preparing;
+  }
+
+  /// Folds up to refold_per_tick stored samples into `c` at duration `duration`.
+  void build(ProMPConditioner<Scalar, Bases>& c, Eigen::Index& built, Scalar duration) noexcept {
+    for (int n = 0; n < s_.refold_per_tick && built < stored_; ++n, ++built) {
+      const Scalar t = history_time_(built) - onset_.onset_time_s();
+      if (t < 0) continue;
+      static_cast<void>(c.observe(ProMP<Scalar, Bases>::phase(t, duration), history_values_.col(built)));
+    }
+  }
+
+  void retime(Scalar now_s) noexcept {
+    if (rebuilding_) {
+      build(shadow(), shadow_built_, shadow_duration_);
+      if (shadow_built_ == stored_) {  // caught up: swap
+        active_index_ ^= 1u;
+        std::swap(active_built_, shadow_built_);
+        duration_ = shadow_duration_;
+        rebuilding_ = false;
+      }
+      return;
+    }
+    if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
+    last_retime_ = now_s;
+    const Scalar estimate = timing_.duration_s();
+    if (std::abs(estimate / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
+      shadow_duration_ = estimate;
+      shadow().reset();
+      shadow_built_ = 0;
+      rebuilding_ = true;
+    }
+  }
+
+  void update_divergence(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
+    tasks_->prior_at(task_, t / duration_, mean_, var_);
+    const Scalar r = ((y - mean_).array().square() / var_.array()).mean();
+    const Scalar a = std::min(Scalar(1), Scalar(s_.period_s / s_.divergence_time_s));
+    divergence_ = divergence_ == 0 ? r : divergence_ + a * (r - divergence_);
+  }
+
+  void check_fallback() noexcept {
+    const Scalar newest_t = receiver_.newest_send_time_s();
+    const Scalar t = newest_t - onset_.onset_time_s();
+    const bool diverged = divergence_ > Scalar(s_.divergence_threshold);
+    const bool stopped = still_since_ >= 0 && newest_t - still_since_ >= Scalar(s_.stop_time_s);
+    if (diverged || stopped || t > Scalar(2) * duration_) {
+      static_cast<void>(blender_.start(Scalar(0), delayed_, predicted_));
+      mode_ = PredictorMode::falling_back;
+      ++state_.fallbacks;
+    }
+  }
+
+  /// The anticipated prediction for this tick into predicted_ (from the posterior, or from the
+  /// buffer of following samples if the posterior cannot be queried).
+  void predict(Scalar now_s) noexcept {
+    const auto times = anticipation_times(double(now_s), double(receiver_.newest_send_time_s()),
+                                          double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
+    state_.reference_time_s = times.reference_s;
+    const Scalar z = ProMP<Scalar, Bases>::phase(Scalar(times.reference_s), duration_);
+    if (is_success(active().mean_at(z, predicted_))) {
+      // Refresh the following samples every half horizon: buffer time 0 is this tick.
+      if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
+        buffer_filled_at_ = now_s;
+        auto& c = active();
+        const Scalar dur = duration_;
+        const Scalar t_ref = Scalar(times.reference_s);
+        buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
+          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), col));
+        });
+      }
+    } else if (is_success(buffer_.at(now_s - buffer_filled_at_, predicted_))) {
+      state_.used_buffer = true;
+    } else {
+      predicted_ = delayed_;
+    }
+  }
+
+  const Tasks* tasks_;
+  PredictorSettings s_;
+  Eigen::Index n_;
+  PacketReceiver<Scalar> receiver_;
+  MotionOnsetDetector<Scalar> onset_;
+  TaskRecognizer<Scalar, Bases> recognizer_;
+  ContinuousAlphaEstimator<Scalar, Bases> timing_;
+  PolicyBlender<Scalar> blender_;
+  ReferenceBuffer<Scalar> buffer_;
+  std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
+  Matrix history_values_;
+  Vector history_time_;
+  Vector delayed_, predicted_, reference_, previous_, mean_, var_;
+  Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
+  std::size_t active_index_ = 0;
+  Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
+  Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;
+  bool rebuilding_ = false, has_previous_ = false;
+  PredictorMode mode_ = PredictorMode::waiting;
+  PredictorState state_;
+};
+
+}  // namespace prescient

@@ -1,0 +1,160 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief The K learned tasks with precomputed prior tables, and running scores of
+/// (task, duration) hypotheses used by recognition (Eq. (9)) and time modulation (Eq. (10)).
+#pragma once
+
+#include <prescient/promp/promp.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace prescient {
+
+/// The learned ProMPs of K tasks over the same N signals, with the prior mean and marginal
+/// variance (weight uncertainty + observation noise) of every signal tabulated on a phase grid,
+/// so that scoring a hypothesis costs O(N) per observation (linear interpolation in the table).
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+class TaskSet {
+ public:
+  using Model = ProMP<Scalar, Bases>;
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+
+  /// @param table_size phase grid points per task (≥ 2).
+  TaskSet(std::vector<Model> models, std::vector<std::string> names, Eigen::Index table_size = 1001)
+      : models_(std::move(models)), names_(std::move(names)), grid_(table_size) {
+    if (models_.empty()) throw Error("TaskSet: no task");
+    if (names_.size() != models_.size()) throw Error("TaskSet: one name per task is needed");
+    if (table_size < 2) throw Error("TaskSet: table_size must be >= 2");
+    const auto& first = models_.front();
+    for (std::size_t k = 0; k < models_.size(); ++k) {
+      if (models_[k].names() != first.names())
+        throw Error("TaskSet: task '" + names_[k] + "' has other signals than task '" + names_.front() + "'");
+    }
+    const Eigen::Index n = first.signals();
+    mean_.resize(n, table_size * Eigen::Index(models_.size()));
+    var_.resize(n, table_size * Eigen::Index(models_.size()));
+    logvar_.resize(n, table_size * Eigen::Index(models_.size()));
+    for (std::size_t k = 0; k < models_.size(); ++k) {
+      const auto dist = models_[k].distribution();
+      for (Eigen::Index g = 0; g < table_size; ++g) {
+        const Scalar z = Scalar(g) / Scalar(table_size - 1);
+        const Eigen::Index col = Eigen::Index(k) * table_size + g;
+        mean_.col(col) = dist.mean_at(z);
+        var_.col(col) = dist.covariance_at(z).diagonal() + models_[k].noise_variance();
+        logvar_.col(col) = var_.col(col).array().log().matrix();
+      }
+    }
+  }
+
+  [[nodiscard]] Eigen::Index tasks() const noexcept { return Eigen::Index(models_.size()); }
+  [[nodiscard]] Eigen::Index signals() const noexcept { return models_.front().signals(); }
+  [[nodiscard]] const Model& model(Eigen::Index k) const noexcept { return models_[std::size_t(k)]; }
+  [[nodiscard]] const std::string& name(Eigen::Index k) const noexcept { return names_[std::size_t(k)]; }
+  [[nodiscard]] const std::vector<std::string>& names() const noexcept { return names_; }
+
+  /// Prior mean and marginal variance of every signal of task k at phase z (clamped to [0, 1]).
+  void prior_at(Eigen::Index k, Scalar z, Eigen::Ref<Vector> mean, Eigen::Ref<Vector> var) const noexcept {
+    const auto [col, a] = locate(k, z);
+    mean = (Scalar(1) - a) * mean_.col(col) + a * mean_.col(col + 1);
+    var = (Scalar(1) - a) * var_.col(col) + a * var_.col(col + 1);
+  }
+
+  /// Adds, for one observation y of task k at phase z, Σ_n |y_n − μ_n| to `l1` and the Gaussian
+  /// log-likelihood −½ Σ_n ((y_n − μ_n)²/v_n + log v_n) to `loglik`; `nsq` gets Σ_n (y_n − μ_n)²/v_n.
+  void score(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& l1, Scalar& loglik,
+             Scalar& nsq) const noexcept {
+    const auto [col, a] = locate(k, z);
+    const Scalar b = Scalar(1) - a;
+    for (Eigen::Index n = 0; n < y.size(); ++n) {
+      const Scalar m = b * mean_(n, col) + a * mean_(n, col + 1);
+      const Scalar v = b * var_(n, col) + a * var_(n, col + 1);
+      const Scalar logv = b * logvar_(n, col) + a * logvar_(n, col + 1);  // tabulated: no log() per call
+      const Scalar e = y(n) - m;
+      l1 += std::abs(e);
+      nsq += e * e / v;
+      loglik -= Scalar(0.5) * (e * e / v + logv);
+    }
+  }
+
+ private:
+  [[nodiscard]] std::pair<Eigen::Index, Scalar> locate(Eigen::Index k, Scalar z) const noexcept {
+    z = std::isnan(z) ? Scalar(0) : std::clamp(z, Scalar(0), Scalar(1));
+    const Scalar x = z * Scalar(grid_ - 1);
+    const Eigen::Index g = std::min<Eigen::Index>(grid_ - 2, Eigen::Index(x));
+    return {k * grid_ + g, x - Scalar(g)};
+  }
+
+  std::vector<Model> models_;
+  std::vector<std::string> names_;
+  Eigen::Index grid_;
+  Matrix mean_, var_, logvar_;  // N × (K · grid)
+};
+
+/// Running scores of (task, duration) hypotheses over a stream of observations: for each
+/// hypothesis h the observation at time t since the motion start is compared with task k_h's
+/// prior at phase t / T_h. Capacity is fixed at construction; everything after is allocation-free.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+class HypothesisScores {
+ public:
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Vector = typename Tasks::Vector;
+
+  HypothesisScores(const Tasks& tasks, std::size_t capacity)
+      : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), ll_(capacity), nsq_(capacity) {}
+
+  /// Replaces the hypotheses (at most the capacity); scores restart from zero.
+  [[nodiscard]] Status set(std::size_t index, Eigen::Index task, Scalar duration_s) noexcept {
+    if (index >= task_.size() || task < 0 || task >= tasks_->tasks() || !(duration_s > 0)) return Status::invalid_input;
+    task_[index] = task;
+    duration_[index] = duration_s;
+    count_ = std::max(count_, index + 1);
+    return Status::ok;
+  }
+  void resize(std::size_t count) noexcept { count_ = std::min(count, task_.size()); }
+  void reset() noexcept {
+    std::fill(l1_.begin(), l1_.end(), Scalar(0));
+    std::fill(ll_.begin(), ll_.end(), Scalar(0));
+    std::fill(nsq_.begin(), nsq_.end(), Scalar(0));
+    observations_ = 0;
+  }
+
+  /// Scores one observation y at `t_s` seconds since the motion start against every hypothesis.
+  [[nodiscard]] Status add(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept {
+    if (y.size() != tasks_->signals() || !std::isfinite(t_s)) return Status::invalid_input;
+    for (Eigen::Index n = 0; n < y.size(); ++n)
+      if (!std::isfinite(y(n))) return Status::invalid_input;
+    for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], ll_[h], nsq_[h]);
+    ++observations_;
+    return Status::ok;
+  }
+
+  [[nodiscard]] std::size_t size() const noexcept { return count_; }
+  [[nodiscard]] long observations() const noexcept { return observations_; }
+  [[nodiscard]] Eigen::Index task(std::size_t h) const noexcept { return task_[h]; }
+  [[nodiscard]] Scalar duration_s(std::size_t h) const noexcept { return duration_[h]; }
+  /// Σ |y − μ| over observations and signals (Eq. (9) / (10) for this hypothesis).
+  [[nodiscard]] Scalar l1(std::size_t h) const noexcept { return l1_[h]; }
+  /// Σ of the per-signal Gaussian log-likelihoods under the prior.
+  [[nodiscard]] Scalar loglik(std::size_t h) const noexcept { return ll_[h]; }
+  /// Mean squared normalised residual per observed value (≈ 1 when the observations follow the
+  /// demonstrated distribution).
+  [[nodiscard]] Scalar mean_normalised_sq(std::size_t h) const noexcept {
+    return observations_ ? nsq_[h] / Scalar(observations_ * tasks_->signals()) : Scalar(0);
+  }
+  [[nodiscard]] const Tasks& tasks() const noexcept { return *tasks_; }
+
+ private:
+  const Tasks* tasks_;
+  std::vector<Eigen::Index> task_;
+  std::vector<Scalar> duration_, l1_, ll_, nsq_;
+  std::size_t count_ = 0;
+  long observations_ = 0;
+};
+
+}  // namespace prescient

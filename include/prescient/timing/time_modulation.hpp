@@ -1,0 +1,171 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Time modulation: estimating the duration of the current motion (Eq. (10)).
+///
+/// A duration T maps the time t since the motion start to the phase z = t / T; the paper's
+/// time modulation α = T̄ / T relates it to the mean demonstrated duration T̄.
+#pragma once
+
+#include <prescient/concepts.hpp>
+#include <prescient/recognition/task_set.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace prescient {
+
+/// The paper's estimator, Eq. (10): the duration of the demonstration whose α minimises the
+/// L1 distance between the observations and the task's prior mean. The estimate is always one of
+/// the demonstrated durations.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+class DiscreteAlphaEstimator {
+ public:
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Vector = typename Tasks::Vector;
+
+  explicit DiscreteAlphaEstimator(const Tasks& tasks) : tasks_(&tasks), scores_(tasks, max_demos(tasks)) {
+    static_cast<void>(set_task(0));
+  }
+
+  /// Selects the task whose demonstrated durations are the candidates; scores restart.
+  [[nodiscard]] Status set_task(Eigen::Index k) noexcept {
+    if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
+    task_ = k;
+    const auto& d = tasks_->model(k).durations_s();
+    scores_.resize(0);
+    for (std::size_t i = 0; i < d.size(); ++i) static_cast<void>(scores_.set(i, k, d[i]));
+    scores_.resize(d.size());
+    reset();
+    return Status::ok;
+  }
+  void reset() noexcept { scores_.reset(); }
+  [[nodiscard]] Status observe(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept { return scores_.add(t_s, y); }
+
+  /// Estimated duration T̂ in seconds (T̄ before any observation).
+  [[nodiscard]] Scalar duration_s() const noexcept {
+    if (scores_.observations() == 0) return tasks_->model(task_).mean_duration_s();
+    std::size_t best = 0;
+    for (std::size_t h = 1; h < scores_.size(); ++h)
+      if (scores_.l1(h) < scores_.l1(best)) best = h;
+    return scores_.duration_s(best);
+  }
+  /// α = T̄ / T̂.
+  [[nodiscard]] Scalar alpha() const noexcept { return tasks_->model(task_).mean_duration_s() / duration_s(); }
+  [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
+
+ private:
+  static std::size_t max_demos(const Tasks& tasks) {
+    std::size_t m = 1;
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) m = std::max(m, std::size_t(tasks.model(k).demonstrations()));
+    return m;
+  }
+  const Tasks* tasks_;
+  HypothesisScores<Scalar, Bases> scores_;
+  Eigen::Index task_ = 0;
+};
+
+/// Settings of ContinuousAlphaEstimator. The defaults are used unchanged for every dataset.
+struct TimeModulationSettings {
+  double min_factor = 0.6;   ///< Search T ∈ [min_factor, max_factor] · T̄ (bounded 1-D search).
+  double max_factor = 1.6;
+  int grid = 41;             ///< Log-spaced candidates, refined by a parabola through the best three.
+  /// Evidence weight: the observations count as `evidence` × m × (covered phase) independent
+  /// samples, whatever the sampling rate (consecutive samples are strongly correlated).
+  double evidence = 0.1;
+  /// Log-normal prior on T around T̄: σ_log² = variance of log(T_i / T̄) over the demos +
+  /// prior_floor².
+  double prior_floor = 0.05;
+};
+
+/// A continuous duration estimate, re-estimated as the motion goes on: maximises over
+/// T ∈ [min, max] · T̄ the tempered Gaussian log-likelihood of the observations under the task's
+/// prior plus a log-normal prior on T learned from the demonstrated durations (the demonstrated
+/// α set of Eq. (10) becomes a distribution instead of a list). Scores of all grid candidates are
+/// kept up to date with every observation; the estimate refines the best grid point by a
+/// parabola in log T. Allocation-free after construction.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+class ContinuousAlphaEstimator {
+ public:
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Vector = typename Tasks::Vector;
+
+  ContinuousAlphaEstimator(const Tasks& tasks, TimeModulationSettings settings = {})
+      : tasks_(&tasks), s_(settings), scores_(tasks, std::size_t(std::max(settings.grid, 3))), objective_(std::size_t(std::max(settings.grid, 3))) {
+    if (settings.grid < 3 || !(settings.min_factor > 0) || !(settings.max_factor > settings.min_factor))
+      throw Error("ContinuousAlphaEstimator: need grid >= 3 and 0 < min_factor < max_factor");
+    if (!(settings.evidence >= 0) || !(settings.prior_floor > 0))
+      throw Error("ContinuousAlphaEstimator: need evidence >= 0 and prior_floor > 0");
+    static_cast<void>(set_task(0));
+  }
+
+  [[nodiscard]] Status set_task(Eigen::Index k) noexcept {
+    if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
+    task_ = k;
+    const auto& model = tasks_->model(k);
+    mean_ = model.mean_duration_s();
+    Scalar var = 0;
+    for (Scalar d : model.durations_s()) var += std::pow(std::log(d / mean_), 2);
+    var /= Scalar(model.durations_s().size());
+    prior_sigma_ = std::sqrt(var + Scalar(s_.prior_floor * s_.prior_floor));
+    for (int g = 0; g < s_.grid; ++g)
+      static_cast<void>(scores_.set(std::size_t(g), k, mean_ * factor(g)));
+    reset();
+    return Status::ok;
+  }
+  void reset() noexcept {
+    scores_.reset();
+    elapsed_ = 0;
+  }
+  [[nodiscard]] Status observe(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept {
+    const Status s = scores_.add(t_s, y);
+    if (is_success(s)) elapsed_ = std::max(elapsed_, t_s);
+    return s;
+  }
+
+  /// The estimated duration T̂ in seconds (T̄ before any observation).
+  [[nodiscard]] Scalar duration_s() const noexcept {
+    if (scores_.observations() == 0) return mean_;
+    const int g = best_index();
+    if (g == 0 || g == s_.grid - 1) return mean_ * factor(g);  // at the search bound
+    // Parabola through (log f, J) at g−1, g, g+1 (uniform spacing in log f).
+    const Scalar a = objective_[std::size_t(g - 1)], b = objective_[std::size_t(g)], c = objective_[std::size_t(g + 1)];
+    const Scalar den = a - 2 * b + c;
+    Scalar shift = den < 0 ? Scalar(0.5) * (a - c) / den : Scalar(0);
+    shift = std::clamp(shift, Scalar(-0.5), Scalar(0.5));
+    const Scalar step = std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1);
+    return mean_ * factor(g) * std::exp(shift * step);
+  }
+  [[nodiscard]] Scalar alpha() const noexcept { return mean_ / duration_s(); }
+  [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
+  [[nodiscard]] const TimeModulationSettings& settings() const noexcept { return s_; }
+
+ private:
+  [[nodiscard]] Scalar factor(int g) const noexcept {
+    return Scalar(s_.min_factor) * std::pow(Scalar(s_.max_factor / s_.min_factor), Scalar(g) / Scalar(s_.grid - 1));
+  }
+  [[nodiscard]] int best_index() const noexcept {
+    const Scalar n = Scalar(std::max<long>(1, scores_.observations()));
+    const Scalar m = Scalar(tasks_->model(task_).bases());
+    int best = 0;
+    for (int g = 0; g < s_.grid; ++g) {
+      const Scalar t = scores_.duration_s(std::size_t(g));
+      const Scalar effective = Scalar(s_.evidence) * m * std::min(Scalar(1), elapsed_ / t);
+      const Scalar lf = std::log(t / mean_) / prior_sigma_;
+      objective_[std::size_t(g)] = effective / n * scores_.loglik(std::size_t(g)) - Scalar(0.5) * lf * lf;
+      if (objective_[std::size_t(g)] > objective_[std::size_t(best)]) best = g;
+    }
+    return best;
+  }
+
+  const Tasks* tasks_;
+  TimeModulationSettings s_;
+  HypothesisScores<Scalar, Bases> scores_;
+  mutable std::vector<Scalar> objective_;
+  Eigen::Index task_ = 0;
+  Scalar mean_ = 1, prior_sigma_ = 0.1, elapsed_ = 0;
+};
+
+}  // namespace prescient
