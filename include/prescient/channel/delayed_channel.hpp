@@ -178,9 +178,10 @@ struct ClockOffsetEstimator {
   }
 };
 
-/// Receiver side of the channel: keeps the newest sample (by send time), drops duplicates and
-/// stale packets that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)),
-/// counts losses from sequence gaps and maintains the backward-delay estimates.
+/// Receiver side of the channel: keeps the newest sample (by send order), drops duplicates
+/// (any packet whose sequence number was seen among the last `window` ones), flags stale packets
+/// that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)), counts losses from
+/// sequence gaps and maintains the backward-delay estimates.
 ///
 /// Not a buffer of every packet: the caller decides what to keep (the predictor stores the
 /// observations it conditions on). Allocation-free after construction.
@@ -192,7 +193,8 @@ class PacketReceiver {
   /// What receive() did with a packet.
   enum class Verdict { newest, stale, duplicate, rejected };
 
-  explicit PacketReceiver(Eigen::Index signals, double max_delay_s = 30.0) : newest_(signals), max_delay_s_(max_delay_s) {
+  explicit PacketReceiver(Eigen::Index signals, double max_delay_s = 30.0, std::size_t window = 4096)
+      : newest_(signals), max_delay_s_(max_delay_s), seen_(std::max<std::size_t>(window, 1), ~std::uint64_t(0)) {
     if (signals < 1) throw Error("PacketReceiver: need at least one signal");
     if (!(max_delay_s > 0) || !std::isfinite(max_delay_s)) throw Error("PacketReceiver: max_delay_s must be > 0");
   }
@@ -201,6 +203,7 @@ class PacketReceiver {
     has_newest_ = false;
     newest_sequence_ = 0;
     received_ = stale_ = duplicates_ = rejected_ = 0;
+    std::fill(seen_.begin(), seen_.end(), ~std::uint64_t(0));
     mean_.reset();
     ewma_.reset();
   }
@@ -218,10 +221,12 @@ class PacketReceiver {
       ++rejected_;
       return Verdict::rejected;
     }
-    if (has_newest_ && p.sequence == newest_sequence_) {
+    std::uint64_t& slot = seen_[std::size_t(p.sequence % seen_.size())];
+    if (slot == p.sequence) {
       ++duplicates_;
       return Verdict::duplicate;
     }
+    slot = p.sequence;
     ++received_;
     mean_.add(double(delay));
     ewma_.add(double(delay));
@@ -260,6 +265,7 @@ class PacketReceiver {
  private:
   Vector newest_;
   double max_delay_s_;
+  std::vector<std::uint64_t> seen_;  // sequence numbers seen, by sequence modulo the window
   bool has_newest_ = false;
   std::uint64_t newest_sequence_ = 0;
   Scalar newest_time_s_ = 0, newest_delay_s_ = 0;

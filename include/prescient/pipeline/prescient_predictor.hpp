@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace prescient {
@@ -35,7 +36,7 @@ struct PredictorSettings {
   /// Fall back when the exponentially weighted mean (time constant divergence_time_s) of the
   /// squared residual of the received samples, normalised by the demonstrated variance of the
   /// recognised task, exceeds this: the operator left what was demonstrated.
-  double divergence_threshold = 16.0;
+  double divergence_threshold = 9.0;
   double divergence_time_s = 0.3;
   double retime_interval_s = 0.1;   ///< Re-estimate the duration this often …
   double retime_tolerance = 0.02;   ///< … and rebuild the posterior if it moved by more than 2 %.
@@ -184,6 +185,10 @@ class PrescientPredictor {
     if (mode_ == PredictorMode::waiting) mode_ = PredictorMode::delayed;
 
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task) try_lock(now_s);
+    // Re-arm for the next motion when the operator rests in delayed mode (e.g. after an unknown one).
+    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && still_since_ >= 0 &&
+        receiver_.newest_send_time_s() - still_since_ >= Scalar(s_.stop_time_s))
+      new_motion();
     if (task_ >= 0) {
       build(active(), active_built_, duration_);
       if (mode_ == PredictorMode::preparing && active_built_ == stored_) {
@@ -201,8 +206,12 @@ class PrescientPredictor {
       static_cast<void>(blender_.step(delayed_, predicted_, reference_));
       if (mode_ == PredictorMode::blending_in && blender_.settled()) mode_ = PredictorMode::predicting;
       if (mode_ == PredictorMode::falling_back && blender_.settled()) {
-        new_motion();
-        mode_ = PredictorMode::delayed;
+        if (retry_) {
+          reopen();
+        } else {
+          new_motion();
+          mode_ = PredictorMode::delayed;
+        }
       }
     } else {
       reference_ = delayed_;
@@ -246,6 +255,7 @@ class PrescientPredictor {
     task_ = -1;
     active_built_ = shadow_built_ = 0;
     rebuilding_ = false;
+    retry_ = false;
     divergence_ = 0;
     still_since_ = -1;
     has_previous_ = false;
@@ -256,6 +266,19 @@ class PrescientPredictor {
       store(receiver_.newest_send_time_s(), receiver_.newest());
       static_cast<void>(onset_.observe(receiver_.newest_send_time_s(), receiver_.newest()));
     }
+  }
+
+  /// Back to delayed teleoperation of the same motion, the failed task excluded.
+  void reopen() noexcept {
+    static_cast<void>(recognizer_.exclude(task_));
+    task_ = -1;
+    active_built_ = shadow_built_ = 0;
+    rebuilding_ = false;
+    divergence_ = 0;
+    retry_ = false;
+    blender_.reset();
+    buffer_.invalidate();
+    mode_ = PredictorMode::delayed;
   }
 
   void store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
@@ -330,9 +353,14 @@ class PrescientPredictor {
     }
   }
 
+  /// Normalised squared residual of a sample under the task's prior, taking the best phase
+  /// within ±0.1 of the current one: a timing error is not a divergence from the demonstrations.
   void update_divergence(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
-    tasks_->prior_at(task_, t / duration_, mean_, var_);
-    const Scalar r = ((y - mean_).array().square() / var_.array()).mean();
+    Scalar r = std::numeric_limits<Scalar>::infinity();
+    for (int i = -10; i <= 10; ++i) {
+      tasks_->prior_at(task_, t / duration_ + Scalar(0.01) * Scalar(i), mean_, var_);
+      r = std::min(r, Scalar(((y - mean_).array().square() / var_.array()).mean()));
+    }
     const Scalar a = std::min(Scalar(1), Scalar(s_.period_s / s_.divergence_time_s));
     divergence_ = divergence_ == 0 ? r : divergence_ + a * (r - divergence_);
   }
@@ -346,6 +374,9 @@ class PrescientPredictor {
       static_cast<void>(blender_.start(Scalar(0), delayed_, predicted_));
       mode_ = PredictorMode::falling_back;
       ++state_.fallbacks;
+      // A divergence while the operator keeps moving means the decision was wrong (or the
+      // operator switched): rule the task out and re-decide from the same onset.
+      retry_ = diverged && !stopped && t <= duration_;
     }
   }
 
@@ -391,7 +422,7 @@ class PrescientPredictor {
   std::size_t active_index_ = 0;
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
   Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;
-  bool rebuilding_ = false, has_previous_ = false;
+  bool rebuilding_ = false, has_previous_ = false, retry_ = false;
   PredictorMode mode_ = PredictorMode::waiting;
   PredictorState state_;
 };

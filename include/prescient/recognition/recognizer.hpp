@@ -106,11 +106,13 @@ struct RecognitionSettings {
   double min_duration_factor = 0.7;
   double max_duration_factor = 1.4;
   int duration_steps = 15;
-  double min_time_s = 0.3;        ///< No decision before this much motion has been observed.
+  double min_time_s = 0.15;       ///< No decision before this much motion has been observed.
   double decision_time_s = 1.0;   ///< Decide at this time at the latest (the paper: about 1 s).
-  /// Early decision margin: distance score, relative gap (D₂ − D₁)/D₁; likelihood score,
-  /// posterior probability of the best task.
-  double early_margin = 0.5;
+  /// Early decision (before decision_time_s), distance score: the best task's lead over the
+  /// second, in demonstrated standard deviations per observed value,
+  /// (W₂ − W₁) / (observations · N) with W = Σ |y − μ| / σ, is at least early_margin.
+  /// Likelihood score: the best task's posterior probability is at least early_probability.
+  double early_margin = 0.25;
   double early_probability = 0.99;
   /// Likelihood tempering for the posterior probabilities (observations are autocorrelated, so
   /// the raw likelihood is overconfident): each observation counts `temperature` times.
@@ -125,7 +127,7 @@ struct Recognition {
   Status status = Status::warming_up;  ///< warming_up (undecided), ok (decided) or unknown_task.
   Eigen::Index task = -1;              ///< Best task so far (decided when status is ok).
   double probability = 0;              ///< Tempered posterior probability of `task`.
-  double margin = 0;                   ///< See RecognitionSettings::early_margin.
+  double margin = 0;                   ///< Lead over the second task (see RecognitionSettings).
   double duration_s = 0;               ///< Duration of the best hypothesis.
   double normalised_residual = 0;      ///< Mean squared normalised residual of the best hypothesis.
 };
@@ -143,7 +145,8 @@ class TaskRecognizer {
       : tasks_(&tasks),
         s_(settings),
         scores_(tasks, std::size_t(tasks.tasks()) * std::size_t(std::max(1, settings.duration_steps))),
-        best_loglik_(std::size_t(tasks.tasks())) {
+        best_loglik_(std::size_t(tasks.tasks())),
+        excluded_(std::size_t(tasks.tasks()), false) {
     if (settings.duration_steps < 1 || !(settings.min_duration_factor > 0) ||
         !(settings.max_duration_factor >= settings.min_duration_factor))
       throw Error("TaskRecognizer: need duration_steps >= 1 and 0 < min_duration_factor <= max_duration_factor");
@@ -169,7 +172,21 @@ class TaskRecognizer {
     elapsed_ = 0;
     decided_ = false;
     result_ = {};
+    std::fill(excluded_.begin(), excluded_.end(), false);
   }
+
+  /// Rules task k out for this motion and reopens the decision among the remaining tasks, with
+  /// every observation so far (after a wrong decision was detected). Returns invalid_input for
+  /// a bad index; all tasks excluded makes every later outcome unknown_task.
+  [[nodiscard]] Status exclude(Eigen::Index k) noexcept {
+    if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
+    excluded_[std::size_t(k)] = true;
+    decided_ = false;
+    result_.task = -1;
+    update();
+    return Status::ok;
+  }
+  [[nodiscard]] bool excluded(Eigen::Index k) const noexcept { return excluded_[std::size_t(k)]; }
 
   /// Scores one observation taken `t_s` seconds after the motion onset.
   [[nodiscard]] Status observe(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept {
@@ -195,16 +212,23 @@ class TaskRecognizer {
   void update() noexcept {
     if (scores_.observations() == 0) return;
     // Best hypothesis per task, by the chosen score; tempered likelihood for probabilities.
-    std::size_t best_h = 0, second_task_h = std::size_t(-1);
+    std::size_t best_h = std::size_t(-1), second_task_h = std::size_t(-1);
     std::fill(best_loglik_.begin(), best_loglik_.end(), -std::numeric_limits<Scalar>::infinity());
     const auto better = [&](std::size_t a, std::size_t b) {
+      if (b == std::size_t(-1)) return true;
       return s_.score == RecognitionSettings::Score::distance ? scores_.l1(a) < scores_.l1(b)
                                                               : scores_.loglik(a) > scores_.loglik(b);
     };
     for (std::size_t h = 0; h < scores_.size(); ++h) {
       const auto k = std::size_t(scores_.task(h));
+      if (excluded_[k]) continue;
       best_loglik_[k] = std::max(best_loglik_[k], scores_.loglik(h));
       if (better(h, best_h)) best_h = h;
+    }
+    if (best_h == std::size_t(-1)) {  // every task excluded
+      result_.task = -1;
+      result_.status = Status::unknown_task;
+      return;
     }
     const Eigen::Index best_task = decided_ && result_.task >= 0 ? result_.task : scores_.task(best_h);
     if (decided_ && result_.task >= 0) {  // keep following the decided task's best duration
@@ -212,17 +236,20 @@ class TaskRecognizer {
         if (scores_.task(h) == best_task && (scores_.task(best_h) != best_task || better(h, best_h))) best_h = h;
     }
     for (std::size_t h = 0; h < scores_.size(); ++h)
-      if (scores_.task(h) != best_task && (second_task_h == std::size_t(-1) || better(h, second_task_h))) second_task_h = h;
+      if (scores_.task(h) != best_task && !excluded_[std::size_t(scores_.task(h))] && better(h, second_task_h))
+        second_task_h = h;
     // Tempered posterior over tasks (uniform prior).
     Scalar mx = -std::numeric_limits<Scalar>::infinity();
     for (auto v : best_loglik_) mx = std::max(mx, v);
     Scalar z = 0;
-    for (auto v : best_loglik_) z += std::exp(Scalar(s_.temperature) * (v - mx));
+    for (auto v : best_loglik_)
+      if (std::isfinite(v)) z += std::exp(Scalar(s_.temperature) * (v - mx));
     const Scalar p = std::exp(Scalar(s_.temperature) * (best_loglik_[std::size_t(best_task)] - mx)) / z;
     Scalar margin = 0;
     if (second_task_h != std::size_t(-1)) {
       margin = s_.score == RecognitionSettings::Score::distance
-                   ? (scores_.l1(second_task_h) - scores_.l1(best_h)) / std::max(scores_.l1(best_h), Scalar(1e-300))
+                   ? (scores_.whitened_l1(second_task_h) - scores_.whitened_l1(best_h)) /
+                         Scalar(scores_.observations() * tasks_->signals())
                    : p;
     } else {
       margin = std::numeric_limits<Scalar>::infinity();
@@ -235,7 +262,8 @@ class TaskRecognizer {
     if (!decided_ && elapsed_ >= Scalar(s_.min_time_s)) {
       const bool confident = s_.score == RecognitionSettings::Score::distance ? margin >= Scalar(s_.early_margin)
                                                                               : p >= Scalar(s_.early_probability);
-      if (confident || elapsed_ >= Scalar(s_.decision_time_s)) decided_ = true;
+      const bool outside = result_.normalised_residual > s_.unknown_threshold;  // no task explains it
+      if (confident || outside || elapsed_ >= Scalar(s_.decision_time_s)) decided_ = true;
     }
     if (!decided_) {
       result_.status = Status::warming_up;
@@ -248,6 +276,7 @@ class TaskRecognizer {
   RecognitionSettings s_;
   HypothesisScores<Scalar, Bases> scores_;
   std::vector<Scalar> best_loglik_;
+  std::vector<bool> excluded_;
   Scalar elapsed_ = 0;
   bool decided_ = false;
   Recognition result_;

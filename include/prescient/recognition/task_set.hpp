@@ -40,6 +40,7 @@ class TaskSet {
     mean_.resize(n, table_size * Eigen::Index(models_.size()));
     var_.resize(n, table_size * Eigen::Index(models_.size()));
     logvar_.resize(n, table_size * Eigen::Index(models_.size()));
+    invstd_.resize(n, table_size * Eigen::Index(models_.size()));
     for (std::size_t k = 0; k < models_.size(); ++k) {
       const auto dist = models_[k].distribution();
       for (Eigen::Index g = 0; g < table_size; ++g) {
@@ -48,6 +49,7 @@ class TaskSet {
         mean_.col(col) = dist.mean_at(z);
         var_.col(col) = dist.covariance_at(z).diagonal() + models_[k].noise_variance();
         logvar_.col(col) = var_.col(col).array().log().matrix();
+        invstd_.col(col) = var_.col(col).array().rsqrt().matrix();
       }
     }
   }
@@ -65,9 +67,10 @@ class TaskSet {
     var = (Scalar(1) - a) * var_.col(col) + a * var_.col(col + 1);
   }
 
-  /// Adds, for one observation y of task k at phase z, Σ_n |y_n − μ_n| to `l1` and the Gaussian
-  /// log-likelihood −½ Σ_n ((y_n − μ_n)²/v_n + log v_n) to `loglik`; `nsq` gets Σ_n (y_n − μ_n)²/v_n.
-  void score(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& l1, Scalar& loglik,
+  /// Adds, for one observation y of task k at phase z, Σ_n |y_n − μ_n| to `l1` (Eq. (9)),
+  /// Σ_n |y_n − μ_n| / √v_n to `wl1`, the Gaussian log-likelihood −½ Σ_n ((y_n − μ_n)²/v_n + log v_n)
+  /// to `loglik` and Σ_n (y_n − μ_n)²/v_n to `nsq`.
+  void score(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& l1, Scalar& wl1, Scalar& loglik,
              Scalar& nsq) const noexcept {
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
@@ -77,6 +80,7 @@ class TaskSet {
       const Scalar logv = b * logvar_(n, col) + a * logvar_(n, col + 1);  // tabulated: no log() per call
       const Scalar e = y(n) - m;
       l1 += std::abs(e);
+      wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
       nsq += e * e / v;
       loglik -= Scalar(0.5) * (e * e / v + logv);
     }
@@ -93,7 +97,7 @@ class TaskSet {
   std::vector<Model> models_;
   std::vector<std::string> names_;
   Eigen::Index grid_;
-  Matrix mean_, var_, logvar_;  // N × (K · grid)
+  Matrix mean_, var_, logvar_, invstd_;  // N × (K · grid)
 };
 
 /// Running scores of (task, duration) hypotheses over a stream of observations: for each
@@ -106,7 +110,7 @@ class HypothesisScores {
   using Vector = typename Tasks::Vector;
 
   HypothesisScores(const Tasks& tasks, std::size_t capacity)
-      : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), ll_(capacity), nsq_(capacity) {}
+      : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), wl1_(capacity), ll_(capacity), nsq_(capacity) {}
 
   /// Replaces the hypotheses (at most the capacity); scores restart from zero.
   [[nodiscard]] Status set(std::size_t index, Eigen::Index task, Scalar duration_s) noexcept {
@@ -119,6 +123,7 @@ class HypothesisScores {
   void resize(std::size_t count) noexcept { count_ = std::min(count, task_.size()); }
   void reset() noexcept {
     std::fill(l1_.begin(), l1_.end(), Scalar(0));
+    std::fill(wl1_.begin(), wl1_.end(), Scalar(0));
     std::fill(ll_.begin(), ll_.end(), Scalar(0));
     std::fill(nsq_.begin(), nsq_.end(), Scalar(0));
     observations_ = 0;
@@ -129,7 +134,7 @@ class HypothesisScores {
     if (y.size() != tasks_->signals() || !std::isfinite(t_s)) return Status::invalid_input;
     for (Eigen::Index n = 0; n < y.size(); ++n)
       if (!std::isfinite(y(n))) return Status::invalid_input;
-    for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], ll_[h], nsq_[h]);
+    for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], wl1_[h], ll_[h], nsq_[h]);
     ++observations_;
     return Status::ok;
   }
@@ -140,6 +145,8 @@ class HypothesisScores {
   [[nodiscard]] Scalar duration_s(std::size_t h) const noexcept { return duration_[h]; }
   /// Σ |y − μ| over observations and signals (Eq. (9) / (10) for this hypothesis).
   [[nodiscard]] Scalar l1(std::size_t h) const noexcept { return l1_[h]; }
+  /// Σ |y − μ| / σ: the L1 distance in units of the demonstrated standard deviation.
+  [[nodiscard]] Scalar whitened_l1(std::size_t h) const noexcept { return wl1_[h]; }
   /// Σ of the per-signal Gaussian log-likelihoods under the prior.
   [[nodiscard]] Scalar loglik(std::size_t h) const noexcept { return ll_[h]; }
   /// Mean squared normalised residual per observed value (≈ 1 when the observations follow the
@@ -152,7 +159,7 @@ class HypothesisScores {
  private:
   const Tasks* tasks_;
   std::vector<Eigen::Index> task_;
-  std::vector<Scalar> duration_, l1_, ll_, nsq_;
+  std::vector<Scalar> duration_, l1_, wl1_, ll_, nsq_;
   std::size_t count_ = 0;
   long observations_ = 0;
 };

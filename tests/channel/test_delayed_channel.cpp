@@ -1,0 +1,129 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of the delayed channel, the receiver (Eq. (15)) and the delay estimators.
+#include <prescient/channel/delayed_channel.hpp>
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <vector>
+
+using namespace prescient;
+
+TEST_CASE("the channel delays packets by N(mean, jitter/3) and reorders them", "[channel]") {
+  DelayedChannel<double> ch(DelayModel::paper(0.75), 7, 4096, 1);
+  std::vector<double> delays;
+  std::vector<std::uint64_t> order;
+  Eigen::VectorXd y(1);
+  for (int k = 0; k < 3000; ++k) {
+    const double now = 0.01 * k;
+    y << now;
+    REQUIRE(ch.send(now, y) == Status::ok);
+    ch.receive(now, [&](const Packet<double>& p) {
+      delays.push_back(p.arrival_time_s - p.send_time_s);
+      order.push_back(p.sequence);
+      CHECK(p.values(0) == p.send_time_s);
+      CHECK(p.arrival_time_s <= now + 1e-12);
+    });
+  }
+  double mean = 0, var = 0;
+  for (double d : delays) mean += d / double(delays.size());
+  for (double d : delays) var += (d - mean) * (d - mean) / double(delays.size());
+  CHECK(mean == Approx(0.75).margin(0.01));
+  CHECK(std::sqrt(var) == Approx(0.4 * 0.75 / 3).margin(0.01));  // jitter = 2/5 mean = 3σ
+  long reordered = 0;
+  for (std::size_t i = 1; i < order.size(); ++i) reordered += order[i] < order[i - 1];
+  CHECK(reordered > 100);
+}
+
+TEST_CASE("loss and duplicates happen at their rates", "[channel]") {
+  DelayModel m{0.1, 0.0};
+  m.loss_probability = 0.2;
+  m.duplicate_probability = 0.1;
+  DelayedChannel<double> ch(m, 3, 64, 1);
+  long arrived = 0, duplicates = 0;
+  std::uint64_t last = ~0ull;
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(1);
+  for (int k = 0; k < 20000; ++k) {
+    REQUIRE(ch.send(0.01 * k, y) == Status::ok);
+    ch.receive(0.01 * k, [&](const Packet<double>& p) {
+      ++arrived;
+      duplicates += p.sequence == last;
+      last = p.sequence;
+    });
+  }
+  CHECK(double(arrived - duplicates) / 20000 == Approx(0.8).margin(0.015));
+  CHECK(double(duplicates) / double(arrived - duplicates) == Approx(0.1).margin(0.015));
+}
+
+TEST_CASE("absurd channel settings are rejected", "[channel][errors]") {
+  CHECK_THROWS_WITH(DelayModel({-0.1, 0.0}).validate(), Catch::Contains(">= 0"));
+  CHECK_THROWS_WITH(DelayModel({std::nan(""), 0.0}).validate(), Catch::Contains("finite"));
+  CHECK_THROWS_WITH(DelayModel({7200, 0.0}).validate(), Catch::Contains("one hour"));
+  DelayModel lossy{0.1, 0.0};
+  lossy.loss_probability = 1.0;
+  CHECK_THROWS_WITH(lossy.validate(), Catch::Contains("probabilities"));
+  DelayedChannel<double> ch({0.1, 0.0}, 1, 2, 1);
+  const Eigen::VectorXd y = Eigen::VectorXd::Zero(1);
+  CHECK(ch.send(0.0, y) == Status::ok);
+  CHECK(ch.send(0.0, y) == Status::ok);
+  CHECK(ch.send(0.0, y) == Status::capacity_exceeded);
+  CHECK(ch.send(0.0, Eigen::VectorXd::Zero(2)) == Status::invalid_input);
+}
+
+TEST_CASE("the receiver keeps the newest sample and measures tau_f (Eq. 15)", "[channel]") {
+  PacketReceiver<double> rx(2, 5.0);
+  const auto packet = [](std::uint64_t seq, double sent, double a) {
+    Packet<double> p;
+    p.sequence = seq;
+    p.send_time_s = sent;
+    p.values = Eigen::Vector2d(a, -a);
+    return p;
+  };
+  using V = PacketReceiver<double>::Verdict;
+  CHECK(rx.receive(packet(0, 1.0, 1), 1.7) == V::newest);
+  CHECK(rx.newest_delay_s() == Approx(0.7));
+  CHECK(rx.receive(packet(2, 1.2, 3), 1.8) == V::newest);   // packet 1 overtaken
+  CHECK(rx.receive(packet(1, 1.1, 2), 1.9) == V::stale);    // arrives late: not the newest
+  CHECK(rx.receive(packet(2, 1.2, 3), 1.95) == V::duplicate);
+  CHECK(rx.newest()(0) == 3.0);
+  CHECK(rx.newest_send_time_s() == 1.2);
+  CHECK(rx.newest_delay_s() == Approx(0.6));
+  CHECK(rx.mean_forward_delay_s() == Approx((0.7 + 0.6 + 0.8) / 3));
+  CHECK(rx.receive(packet(5, 1.5, 4), 2.0) == V::newest);
+  CHECK(rx.lost() == 2);  // 3 and 4 never came
+  // Rejected: non-finite value, wrong size, arrival before sending, absurd delay.
+  auto bad = packet(6, 1.6, std::nan(""));
+  CHECK(rx.receive(bad, 2.0) == V::rejected);
+  bad = packet(6, 1.6, 1);
+  bad.values = Eigen::Vector3d(1, 2, 3);
+  CHECK(rx.receive(bad, 2.0) == V::rejected);
+  CHECK(rx.receive(packet(6, 2.5, 1), 2.0) == V::rejected);
+  CHECK(rx.receive(packet(6, 1.0, 1), 9.0) == V::rejected);
+  CHECK(rx.rejected() == 4);
+  CHECK(rx.newest()(0) == 4.0);
+  // Unsynchronised clocks: the offset is applied to the stamps.
+  PacketReceiver<double> off(1);
+  Packet<double> p;
+  p.send_time_s = 100.0;
+  p.values = Eigen::VectorXd::Zero(1);
+  CHECK(off.receive(p, 3.5, -97.0) == V::newest);
+  CHECK(off.newest_delay_s() == Approx(0.5));
+}
+
+TEST_CASE("delay estimators: mean, EWMA tracking a change, clock offset", "[channel]") {
+  EwmaDelayEstimator e;
+  for (int i = 0; i < 500; ++i) e.add(0.5 + 0.01 * std::sin(i));
+  CHECK(e.estimate_s() == Approx(0.5).margin(0.01));
+  e.add(30.0);  // one absurdly late packet is clipped
+  CHECK(e.estimate_s() < 0.51);
+  for (int i = 0; i < 1000; ++i) e.add(1.0);
+  CHECK(e.estimate_s() == Approx(1.0).margin(0.02));
+  ClockOffsetEstimator c;
+  // True offset receiver − sender = 42 s; one-way delays vary, the shortest exchange wins.
+  for (int i = 0; i < 10; ++i) {
+    const double t1 = i, up = 0.05 + 0.01 * (i % 3), down = 0.05 + 0.01 * (i % 3), proc = 0.001;
+    const double t2 = t1 + up + 42, t3 = t2 + proc, t4 = t3 - 42 + down;
+    c.add_exchange(t1, t2, t3, t4);
+  }
+  CHECK(c.offset_s == Approx(42.0).margin(1e-9));
+}

@@ -1,0 +1,165 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief End-to-end tests of the prescient predictor on synthetic operators through the channel.
+#include <prescient/pipeline/prescient_predictor.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <catch2/catch.hpp>
+#include <functional>
+
+using namespace prescient;
+
+namespace pipeline_test {
+
+struct Run {
+  double comp_rms = 0, delayed_rms = 0;
+  long ok_ticks = 0, ticks = 0;
+  std::vector<PredictorMode> modes;
+  Eigen::VectorXd last_reference, last_delayed;
+};
+
+/// Streams `operator_at(t, y)` for `duration` s at 100 Hz through `channel` into `p`; errors are
+/// taken against `truth_at(t + lead)` (lead = 0: forward compensation).
+Run stream(PrescientPredictor<double>& p, DelayedChannel<double>& channel, double duration,
+           const std::function<void(double, Eigen::VectorXd&)>& operator_at, double lead = 0.0,
+           double settle_after = 0.0) {
+  Run r;
+  const Eigen::Index n = p.receiver().newest().size();
+  Eigen::VectorXd y(n), truth(n), ref(n);
+  double sc = 0, sd = 0;
+  for (long k = 0; k < long(duration * 100) + 150; ++k) {
+    const double now = 0.01 * k;
+    if (now <= duration) {
+      operator_at(now, y);
+      REQUIRE(is_success(channel.send(now, y)));
+    }
+    channel.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+    const Status st = p.tick(now, ref);
+    REQUIRE(ref.allFinite());
+    r.modes.push_back(p.state().mode);
+    if (!p.receiver().has_sample() || now < settle_after || now > duration) continue;
+    operator_at(std::min(duration, now + lead), truth);
+    sc += (ref - truth).squaredNorm();
+    operator_at(now, truth);
+    sd += (p.receiver().newest() - truth).squaredNorm();
+    r.ok_ticks += st == Status::ok;
+    ++r.ticks;
+  }
+  r.comp_rms = std::sqrt(sc / std::max<long>(1, r.ticks));
+  r.delayed_rms = std::sqrt(sd / std::max<long>(1, r.ticks));
+  r.last_reference = ref;
+  r.last_delayed = p.receiver().newest();
+  return r;
+}
+
+/// A task whose demonstrations are all exactly `f` over `duration` seconds.
+TaskSet<double> exact_task(const std::function<void(double, Eigen::VectorXd&)>& f, double duration) {
+  std::vector<Demonstration> demos;
+  for (int i = 0; i < 3; ++i) {
+    Demonstration d;
+    d.names = {"a", "b"};
+    const int t = int(duration * 100) + 1;
+    d.time_s = Eigen::VectorXd::LinSpaced(t, 0.0, duration);
+    d.values.resize(t, 2);
+    Eigen::VectorXd y(2);
+    for (int k = 0; k < t; ++k) {
+      f(d.time_s(k), y);
+      d.values.row(k) = y.transpose();
+    }
+    demos.push_back(d);
+  }
+  return TaskSet<double>({learn_promp(demos)}, {"exact"});
+}
+
+void smooth_motion(double t, Eigen::VectorXd& y) {
+  const double s = std::clamp(t / 3.0, 0.0, 1.0);
+  const double e = s * s * (3 - 2 * s);  // smoothstep: starts and ends at rest
+  y << 40 * e, 20 * std::sin(M_PI * e);
+}
+
+}  // namespace pipeline_test
+using namespace pipeline_test;
+
+TEST_CASE("anticipation is exact on a known trajectory with a known delay", "[pipeline]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  for (const auto c : {Compensation::forward, Compensation::round_trip}) {
+    PredictorSettings s;
+    s.compensation = c;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);  // constant 0.5 s forward delay
+    const double lead = c == Compensation::round_trip ? 0.5 : 0.0;  // τ̂_b = mean τ_f = 0.5
+    const auto r = stream(p, ch, 3.0, smooth_motion, lead, 1.2);
+    CAPTURE(int(c), r.comp_rms, r.delayed_rms);
+    CHECK(p.state().backward_delay_s == Approx(0.5).margin(0.01));  // received on 10 ms ticks
+    CHECK(r.ok_ticks == r.ticks);              // predicting throughout the checked window
+    CHECK(r.comp_rms < 0.02 * r.delayed_rms);  // the delay is essentially removed
+  }
+}
+
+TEST_CASE("lost, reordered and duplicated packets are handled", "[pipeline]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PrescientPredictor<double> p(tasks, [] {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    return s;
+  }());
+  DelayModel m = DelayModel::paper(0.75);
+  m.loss_probability = 0.3;
+  m.duplicate_probability = 0.3;
+  DelayedChannel<double> ch(m, 9, 1024, 2);
+  const auto r = stream(p, ch, 3.0, smooth_motion, 0.0, 1.5);
+  CHECK(p.receiver().duplicates() > 10);
+  CHECK(p.receiver().stale() > 10);
+  CHECK(p.receiver().lost() > 30);
+  CHECK(r.comp_rms < 0.2 * r.delayed_rms);
+}
+
+TEST_CASE("a switch to an undemonstrated motion falls back to delayed teleoperation", "[pipeline]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PrescientPredictor<double> p(tasks, [] {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    return s;
+  }());
+  DelayedChannel<double> ch({0.3, 0.0}, 1, 1024, 2);
+  const auto switching = [](double t, Eigen::VectorXd& y) {
+    smooth_motion(std::min(t, 1.5), y);
+    if (t > 1.5) y(1) -= 60 * (t - 1.5);  // heads somewhere never demonstrated
+  };
+  const auto r = stream(p, ch, 3.0, switching);
+  const auto seen = [&](PredictorMode m) { return std::find(r.modes.begin(), r.modes.end(), m) != r.modes.end(); };
+  CHECK(seen(PredictorMode::predicting));
+  CHECK(seen(PredictorMode::falling_back));
+  CHECK(p.state().fallbacks >= 1);
+  CHECK(r.modes.back() == PredictorMode::delayed);
+  CHECK(r.last_reference.isApprox(r.last_delayed));
+}
+
+TEST_CASE("an operator who stops mid-motion gets the delayed command back", "[pipeline]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PrescientPredictor<double> p(tasks);
+  DelayedChannel<double> ch({0.3, 0.0}, 1, 1024, 2);
+  const auto stopping = [](double t, Eigen::VectorXd& y) { smooth_motion(std::min(t, 1.4), y); };
+  const auto r = stream(p, ch, 3.0, stopping);
+  CHECK(std::find(r.modes.begin(), r.modes.end(), PredictorMode::falling_back) != r.modes.end());
+  CHECK(r.last_reference.isApprox(r.last_delayed));
+}
+
+TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][errors]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PrescientPredictor<double> p(tasks);
+  Eigen::VectorXd wrong(3), ref(2);
+  CHECK(p.tick(0.0, wrong) == Status::invalid_input);
+  CHECK(p.tick(0.0, ref) == Status::warming_up);
+  Packet<double> pk;
+  pk.values = Eigen::Vector2d(std::nan(""), 0);
+  CHECK(p.receive(pk, 0.1) == Status::invalid_input);
+  pk.values = Eigen::Vector2d(1, 2);
+  pk.send_time_s = 100.0;  // arrives before it was sent
+  CHECK(p.receive(pk, 0.1) == Status::invalid_input);
+  PredictorSettings s;
+  s.ticks_per_unit = Eigen::VectorXd::Ones(5);
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, s), Catch::Contains("ticks_per_unit"));
+}

@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of motion onset detection and task recognition (Eq. (9)) on separable tasks.
+#include <prescient/promp/learn.hpp>
+#include <prescient/recognition/recognizer.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <catch2/catch.hpp>
+
+using namespace prescient;
+
+namespace recognition_test {
+/// Four separable 2-D tasks, 5 training demos each, durations 2–3 s.
+inline TaskSet<double> four_tasks() {
+  std::vector<ProMP<double>> models;
+  std::vector<std::string> names;
+  for (int k = 0; k < 4; ++k) {
+    models.push_back(learn_promp(test::shape_demos(k, 5, 100 + k, 2.0, 3.0)));
+    names.push_back("shape" + std::to_string(k));
+  }
+  return TaskSet<double>(std::move(models), names);
+}
+}  // namespace recognition_test
+using namespace recognition_test;
+
+TEST_CASE("the task set tabulates each prior exactly at the grid points", "[recognition]") {
+  const auto tasks = four_tasks();
+  Eigen::VectorXd mean(2), var(2);
+  tasks.prior_at(2, 0.3, mean, var);
+  const auto dist = tasks.model(2).distribution();
+  CHECK(mean.isApprox(dist.mean_at(0.3), 1e-9));
+  CHECK(var.isApprox(dist.covariance_at(0.3).diagonal() + tasks.model(2).noise_variance(), 1e-9));
+}
+
+TEST_CASE("held-out demos of separable tasks are recognised at several speeds", "[recognition]") {
+  const auto tasks = four_tasks();
+  for (const auto score : {RecognitionSettings::Score::distance, RecognitionSettings::Score::likelihood}) {
+    RecognitionSettings s;
+    s.score = score;
+    TaskRecognizer<double> rec(tasks, s);
+    int right = 0, total = 0;
+    for (int k = 0; k < 4; ++k) {
+      for (const double duration : {1.9, 2.5, 3.2}) {
+        const auto demo = test::shape_demos(k, 1, 900 + k, duration, duration)[0];
+        rec.reset();
+        Status last = Status::warming_up;
+        for (Eigen::Index i = 0; i < demo.samples() && demo.time_s(i) <= 1.0 + 1e-9; ++i)
+          last = rec.observe(demo.time_s(i), demo.values.row(i).transpose());
+        CAPTURE(k, duration, int(score));
+        CHECK(last == Status::ok);
+        right += rec.result().task == k;
+        ++total;
+      }
+    }
+    CHECK(right == total);
+  }
+}
+
+TEST_CASE("recognition decides early when the margin is clear and waits otherwise", "[recognition]") {
+  const auto tasks = four_tasks();
+  RecognitionSettings s;
+  s.min_time_s = 0.2;
+  s.decision_time_s = 1.0;
+  s.early_margin = 1e9;  // never early
+  TaskRecognizer<double> rec(tasks, s);
+  const auto demo = test::shape_demos(3, 1, 5, 2.5, 2.5)[0];
+  for (Eigen::Index i = 0; demo.time_s(i) < 0.9; ++i) {
+    const Status st = rec.observe(demo.time_s(i), demo.values.row(i).transpose());
+    CHECK(st == Status::warming_up);
+  }
+  rec.decide_now();
+  CHECK(rec.result().status == Status::ok);
+  CHECK(rec.result().task == 3);
+}
+
+TEST_CASE("an observation far outside every task is unknown, and exclusion re-decides", "[recognition]") {
+  const auto tasks = four_tasks();
+  TaskRecognizer<double> rec(tasks);
+  for (int i = 0; i < 100; ++i) static_cast<void>(rec.observe(0.01 * i, Eigen::Vector2d(500.0, -500.0)));
+  CHECK(rec.result().status == Status::unknown_task);
+  rec.reset();
+  const auto demo = test::shape_demos(1, 1, 77, 2.4, 2.4)[0];
+  for (Eigen::Index i = 0; demo.time_s(i) <= 1.0; ++i) static_cast<void>(rec.observe(demo.time_s(i), demo.values.row(i).transpose()));
+  REQUIRE(rec.result().task == 1);
+  REQUIRE(rec.exclude(1) == Status::ok);
+  CHECK(rec.result().task != 1);
+  CHECK(rec.result().task >= 0);
+  for (int k : {0, 2, 3}) REQUIRE(rec.exclude(k) == Status::ok);
+  CHECK(rec.result().status == Status::unknown_task);
+  CHECK(rec.exclude(9) == Status::invalid_input);
+}
+
+TEST_CASE("onset detection back-dates the start of the motion", "[recognition]") {
+  MotionOnsetDetector<double> onset(1, 1.0, 3);
+  Eigen::VectorXd y(1);
+  Status st = Status::warming_up;
+  double t = 0;
+  for (int k = 0; k < 300 && st != Status::ok; ++k) {
+    t = 0.01 * k;
+    const double moving = std::max(0.0, t - 1.0);
+    y << 5 * moving * moving;  // at rest until 1 s, then accelerating (speed 10 (t − 1))
+    st = onset.observe(t, y);
+  }
+  REQUIRE(st == Status::ok);
+  CHECK(t > 1.1);                                             // the trigger needs speed > 1
+  CHECK(onset.onset_time_s() == Approx(1.0).margin(0.04));    // but the start is back-dated
+  CHECK(onset.observe(t, y) == Status::ok);
+  y << std::nan("");
+  MotionOnsetDetector<double> other(1, 1.0);
+  CHECK(other.observe(0.0, y) == Status::invalid_input);
+  CHECK_THROWS_WITH(MotionOnsetDetector<double>(1, 0.0), Catch::Contains("positive"));
+}

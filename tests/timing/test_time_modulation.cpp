@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of time modulation (Eq. (10)): α recovered on time-scaled demonstrations.
+#include <prescient/promp/learn.hpp>
+#include <prescient/timing/time_modulation.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <catch2/catch.hpp>
+
+using namespace prescient;
+
+namespace timing_test {
+/// One task whose demonstrations differ only in duration (2.0–3.0 s) and slightly in shape.
+inline TaskSet<double> one_task() {
+  return TaskSet<double>({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
+}
+}  // namespace timing_test
+using namespace timing_test;
+
+TEST_CASE("the continuous estimate recovers the duration of time-scaled motions", "[timing]") {
+  const auto tasks = one_task();
+  ContinuousAlphaEstimator<double> est(tasks);
+  const double mean = tasks.model(0).mean_duration_s();
+  CHECK(est.duration_s() == Approx(mean));  // no observation: T̄
+  for (const double duration : {2.1, 2.5, 2.9}) {
+    const auto demo = test::shape_demos(2, 1, 500, duration, duration)[0];
+    REQUIRE(est.set_task(0) == Status::ok);
+    for (Eigen::Index i = 0; i < demo.samples() / 2; ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+    CAPTURE(duration, est.duration_s());
+    CHECK(est.duration_s() == Approx(duration).epsilon(0.05));
+    CHECK(est.alpha() == Approx(mean / est.duration_s()));
+  }
+}
+
+TEST_CASE("the estimate moves continuously between grid points and stays in bounds", "[timing]") {
+  const auto tasks = one_task();
+  TimeModulationSettings s;
+  s.grid = 5;  // coarse grid: the parabola must interpolate
+  ContinuousAlphaEstimator<double> est(tasks, s);
+  const auto demo = test::shape_demos(2, 1, 501, 2.6, 2.6)[0];
+  for (Eigen::Index i = 0; i < demo.samples(); ++i) static_cast<void>(est.observe(demo.time_s(i), demo.values.row(i).transpose()));
+  const double mean = tasks.model(0).mean_duration_s();
+  CHECK(est.duration_s() >= s.min_factor * mean);
+  CHECK(est.duration_s() <= s.max_factor * mean);
+  CHECK(est.duration_s() == Approx(2.6).epsilon(0.08));
+}
+
+TEST_CASE("the paper's estimator picks one of the demonstrated durations (Eq. 10)", "[timing]") {
+  const auto tasks = one_task();
+  DiscreteAlphaEstimator<double> est(tasks);
+  const auto& durations = tasks.model(0).durations_s();
+  const double target = *std::max_element(durations.begin(), durations.end());
+  const auto demo = test::shape_demos(2, 1, 502, target, target)[0];
+  for (Eigen::Index i = 0; i < demo.samples() / 2; ++i) static_cast<void>(est.observe(demo.time_s(i), demo.values.row(i).transpose()));
+  CHECK(std::find(durations.begin(), durations.end(), est.duration_s()) != durations.end());
+  CHECK(est.duration_s() == Approx(target).epsilon(0.05));
+  CHECK(est.set_task(3) == Status::invalid_input);
+}
