@@ -2,3 +2,6 @@
 add_executable(bench_promp bench_promp.cpp)
 target_compile_definitions(bench_promp PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 target_link_libraries(bench_promp PRIVATE prescient::prescient prescient_dev_flags)
+
+add_executable(bench_predictor bench_predictor.cpp)
+target_link_libraries(bench_predictor PRIVATE prescient::prescient prescient_dev_flags)

@@ -5,3 +5,34 @@ target_link_libraries(promp_predict PRIVATE prescient::prescient prescient_dev_f
 # The Table 1 / Table 2 evaluation tool.
 add_executable(prescient-eval eval/prescient_eval.cpp)
 target_link_libraries(prescient-eval PRIVATE prescient::prescient prescient_dev_flags)
+
+if(PRESCIENT_BUILD_TESTS)
+  # The evaluation tool on a tiny synthetic data set: one JSON object on success, a clear error
+  # on stderr and a non-zero exit on bad input.
+  set(tiny ${PROJECT_SOURCE_DIR}/tests/data/tiny)
+  set(num "[0-9.e+-]+")
+  add_test(NAME eval.table1_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5)
+  set_tests_properties(eval.table1_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
+  add_test(NAME eval.table2_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny} --signals y,x
+           --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4)
+  set_tests_properties(eval.table2_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
+  set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
+  # Each case: name, expected stderr, then the arguments separated by '!'.
+  foreach(case
+      "missing_folder|does not exist|table1!--train!${tiny}/nope!--test!${tiny}"
+      "task_without_demos|no .csv demonstration|table1!--train!${PROJECT_SOURCE_DIR}/tests/data/tiny_empty_task!--test!${tiny}"
+      "unknown_signal|unknown signal 'z'|table1!--train!${tiny}!--test!${tiny}!--signals!x,z"
+      "negative_delay|--delay and --jitter must be >= 0|table2!--train!${tiny}!--test!${tiny}!--delay!-0.5!--jitter!0.1!--seed!1"
+      "missing_seed|missing --seed|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1"
+      "unknown_command|unknown command|table3!--train!${tiny}!--test!${tiny}")
+    string(REPLACE "|" ";" parts "${case}")
+    list(GET parts 0 name)
+    list(GET parts 1 expect)
+    list(GET parts 2 args)
+    add_test(NAME eval.error.${name}
+             COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
+  endforeach()
+endif()

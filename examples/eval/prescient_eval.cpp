@@ -24,6 +24,8 @@ const char* usage =
     "options for both:\n"
     "  --train-demos A-B, --test-demos A-B   use only demos A..B (1-based, natural file order)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
+    "  --method prescient|paper              table1 only: this library's method (default) or the\n"
+    "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
     "DIR holds one folder per task, each with one CSV per demonstration (header t,<signal>,...).\n";
 
 std::vector<std::string> split(const std::string& s) {
@@ -103,7 +105,7 @@ int main(int argc, char** argv) {
       args[a] = argv[++i];
     }
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
-                                  "--loss", "--duplicates", "--train-demos", "--test-demos"};
+                                  "--loss", "--duplicates", "--train-demos", "--test-demos", "--method"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -116,7 +118,10 @@ int main(int argc, char** argv) {
     auto test = read_task_set(args["--test"], signals);
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
     if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
-    const eval::Settings settings;
+    const std::string method = args.count("--method") ? args["--method"] : "prescient";
+    if (method != "prescient" && method != "paper") throw Error("--method: expected prescient or paper, got '" + method + "'");
+    if (method == "paper" && command == "table2") throw Error("--method paper is only available for table1");
+    const eval::Settings settings = method == "paper" ? eval::Settings::paper_method() : eval::Settings{};
     std::string json;
     if (command == "table1") {
       const auto r = eval::table1(train, test, settings);

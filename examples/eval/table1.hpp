@@ -18,6 +18,17 @@ struct Settings {
   LearningSettings learning;
   RecognitionSettings recognition;
   TimeModulationSettings timing;
+  /// The paper's method for comparison: independent per-signal ProMPs, recognition by Eq. (9)
+  /// at the mean duration only, and time modulation by Eq. (10) among the demonstrated α.
+  bool paper = false;
+
+  [[nodiscard]] static Settings paper_method() {
+    Settings s;
+    s.paper = true;
+    s.learning.coupling = Coupling::per_signal;
+    s.recognition.duration_steps = 1;
+    return s;
+  }
 };
 
 /// The learned task set of a training folder.
@@ -76,10 +87,18 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   recognizer.decide_now();
   const Eigen::Index task = recognizer.result().task;
   task_out = task;
-  ContinuousAlphaEstimator<double> timing(tasks, s.timing);
-  static_cast<void>(timing.set_task(task));
-  for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
-  const double duration = timing.duration_s();
+  double duration = 0;
+  if (s.paper) {
+    DiscreteAlphaEstimator<double> timing(tasks);
+    static_cast<void>(timing.set_task(task));
+    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
+    duration = timing.duration_s();
+  } else {
+    ContinuousAlphaEstimator<double> timing(tasks, s.timing);
+    static_cast<void>(timing.set_task(task));
+    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
+    duration = timing.duration_s();
+  }
   ProMPConditioner<double> rt(tasks.model(task));
   for (Eigen::Index k = 0; k < cut; ++k) {
     y = d.values.row(k).transpose();

@@ -66,3 +66,34 @@ TEMPLATE_TEST_CASE_SIG("folding observations in and predicting allocates nothing
     CHECK(count == 0);
   }
 }
+
+#include <prescient/pipeline/prescient_predictor.hpp>
+
+TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allocates nothing", "[realtime]") {
+  std::vector<ProMP<double>> models;
+  std::vector<std::string> names;
+  for (int k = 0; k < 4; ++k) {
+    models.push_back(learn_promp(test::shape_demos(k, 5, 50 + k, 2.0, 3.0, 6)));
+    names.push_back("shape" + std::to_string(k));
+  }
+  const TaskSet<double> tasks(std::move(models), names);
+  PrescientPredictor<double> predictor(tasks);
+  DelayModel m = DelayModel::paper(0.5);
+  m.loss_probability = 0.1;
+  m.duplicate_probability = 0.1;
+  DelayedChannel<double> channel(m, 3, 512, 6);
+  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
+  Eigen::VectorXd y(6), reference(6);
+  long predicting = 0;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 2 * demo.samples(); ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+      static_cast<void>(channel.send(now, y));
+      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+      predicting += predictor.tick(now, reference) == Status::ok;
+    }
+  });
+  CHECK(predicting > 50);  // the loop really recognised and predicted
+  CHECK(count == 0);
+}

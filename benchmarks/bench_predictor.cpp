@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Pipeline benchmark: one prescient-predictor tick (receive the arrived packets,
+/// recognise, time-modulate, condition, anticipate, blend) with 10 tasks of 20 signals × 20
+/// basis functions, streamed through a 0.75 s ± 0.3 s channel at 100 Hz.
+#include <prescient/pipeline/prescient_predictor.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "harness.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+using namespace prescient;
+
+namespace {
+/// Task k: 20 smooth signals, a task-specific direction and bulge; durations 2–3 s.
+std::vector<Demonstration> task_demos(int k, int demos, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Demonstration> out;
+  for (int i = 0; i < demos; ++i) {
+    const double duration = 2.5 + 0.5 * u(rng), a = 0.1 * u(rng);
+    const int t = int(duration * 100) + 1;
+    Demonstration d;
+    for (int n = 0; n < 20; ++n) d.names.push_back("q" + std::to_string(n));
+    d.time_s = Eigen::VectorXd::LinSpaced(t, 0.0, duration);
+    d.values.resize(t, 20);
+    for (int j = 0; j < t; ++j) {
+      const double s = double(j) / (t - 1), e = s * s * (3 - 2 * s);
+      for (int n = 0; n < 20; ++n)
+        d.values(j, n) = 10 * std::cos(0.6 * k + 0.3 * n) * e * (1 + a) + 3 * std::sin(M_PI * s * (1 + 0.1 * n)) * std::sin(k + n);
+    }
+    out.push_back(d);
+  }
+  return out;
+}
+}  // namespace
+
+int main() {
+  std::vector<ProMP<double, 20>> models;
+  std::vector<std::string> names;
+  for (int k = 0; k < 10; ++k) {
+    models.push_back(learn_promp<double, 20>(task_demos(k, 6, 10 + k)));
+    names.push_back("task" + std::to_string(k));
+  }
+  const TaskSet<double, 20> tasks(std::move(models), names);
+  PrescientPredictor<double, 20> predictor(tasks);
+  DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
+  std::vector<double> us;
+  long predicting = 0, ticks = 0;
+  Eigen::VectorXd y(20), reference(20);
+  for (int motion = 0; motion < 20; ++motion) {
+    const auto demo = task_demos(motion % 10, 1, 1000 + motion)[0];
+    predictor.reset();
+    const double t0 = 100.0 * motion;
+    for (Eigen::Index k = 0; k < demo.samples() + 150; ++k) {
+      const double now = t0 + 0.01 * double(k);
+      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+      static_cast<void>(channel.send(now, y));
+      const auto a = std::chrono::steady_clock::now();
+      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+      predicting += predictor.tick(now, reference) == Status::ok;
+      const auto b = std::chrono::steady_clock::now();
+      us.push_back(std::chrono::duration<double, std::micro>(b - a).count());
+      ++ticks;
+      bench::keep(reference);
+    }
+  }
+  std::printf("Predictor benchmark: 10 tasks x 20 signals x 20 basis functions, 6 demos each,\n"
+              "0.75 s +- 0.3 s forward delay, 100 Hz; 20 motions, %ld ticks (%.0f %% of them predicting)\n\n",
+              ticks, 100.0 * double(predicting) / double(ticks));
+  bench::print_header();
+  bench::print_row("tick: receive + recognise + time-modulate + condition + blend", bench::summarise(us));
+  return 0;
+}
