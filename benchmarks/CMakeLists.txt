@@ -5,3 +5,6 @@ target_link_libraries(bench_promp PRIVATE prescient::prescient prescient_dev_fla
 
 add_executable(bench_predictor bench_predictor.cpp)
 target_link_libraries(bench_predictor PRIVATE prescient::prescient prescient_dev_flags)
+
+add_executable(bench_hqp bench_hqp.cpp)
+target_link_libraries(bench_hqp PRIVATE prescient::prescient prescient_dev_flags)

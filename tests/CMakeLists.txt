@@ -20,6 +20,7 @@ add_executable(prescient_tests
   recognition/test_recognition.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp
+  hqp/test_hierarchical_qp.cpp
   data/test_recorded_data.cpp)
 set_target_properties(prescient_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 target_compile_definitions(prescient_tests PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

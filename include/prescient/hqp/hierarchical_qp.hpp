@@ -1,0 +1,544 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief A strictly lexicographic hierarchical QP (Eq. (1)) as a null-space cascade of dual
+/// active-set QPs, with fixed capacity and an allocation-free solve().
+#pragma once
+
+#include <prescient/hqp/detail/dual_active_set.hpp>
+#include <prescient/status.hpp>
+
+#include <Eigen/Core>
+#include <Eigen/QR>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+namespace prescient {
+
+/// Settings of HierarchicalQP.
+struct HierarchicalQPSettings {
+  int max_iterations = 400;        ///< Active-set iterations per level.
+  double regularisation = 1e-12;   ///< ε‖u‖² per level, relative to the level's Hessian scale.
+  double tolerance = 1e-9;         ///< Constraint satisfaction (row-normalised).
+  double rank_tolerance = 1e-10;   ///< Relative pivot below which a task direction is rank-deficient.
+  bool damping = true;             ///< A last level min ‖x‖² (Eq. (1)'s regularisation term Cq).
+  bool warm_start = true;          ///< Try the previous solve's active constraints first.
+};
+
+/// A lexicographic (strict priority) least-squares problem over n variables:
+///
+///     level 0 ≻ level 1 ≻ …,  each level k: minimise  Σ_rows w_i (a_iᵀx − b_i)²
+///     subject to the level's equality rows, two-sided inequality rows lo ≤ cᵀx ≤ hi and
+///     variable bounds, and without degrading any higher level.
+///
+/// Each level is solved in two steps. Its constraints (equalities, inequalities, bounds) are met
+/// first: exactly when possible, otherwise in the least-squares sense (slacks), which the result
+/// reports as infeasible_relaxed. Then its weighted task rows are minimised. After each step the
+/// optimal set is kept for the lower levels: task and equality rows fix A x = A x* (the null-space
+/// basis Z of the remaining freedom is updated by a rank-revealing QR, so rank-deficient and
+/// duplicated rows are handled), inequality rows stay hard constraints (violated ones are frozen
+/// at their compromise value). Every QP is strictly convex thanks to a tiny regularisation and is
+/// solved by a Goldfarb–Idnani dual active set with lazily transformed constraints.
+///
+/// Capacity is fixed by the template: at most MaxVars variables, MaxRows rows in all, MaxLevels
+/// levels, and at most MaxVars contradictory inequality rows in one level. The workspace is
+/// allocated once by the constructor; building rows and solve() never allocate; solve() is
+/// noexcept.
+template <int MaxVars = 48, int MaxRows = 160, int MaxLevels = 8, typename Scalar = double>
+class HierarchicalQP {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1>;
+  using Square = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxVars, MaxVars>;
+  using Rows = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxRows, MaxVars>;
+  using Transposed = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxVars, MaxRows>;
+
+  enum class RowKind : unsigned char { task, equality, inequality };
+
+  /// What happened at one level.
+  struct LevelReport {
+    Status status = Status::ok;    ///< ok, infeasible_relaxed, iteration_limit, numerical_failure
+    Scalar task_residual = 0;      ///< ‖W^½ (A x − b)‖ of the level's task rows.
+    Scalar equality_residual = 0;  ///< ‖E x − e‖ of the level's equality rows.
+    Scalar violation = 0;          ///< Largest inequality/bound violation of the level's rows.
+    int iterations = 0;
+    int rank = 0;                  ///< Rank of the level's task rows in the remaining freedom.
+  };
+
+  /// The outcome of solve().
+  struct Result {
+    Status status = Status::not_initialised;
+    int levels = 0;
+    std::array<LevelReport, MaxLevels> level{};
+    int active_count = 0;                          ///< Active inequality rows at the solution.
+    std::array<int, MaxRows> active_rows{};        ///< Their row indices …
+    std::array<signed char, MaxRows> active_side{};  ///< … and +1 (lower) / −1 (upper) bound.
+    int free_dimension = 0;                        ///< Dimension of the freedom left at the end.
+  };
+
+  explicit HierarchicalQP(Eigen::Index variables, HierarchicalQPSettings settings = {}) : n_(variables), s_(settings) {
+    if (variables < 1 || variables > MaxVars)
+      throw Error("HierarchicalQP: " + std::to_string(variables) + " variables, capacity is " + std::to_string(MaxVars));
+    ws_ = std::make_unique<Workspace>();
+    ws_->rows.setZero(MaxRows, n_);
+    clear();
+  }
+
+  [[nodiscard]] Eigen::Index variables() const noexcept { return n_; }
+  [[nodiscard]] int levels() const noexcept { return levels_; }
+  [[nodiscard]] int rows() const noexcept { return m_; }
+  [[nodiscard]] const HierarchicalQPSettings& settings() const noexcept { return s_; }
+
+  /// Removes every row and level (keeps the warm-start memory).
+  void clear() noexcept {
+    m_ = 0;
+    levels_ = 0;
+  }
+
+  /// Appends a level below the existing ones; returns its index or −1 when the capacity is full.
+  [[nodiscard]] int add_level() noexcept { return levels_ < MaxLevels ? levels_++ : -1; }
+
+  /// Task rows  w ‖J x − target‖²  at `level` (J: rows × n). In velocity IK: J the Jacobian,
+  /// target the desired velocity, weight the relative importance inside the level.
+  template <typename DJ, typename DT>
+  [[nodiscard]] Status add_task(int level, const Eigen::MatrixBase<DJ>& j, const Eigen::MatrixBase<DT>& target,
+                                Scalar weight = 1) noexcept {
+    if (!(weight > 0) || !std::isfinite(weight)) return Status::invalid_input;
+    return append(level, RowKind::task, j, target, target, weight);
+  }
+  /// Equality rows A x = b at `level` (met exactly when feasible, else least squares).
+  template <typename DA, typename DB>
+  [[nodiscard]] Status add_equality(int level, const Eigen::MatrixBase<DA>& a, const Eigen::MatrixBase<DB>& b) noexcept {
+    return append(level, RowKind::equality, a, b, b, Scalar(1));
+  }
+  /// Two-sided inequality rows lo ≤ C x ≤ hi at `level` (±infinity allowed for one side).
+  template <typename DC, typename DL, typename DH>
+  [[nodiscard]] Status add_inequality(int level, const Eigen::MatrixBase<DC>& c, const Eigen::MatrixBase<DL>& lo,
+                                      const Eigen::MatrixBase<DH>& hi) noexcept {
+    return append(level, RowKind::inequality, c, lo, hi, Scalar(1));
+  }
+  /// Variable bounds lo ≤ x ≤ hi at `level`.
+  template <typename DL, typename DH>
+  [[nodiscard]] Status add_bounds(int level, const Eigen::MatrixBase<DL>& lo, const Eigen::MatrixBase<DH>& hi) noexcept {
+    if (lo.size() != n_ || hi.size() != n_) return Status::invalid_input;
+    if (m_ + n_ > MaxRows || level < 0 || level >= levels_) return level < 0 || level >= levels_ ? Status::invalid_input : Status::capacity_exceeded;
+    for (Eigen::Index i = 0; i < n_; ++i) {
+      if (std::isnan(lo(i)) || std::isnan(hi(i)) || lo(i) > hi(i)) return Status::invalid_input;
+    }
+    for (Eigen::Index i = 0; i < n_; ++i) {
+      ws_->rows.row(m_).setZero();
+      ws_->rows(m_, i) = 1;
+      ws_->lo(m_) = lo(i);
+      ws_->hi(m_) = hi(i);
+      ws_->weight(m_) = 1;
+      ws_->kind[std::size_t(m_)] = RowKind::inequality;
+      ws_->level_of[std::size_t(m_)] = level;
+      ws_->norm(m_) = 1;
+      ++m_;
+    }
+    return Status::ok;
+  }
+
+  /// Solves the hierarchy; `x` (n) receives the solution. Returns ok, infeasible_relaxed (some
+  /// level's constraints were contradictory: least-squares compromise), iteration_limit or
+  /// numerical_failure (x then holds the best point reached, never NaN), or invalid_input.
+  [[nodiscard]] Status solve(Eigen::Ref<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> x) noexcept {
+    result_ = Result{};
+    result_.levels = levels_;
+    if (x.size() != n_) return result_.status = Status::invalid_input;
+    ws_->xbar.setZero(n_);
+    ws_->z.setIdentity(n_, n_);
+    inherited_count_ = 0;
+    pending_level_ = -1;
+    relaxed_ = false;
+    Status overall = Status::ok;
+    for (int level = 0; level < levels_; ++level) {
+      LevelReport& rep = result_.level[std::size_t(level)];
+      const Status st = solve_constraints(level, rep);
+      if (is_error(st)) {
+        overall = rep.status = st;
+        break;
+      }
+      const Status tst = solve_tasks(level, rep);
+      if (is_error(tst)) {
+        overall = rep.status = tst;
+        break;
+      }
+      if (rep.status == Status::ok) rep.status = tst;
+    }
+    if (!is_error(overall) && s_.damping && ws_->z.cols() > 0) {
+      // Eq. (1)'s regularisation: the smallest x left free by every level.
+      ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
+      ws_->g.noalias() = ws_->z.transpose() * ws_->xbar;
+      Status dst = run_qp(-1, nullptr);
+      if (dst == Status::infeasible && pending_level_ >= 0) {
+        dst = relax_pending(pending_level_);
+        if (!is_error(dst)) {
+          ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
+          ws_->g.noalias() = ws_->z.transpose() * ws_->xbar;
+          dst = run_qp(-1, nullptr);
+        }
+      }
+      if (is_error(dst)) overall = dst;
+      else pending_level_ = -1;
+    }
+    if (!is_error(overall) && pending_level_ >= 0) {
+      const Status pst = settle_pending();
+      if (is_error(pst)) overall = pst;
+    }
+    if (!is_error(overall) && relaxed_) overall = Status::infeasible_relaxed;
+    for (int level = 0; level < levels_; ++level) report(level, result_.level[std::size_t(level)]);
+    result_.free_dimension = int(ws_->z.cols());
+    collect_active();
+    x = ws_->xbar;
+    result_.status = overall;
+    if (!ws_->xbar.allFinite()) {
+      x.setZero();
+      result_.status = Status::numerical_failure;
+    }
+    return result_.status;
+  }
+
+  [[nodiscard]] const Result& result() const noexcept { return result_; }
+  /// Row data, for checks: coefficients, bounds, weight, kind and level of row i.
+  [[nodiscard]] auto row(int i) const noexcept { return ws_->rows.row(i); }
+  [[nodiscard]] Scalar lower(int i) const noexcept { return ws_->lo(i); }
+  [[nodiscard]] Scalar upper(int i) const noexcept { return ws_->hi(i); }
+  [[nodiscard]] Scalar weight(int i) const noexcept { return ws_->weight(i); }
+  [[nodiscard]] RowKind kind(int i) const noexcept { return ws_->kind[std::size_t(i)]; }
+  [[nodiscard]] int level_of(int i) const noexcept { return ws_->level_of[std::size_t(i)]; }
+
+ private:
+  using Solver = detail::DualActiveSet<2 * MaxVars, Scalar>;  // u and up to MaxVars slacks
+  using SVector = typename Solver::Vector;
+  using SMatrix = typename Solver::Matrix;
+
+  template <typename DA, typename DL, typename DH>
+  Status append(int level, RowKind kind, const Eigen::MatrixBase<DA>& a, const Eigen::MatrixBase<DL>& lo,
+                const Eigen::MatrixBase<DH>& hi, Scalar weight) noexcept {
+    if (level < 0 || level >= levels_ || a.cols() != n_ || lo.size() != a.rows() || hi.size() != a.rows())
+      return Status::invalid_input;
+    if (m_ + a.rows() > MaxRows) return Status::capacity_exceeded;
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      for (Eigen::Index j = 0; j < n_; ++j)
+        if (!std::isfinite(a(i, j))) return Status::invalid_input;
+      const bool inequality = kind == RowKind::inequality;
+      if (std::isnan(lo(i)) || std::isnan(hi(i)) || (!inequality && !std::isfinite(lo(i))) || lo(i) > hi(i))
+        return Status::invalid_input;
+    }
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      ws_->rows.row(m_) = a.row(i).template cast<Scalar>();
+      ws_->lo(m_) = Scalar(lo(i));
+      ws_->hi(m_) = Scalar(hi(i));
+      ws_->weight(m_) = weight;
+      ws_->kind[std::size_t(m_)] = kind;
+      ws_->level_of[std::size_t(m_)] = level;
+      ws_->norm(m_) = std::max(ws_->rows.row(m_).norm(), Scalar(1e-300));
+      ++m_;
+    }
+    return Status::ok;
+  }
+
+  /// The constraints the current QP must respect, in the reduced coordinates u (x = x̄ + Z u),
+  /// plus optionally one slack variable per "soft" row appended after u.
+  struct ReducedRows {
+    HierarchicalQP* q;
+    int soft_begin = 0, soft_count = 0;  // rows of ws_->inherited that get a slack
+    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1>* w;  // Z u (original space)
+    SVector const* u = nullptr;
+    [[nodiscard]] int count() const noexcept { return q->inherited_count_; }
+    void prepare(const SVector& uu) noexcept {
+      u = &uu;
+      w->noalias() = q->ws_->z * uu.head(q->ws_->z.cols());
+    }
+    [[nodiscard]] Scalar value(int i) const noexcept {
+      const int r = q->ws_->inherited[std::size_t(i)];
+      Scalar v = q->ws_->rows.row(r).dot(*w);
+      if (i >= soft_begin && i < soft_begin + soft_count) v += (*u)(q->ws_->z.cols() + (i - soft_begin));
+      return v;
+    }
+    void normal(int i, Eigen::Ref<SVector> out) const noexcept {
+      const int r = q->ws_->inherited[std::size_t(i)];
+      out.setZero();
+      out.head(q->ws_->z.cols()).noalias() = q->ws_->z.transpose() * q->ws_->rows.row(r).transpose();
+      if (i >= soft_begin && i < soft_begin + soft_count) out(q->ws_->z.cols() + (i - soft_begin)) = 1;
+    }
+    [[nodiscard]] Scalar lower(int i) const noexcept {
+      const int r = q->ws_->inherited[std::size_t(i)];
+      return q->ws_->ilo(i) - q->ws_->rows.row(r).dot(q->ws_->xbar);
+    }
+    [[nodiscard]] Scalar upper(int i) const noexcept {
+      const int r = q->ws_->inherited[std::size_t(i)];
+      return q->ws_->ihi(i) - q->ws_->rows.row(r).dot(q->ws_->xbar);
+    }
+    [[nodiscard]] Scalar norm(int i) const noexcept { return q->ws_->norm(q->ws_->inherited[std::size_t(i)]); }
+  };
+
+  /// Solves min ½ yᵀ ws_->h y + ws_->gᵀ y over y = [u; slacks] subject to the inherited rows, the last
+  /// `soft_count` of which get slacks; applies x̄ += Z u. `level` < 0: the damping level.
+  Status run_qp(int level, LevelReport* rep, int soft_count = 0) noexcept {
+    ReducedRows rr{this, inherited_count_ - soft_count, soft_count, &ws_->zu};
+    if (is_error(ws_->solver.set_objective(ws_->h, ws_->g))) return Status::numerical_failure;
+    const int warm_count = s_.warm_start && level >= 0 ? ws_->warm_count[std::size_t(level)] : 0;
+    ws_->y.resize(ws_->h.rows());
+    const auto r = ws_->solver.solve(rr, ws_->y, warm_count ? ws_->warm[std::size_t(level)].data() : nullptr, warm_count,
+                                 s_.max_iterations, Scalar(s_.tolerance));
+    if (rep) rep->iterations += r.iterations;
+    if (r.status == Status::numerical_failure || !ws_->y.allFinite()) return Status::numerical_failure;
+    if (level >= 0 && soft_count == 0) {  // remember the active set for the next solve
+      int c = 0;
+      for (int k = 0; k < ws_->solver.active_count() && c < MaxRows; ++k) {
+        const auto a = ws_->solver.active(k);
+        ws_->warm[std::size_t(level)][std::size_t(c++)] = a;
+      }
+      ws_->warm_count[std::size_t(level)] = c;
+    }
+    ws_->xbar.noalias() += ws_->z * ws_->y.head(ws_->z.cols());
+    return r.status;
+  }
+
+  /// The level's equalities, inequalities and bounds. Inequality-only levels are checked
+  /// lazily: their rows join the hard constraints of the next QP; only if that QP is infeasible
+  /// is the level relaxed (relax_pending()).
+  Status solve_constraints(int level, LevelReport& rep) noexcept {
+    int eq = 0, fresh = 0;
+    for (int i = 0; i < m_; ++i) {
+      if (ws_->level_of[std::size_t(i)] != level) continue;
+      eq += ws_->kind[std::size_t(i)] == RowKind::equality;
+      fresh += ws_->kind[std::size_t(i)] == RowKind::inequality;
+    }
+    if (eq == 0 && fresh == 0) return Status::ok;
+    if (pending_level_ >= 0) {  // settle the previous level's rows before adding new ones
+      const Status st = settle_pending();
+      if (is_error(st)) return st;
+    }
+    const int ineq_begin = inherited_count_;
+    for (int i = 0; i < m_; ++i) {
+      if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != RowKind::inequality) continue;
+      ws_->inherited[std::size_t(inherited_count_)] = i;
+      ws_->ilo(inherited_count_) = ws_->lo(i);
+      ws_->ihi(inherited_count_) = ws_->hi(i);
+      ++inherited_count_;
+    }
+    if (eq == 0) {
+      bool holds = true;
+      for (int k = ineq_begin; k < inherited_count_ && holds; ++k) {
+        const int r = ws_->inherited[std::size_t(k)];
+        const Scalar v = ws_->rows.row(r).dot(ws_->xbar), tol = Scalar(s_.tolerance) * ws_->norm(r);
+        holds = v >= ws_->ilo(k) - tol && v <= ws_->ihi(k) + tol;
+      }
+      if (!holds) {
+        pending_level_ = level;
+        pending_begin_ = ineq_begin;
+      }
+      return Status::ok;
+    }
+    // Equalities as a least-squares objective, the inequalities hard.
+    build_objective(level, RowKind::equality);
+    const Status st = run_qp(level, &rep);
+    if (st == Status::ok || st == Status::iteration_limit) {
+      freeze_rows(level, RowKind::equality);
+      return st;
+    }
+    if (st != Status::infeasible) return st;
+    pending_level_ = level;
+    pending_begin_ = ineq_begin;
+    return relax_pending(level);
+  }
+
+  /// Makes sure the pending level's rows are feasible (a QP with only them and ε‖u‖²).
+  Status settle_pending() noexcept {
+    const Eigen::Index p = ws_->z.cols();
+    ws_->h.setIdentity(p, p);
+    ws_->h *= Scalar(s_.regularisation);
+    ws_->g.setZero(p);
+    const int level = pending_level_;
+    const Status st = run_qp(level, &result_.level[std::size_t(level)]);
+    if (st == Status::infeasible) return relax_pending(level);
+    pending_level_ = -1;
+    return st == Status::iteration_limit ? st : Status::ok;
+  }
+
+  /// The pending level's inequality rows contradict the constraints above or each other: minimise
+  /// their violation with slacks (plus the level's equality residual), keeping the higher levels'
+  /// constraints hard, then freeze the rows left violated at their compromise value.
+  Status relax_pending(int level) noexcept {
+    const int begin = pending_begin_;
+    pending_level_ = -1;
+    const Eigen::Index p = ws_->z.cols(), ns = inherited_count_ - begin;
+    if (p + ns > 2 * MaxVars) return Status::capacity_exceeded;
+    build_objective(level, RowKind::equality);
+    ws_->hu = ws_->h.topLeftCorner(p, p);
+    ws_->gu = ws_->g.head(p);
+    ws_->h.setZero(p + ns, p + ns);
+    ws_->h.topLeftCorner(p, p) = ws_->hu;
+    ws_->h.bottomRightCorner(ns, ns).setIdentity();
+    ws_->g.setZero(p + ns);
+    ws_->g.head(p) = ws_->gu;
+    LevelReport& rep = result_.level[std::size_t(level)];
+    const Status relaxed = run_qp(level, &rep, int(ns));
+    if (is_error(relaxed) && relaxed != Status::iteration_limit) return relaxed;
+    for (int k = begin; k < inherited_count_; ++k) {
+      const Scalar v = ws_->rows.row(ws_->inherited[std::size_t(k)]).dot(ws_->xbar);
+      if (v < ws_->ilo(k) || v > ws_->ihi(k)) ws_->ilo(k) = ws_->ihi(k) = v;
+    }
+    freeze_rows(level, RowKind::equality);
+    freeze_violated(begin);
+    rep.status = Status::infeasible_relaxed;
+    relaxed_ = true;
+    return Status::infeasible_relaxed;
+  }
+
+  /// The level's weighted task rows.
+  Status solve_tasks(int level, LevelReport& rep) noexcept {
+    int tasks = 0;
+    for (int i = 0; i < m_; ++i)
+      tasks += ws_->level_of[std::size_t(i)] == level && ws_->kind[std::size_t(i)] == RowKind::task;
+    if (tasks == 0 || ws_->z.cols() == 0) return Status::ok;
+    build_objective(level, RowKind::task);
+    Status st = run_qp(level, &rep);
+    if (st == Status::infeasible && pending_level_ >= 0) {  // the deferred constraints were contradictory
+      const Status rs = relax_pending(pending_level_);
+      if (is_error(rs)) return rs;
+      build_objective(level, RowKind::task);
+      st = run_qp(level, &rep);
+    }
+    if (is_error(st) && st != Status::iteration_limit) return st == Status::infeasible ? Status::numerical_failure : st;
+    pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
+    rep.rank = freeze_rows(level, RowKind::task);
+    return st == Status::iteration_limit ? Status::iteration_limit : Status::ok;
+  }
+
+  /// h = Mᵀ M + ε I and g = −Mᵀ c for the rows of `kind` at `level`, M = W^½ A Z,
+  /// c = W^½ (b − A x̄); m_rows_ keeps M for freeze_rows().
+  void build_objective(int level, RowKind kind) noexcept {
+    const Eigen::Index p = ws_->z.cols();
+    int r = 0;
+    for (int i = 0; i < m_; ++i) {
+      if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
+      const Scalar sw = std::sqrt(ws_->weight(i));
+      ws_->mrows.row(r).head(p).noalias() = sw * ws_->rows.row(i) * ws_->z;
+      ws_->crhs(r) = sw * (ws_->lo(i) - ws_->rows.row(i).dot(ws_->xbar));
+      ++r;
+    }
+    mcount_ = r;
+    const auto m = ws_->mrows.topLeftCorner(r, p);
+    ws_->h.resize(p, p);
+    ws_->h.noalias() = m.transpose() * m;
+    const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
+    ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;
+    ws_->g.resize(p);
+    ws_->g.noalias() = -(m.transpose() * ws_->crhs.head(r));
+  }
+
+  /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
+  /// Returns the rank of M.
+  int freeze_rows(int level, RowKind kind) noexcept {
+    build_rows_only(level, kind);
+    return restrict_to_null_space();
+  }
+
+  void freeze_violated(int ineq_begin) noexcept {
+    const Eigen::Index p = ws_->z.cols();
+    int r = 0;
+    for (int k = ineq_begin; k < inherited_count_; ++k) {
+      if (ws_->ilo(k) != ws_->ihi(k)) continue;
+      ws_->mrows.row(r++).head(p).noalias() = ws_->rows.row(ws_->inherited[std::size_t(k)]) * ws_->z;
+    }
+    mcount_ = r;
+    restrict_to_null_space();
+  }
+
+  void build_rows_only(int level, RowKind kind) noexcept {
+    const Eigen::Index p = ws_->z.cols();
+    int r = 0;
+    for (int i = 0; i < m_; ++i) {
+      if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
+      ws_->mrows.row(r++).head(p).noalias() = ws_->rows.row(i) * ws_->z;
+    }
+    mcount_ = r;
+  }
+
+  int restrict_to_null_space() noexcept {
+    const Eigen::Index p = ws_->z.cols(), r = mcount_;
+    if (r == 0 || p == 0) return 0;
+    ws_->mt = ws_->mrows.topLeftCorner(r, p).transpose();  // p × r
+    ws_->qr.compute(ws_->mt);
+    const Scalar top = ws_->qr.maxPivot();
+    int rank = 0;
+    if (top > Scalar(0)) {
+      const auto& qrm = ws_->qr.matrixQR();
+      const Eigen::Index k = std::min(p, r);
+      for (Eigen::Index i = 0; i < k; ++i)
+        if (std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
+    }
+    if (rank == 0) return 0;
+    // Z ← Z · Q(:, rank:), applying the Householder reflections of the QR to Z from the right.
+    ws_->z.applyOnTheRight(ws_->qr.householderQ());
+    ws_->znew = ws_->z.rightCols(p - rank);
+    ws_->z = ws_->znew;
+    return rank;
+  }
+
+  void report(int level, LevelReport& rep) noexcept {
+    Scalar task = 0, eq = 0, viol = 0;
+    for (int i = 0; i < m_; ++i) {
+      if (ws_->level_of[std::size_t(i)] != level) continue;
+      const Scalar v = ws_->rows.row(i).dot(ws_->xbar);
+      switch (ws_->kind[std::size_t(i)]) {
+        case RowKind::task: task += ws_->weight(i) * (v - ws_->lo(i)) * (v - ws_->lo(i)); break;
+        case RowKind::equality: eq += (v - ws_->lo(i)) * (v - ws_->lo(i)); break;
+        case RowKind::inequality: viol = std::max({viol, ws_->lo(i) - v, v - ws_->hi(i)}); break;
+      }
+    }
+    rep.task_residual = std::sqrt(task);
+    rep.equality_residual = std::sqrt(eq);
+    rep.violation = std::max(Scalar(0), viol);
+  }
+
+  void collect_active() noexcept {
+    int c = 0;
+    for (int k = 0; k < inherited_count_; ++k) {
+      const int r = ws_->inherited[std::size_t(k)];
+      const Scalar v = ws_->rows.row(r).dot(ws_->xbar);
+      const Scalar tol = Scalar(1e3 * s_.tolerance) * ws_->norm(r);
+      if (std::abs(v - ws_->lo(r)) <= tol || std::abs(v - ws_->hi(r)) <= tol) {
+        result_.active_rows[std::size_t(c)] = r;
+        result_.active_side[std::size_t(c)] = std::abs(v - ws_->lo(r)) <= tol ? 1 : -1;
+        ++c;
+      }
+    }
+    result_.active_count = c;
+  }
+
+  /// The large fixed-capacity state, allocated once by the constructor.
+  struct Workspace {
+    Rows rows;
+    Eigen::Matrix<Scalar, MaxRows, 1> lo, hi, weight, norm, ilo, ihi;
+    std::array<RowKind, MaxRows> kind{};
+    std::array<int, MaxRows> level_of{}, inherited{};
+    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> xbar, zu;
+    Square z, znew, qfull;
+    Eigen::Matrix<Scalar, MaxRows, MaxVars> mrows;
+    Eigen::Matrix<Scalar, MaxRows, 1> crhs;
+    Transposed mt;
+    Eigen::ColPivHouseholderQR<Transposed> qr{MaxVars, MaxRows};
+    SMatrix h;
+    SVector g, y;
+    Square hu;
+    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> gu;
+    Solver solver;
+    std::array<std::array<typename Solver::Active, MaxRows>, MaxLevels> warm{};
+    std::array<int, MaxLevels> warm_count{};
+  };
+
+  Eigen::Index n_;
+  HierarchicalQPSettings s_;
+  int m_ = 0, levels_ = 0, inherited_count_ = 0, mcount_ = 0, pending_level_ = -1, pending_begin_ = 0;
+  bool relaxed_ = false;
+  std::unique_ptr<Workspace> ws_;
+  Result result_;
+};
+
+}  // namespace prescient

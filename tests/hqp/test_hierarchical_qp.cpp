@@ -1,0 +1,362 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Tests of the hierarchical QP: analytic cases, a brute-force lexicographic reference,
+/// KKT conditions on random stacks, the weighted-QP limit, degenerate stacks, warm = cold.
+#include <prescient/hqp/hierarchical_qp.hpp>
+
+#include <Eigen/SVD>
+#include <catch2/catch.hpp>
+#include <random>
+#include <vector>
+
+using namespace prescient;
+
+namespace hqp_test {
+using QP = HierarchicalQP<16, 64, 6>;
+using Mat = Eigen::MatrixXd;
+using Vec = Eigen::VectorXd;
+
+struct Ineq {
+  Eigen::RowVectorXd c;
+  double lo, hi;
+};
+struct Level {
+  Mat a;  // task rows (already multiplied by sqrt(weight))
+  Vec b;
+};
+
+/// Exact lexicographic optimum by enumerating active sets (small n only): for each level the
+/// optimal squared residual, given hard inequalities (assumed feasible) above every level.
+std::vector<double> brute_force(int n, const std::vector<Ineq>& ineqs, const std::vector<Level>& levels) {
+  Mat eq(0, n);
+  Vec e(0);
+  std::vector<double> best_values;
+  const int m = int(ineqs.size());
+  for (const auto& lv : levels) {
+    double best = std::numeric_limits<double>::infinity();
+    Vec best_x;
+    // Subsets of at most n active rows, each at its lower or upper bound.
+    std::vector<int> pick;
+    std::function<void(int)> recurse = [&](int start) {
+      // Evaluate this active set.
+      Mat c(eq.rows() + Eigen::Index(pick.size()), n);
+      Vec d(c.rows());
+      c.topRows(eq.rows()) = eq;
+      d.head(eq.rows()) = e;
+      for (std::size_t k = 0; k < pick.size(); ++k) {
+        const int r = pick[k] / 2;
+        c.row(eq.rows() + Eigen::Index(k)) = ineqs[std::size_t(r)].c;
+        d(eq.rows() + Eigen::Index(k)) = pick[k] % 2 ? ineqs[std::size_t(r)].hi : ineqs[std::size_t(r)].lo;
+      }
+      Vec x0 = Vec::Zero(n);
+      Mat null = Mat::Identity(n, n);
+      if (c.rows() > 0) {
+        Eigen::JacobiSVD<Mat> svd(c, Eigen::ComputeFullU | Eigen::ComputeFullV);
+        svd.setThreshold(1e-10);
+        x0 = svd.solve(d);
+        if ((c * x0 - d).norm() > 1e-8) return;  // inconsistent active set
+        null = svd.matrixV().rightCols(n - svd.rank());
+      }
+      Vec x = x0;
+      if (null.cols() > 0 && lv.a.rows() > 0) {
+        Eigen::JacobiSVD<Mat> s2(lv.a * null, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        s2.setThreshold(1e-10);
+        x = x0 + null * s2.solve(lv.b - lv.a * x0);
+      }
+      for (const auto& q : ineqs) {
+        const double v = q.c.dot(x);
+        if (v < q.lo - 1e-8 || v > q.hi + 1e-8) return;
+      }
+      const double f = (lv.a * x - lv.b).squaredNorm();
+      if (f < best) best = f, best_x = x;
+    };
+    std::function<void(int)> enumerate = [&](int start) {
+      recurse(start);
+      if (int(pick.size()) >= n) return;
+      for (int i = start; i < 2 * m; ++i) {
+        if (i % 2 == 1 && std::find(pick.begin(), pick.end(), i - 1) != pick.end()) continue;
+        pick.push_back(i);
+        enumerate(i + (i % 2 == 0 ? 2 : 1));
+        pick.pop_back();
+      }
+    };
+    enumerate(0);
+    REQUIRE(std::isfinite(best));
+    best_values.push_back(best);
+    // The optimal set keeps A x = A x*.
+    Mat eq2(eq.rows() + lv.a.rows(), n);
+    Vec e2(eq2.rows());
+    eq2 << eq, lv.a;
+    e2 << e, lv.a * best_x;
+    eq = eq2;
+    e = e2;
+  }
+  return best_values;
+}
+
+/// Builds `qp` from the same data: inequalities at level 0, then one task level each.
+void build(QP& qp, const std::vector<Ineq>& ineqs, const std::vector<Level>& levels) {
+  qp.clear();
+  const int top = qp.add_level();
+  for (const auto& q : ineqs) {
+    Eigen::Matrix<double, 1, 1> lo, hi;
+    lo << q.lo;
+    hi << q.hi;
+    REQUIRE(qp.add_inequality(top, q.c, lo, hi) == Status::ok);
+  }
+  for (const auto& lv : levels) {
+    const int l = qp.add_level();
+    REQUIRE(qp.add_task(l, lv.a, lv.b) == Status::ok);
+  }
+}
+
+double residual(const Level& lv, const Vec& x) { return (lv.a * x - lv.b).squaredNorm(); }
+
+/// A random problem: box |x_i| ≤ 1, two general inequalities, `levels` task levels.
+void random_problem(std::mt19937& rng, int n, int nlevels, int rows_per_level, std::vector<Ineq>& ineqs,
+                    std::vector<Level>& levels) {
+  std::normal_distribution<double> g;
+  ineqs.clear();
+  levels.clear();
+  for (int i = 0; i < n; ++i) {
+    Eigen::RowVectorXd c = Eigen::RowVectorXd::Zero(n);
+    c(i) = 1;
+    ineqs.push_back({c, -1.0, 1.0});
+  }
+  for (int i = 0; i < 2; ++i) {
+    Eigen::RowVectorXd c(n);
+    for (int j = 0; j < n; ++j) c(j) = g(rng);
+    ineqs.push_back({c, -std::numeric_limits<double>::infinity(), 0.5});
+  }
+  for (int l = 0; l < nlevels; ++l) {
+    Level lv{Mat(rows_per_level, n), Vec(rows_per_level)};
+    for (Eigen::Index k = 0; k < lv.a.size(); ++k) lv.a.data()[k] = g(rng);
+    for (Eigen::Index k = 0; k < lv.b.size(); ++k) lv.b(k) = 3 * g(rng);
+    levels.push_back(lv);
+  }
+}
+}  // namespace hqp_test
+using namespace hqp_test;
+
+TEST_CASE("analytic two- and three-level problems", "[hqp]") {
+  QP qp(2);
+  Vec x(2);
+  // Level 0: x0 + x1 = 1; level 1: x0 = 2  →  (2, −1).
+  const int a = qp.add_level(), b = qp.add_level();
+  REQUIRE(qp.add_task(a, Eigen::RowVector2d(1, 1), Eigen::Matrix<double, 1, 1>(1.0)) == Status::ok);
+  REQUIRE(qp.add_task(b, Eigen::RowVector2d(1, 0), Eigen::Matrix<double, 1, 1>(2.0)) == Status::ok);
+  REQUIRE(qp.solve(x) == Status::ok);
+  CHECK(x.isApprox(Eigen::Vector2d(2, -1), 1e-9));
+  // A hard bound x1 ≥ −0.5 above both: (1.5, −0.5); a third level x1 = 5 has no freedom left.
+  qp.clear();
+  const int h = qp.add_level(), t0 = qp.add_level(), t1 = qp.add_level(), t2 = qp.add_level();
+  const double inf = std::numeric_limits<double>::infinity();
+  REQUIRE(qp.add_bounds(h, Eigen::Vector2d(-inf, -0.5), Eigen::Vector2d(inf, inf)) == Status::ok);
+  REQUIRE(qp.add_task(t0, Eigen::RowVector2d(1, 1), Eigen::Matrix<double, 1, 1>(1.0)) == Status::ok);
+  REQUIRE(qp.add_task(t1, Eigen::RowVector2d(1, 0), Eigen::Matrix<double, 1, 1>(2.0)) == Status::ok);
+  REQUIRE(qp.add_task(t2, Eigen::RowVector2d(0, 1), Eigen::Matrix<double, 1, 1>(5.0)) == Status::ok);
+  REQUIRE(qp.solve(x) == Status::ok);
+  CHECK(x.isApprox(Eigen::Vector2d(1.5, -0.5), 1e-9));
+  CHECK(qp.result().level[1].task_residual == Approx(0).margin(1e-9));
+  CHECK(qp.result().level[2].task_residual == Approx(0.5).epsilon(1e-9));
+  CHECK(qp.result().active_count == 1);
+  CHECK(qp.result().free_dimension == 0);
+}
+
+TEST_CASE("weights inside a level trade off the rows", "[hqp]") {
+  QP qp(1);
+  Vec x(1);
+  const int l = qp.add_level();
+  REQUIRE(qp.add_task(l, Eigen::Matrix<double, 1, 1>(1.0), Eigen::Matrix<double, 1, 1>(0.0), 1.0) == Status::ok);
+  REQUIRE(qp.add_task(l, Eigen::Matrix<double, 1, 1>(1.0), Eigen::Matrix<double, 1, 1>(1.0), 0.65) == Status::ok);
+  REQUIRE(qp.solve(x) == Status::ok);
+  CHECK(x(0) == Approx(0.65 / 1.65).epsilon(1e-10));  // argmin (x)² + 0.65 (x − 1)²
+}
+
+TEST_CASE("random small stacks match the brute-force lexicographic optimum", "[hqp]") {
+  std::mt19937 rng(1);
+  QP qp(3);
+  Vec x(3);
+  for (int trial = 0; trial < 60; ++trial) {
+    std::vector<Ineq> ineqs;
+    std::vector<Level> levels;
+    random_problem(rng, 3, 3, 1 + trial % 2, ineqs, levels);
+    build(qp, ineqs, levels);
+    const Status st = qp.solve(x);
+    REQUIRE(is_success(st));
+    const auto ref = brute_force(3, ineqs, levels);
+    CAPTURE(trial);
+    for (std::size_t l = 0; l < levels.size(); ++l)
+      CHECK(residual(levels[l], x) == Approx(ref[l]).epsilon(1e-9).margin(1e-9));
+    for (const auto& q : ineqs) {
+      CHECK(q.c.dot(x) >= q.lo - 1e-9);
+      CHECK(q.c.dot(x) <= q.hi + 1e-9);
+    }
+  }
+}
+
+TEST_CASE("random larger stacks satisfy the KKT conditions of every level", "[hqp]") {
+  std::mt19937 rng(7);
+  QP qp(10);
+  Vec x(10);
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<Ineq> ineqs;
+    std::vector<Level> levels;
+    random_problem(rng, 10, 3, 3, ineqs, levels);
+    build(qp, ineqs, levels);
+    REQUIRE(is_success(qp.solve(x)));
+    // Active inequalities at the solution.
+    std::vector<std::pair<Eigen::RowVectorXd, int>> active;
+    for (const auto& q : ineqs) {
+      const double v = q.c.dot(x);
+      REQUIRE(v >= q.lo - 1e-9);
+      REQUIRE(v <= q.hi + 1e-9);
+      if (std::abs(v - q.lo) < 1e-7) active.push_back({q.c, +1});
+      if (std::abs(v - q.hi) < 1e-7) active.push_back({q.c, -1});
+    }
+    // Level k: ∇f_k = Σ λ_j s_j c_j + (higher levels' rows) μ, with λ ≥ 0 (stationarity and
+    // dual feasibility of the lexicographic KKT conditions).
+    Mat higher(0, 10);
+    for (std::size_t k = 0; k < levels.size(); ++k) {
+      const Vec grad = levels[k].a.transpose() * (levels[k].a * x - levels[k].b);
+      Mat basis(10, Eigen::Index(active.size()) + higher.rows());
+      for (std::size_t j = 0; j < active.size(); ++j) basis.col(Eigen::Index(j)) = active[j].second * active[j].first.transpose();
+      basis.rightCols(higher.rows()) = higher.transpose();
+      Vec coef = basis.cols() ? Vec(basis.completeOrthogonalDecomposition().solve(grad)) : Vec(0);
+      const double stationarity = basis.cols() ? (basis * coef - grad).norm() : grad.norm();
+      CAPTURE(trial, k, stationarity);
+      CHECK(stationarity < 1e-6 * std::max(1.0, grad.norm()));
+      for (std::size_t j = 0; j < active.size() && higher.rows() == 0; ++j) CHECK(coef(Eigen::Index(j)) >= -1e-6);
+      Mat h2(higher.rows() + levels[k].a.rows(), 10);
+      h2 << higher, levels[k].a;
+      higher = h2;
+    }
+  }
+}
+
+TEST_CASE("a weighted QP converges to the hierarchy as the weight ratio grows", "[hqp]") {
+  std::mt19937 rng(3);
+  std::vector<Ineq> ineqs;
+  std::vector<Level> levels;
+  random_problem(rng, 6, 2, 3, ineqs, levels);
+  QP hier(6), flat(6);
+  Vec xh(6), xw(6);
+  build(hier, ineqs, levels);
+  REQUIRE(is_success(hier.solve(xh)));
+  double previous = std::numeric_limits<double>::infinity();
+  for (double w : {1e1, 1e2, 1e3, 1e4, 1e5}) {
+    flat.clear();
+    const int top = flat.add_level(), l = flat.add_level();
+    for (const auto& q : ineqs)
+      REQUIRE(flat.add_inequality(top, q.c, Eigen::Matrix<double, 1, 1>(q.lo), Eigen::Matrix<double, 1, 1>(q.hi)) == Status::ok);
+    REQUIRE(flat.add_task(l, levels[0].a, levels[0].b, w) == Status::ok);
+    REQUIRE(flat.add_task(l, levels[1].a, levels[1].b, 1.0) == Status::ok);
+    REQUIRE(is_success(flat.solve(xw)));
+    const double gap = (xw - xh).norm();
+    CAPTURE(w, gap);
+    CHECK(gap < previous * 1.0001);
+    previous = gap;
+  }
+  CHECK(previous < 1e-3);
+}
+
+TEST_CASE("degenerate stacks: duplicated, zero and rank-deficient rows", "[hqp]") {
+  QP qp(3);
+  Vec x(3);
+  const int a = qp.add_level(), b = qp.add_level();
+  Mat j(3, 3);
+  j << 1, 2, 3, 2, 4, 6, 0, 0, 0;  // rank 1: a duplicated (scaled) row and a zero row
+  REQUIRE(qp.add_task(a, j, Eigen::Vector3d(1, 2, 0.5)) == Status::ok);
+  REQUIRE(qp.add_task(b, Eigen::Matrix3d::Identity(), Eigen::Vector3d(1, 1, 1)) == Status::ok);
+  REQUIRE(qp.solve(x) == Status::ok);
+  CHECK(x.allFinite());
+  CHECK(Eigen::RowVector3d(1, 2, 3).dot(x) == Approx(1.0).epsilon(1e-9));  // row 1 and 2 agree
+  CHECK(qp.result().level[0].task_residual == Approx(0.5).epsilon(1e-9));  // only the zero row misses
+  CHECK(qp.result().level[0].rank == 1);
+  // Level 1 is then the projection of (1,1,1) onto the plane x·(1,2,3) = 1.
+  const Eigen::Vector3d nrm(1, 2, 3);
+  const Eigen::Vector3d expect = Eigen::Vector3d::Ones() - nrm * (nrm.dot(Eigen::Vector3d::Ones()) - 1) / nrm.squaredNorm();
+  CHECK(x.isApprox(expect, 1e-9));
+}
+
+TEST_CASE("a task against an active inequality (CoM against the polygon) is a least-squares compromise", "[hqp]") {
+  QP qp(2);
+  Vec x(2);
+  const int hard = qp.add_level(), com = qp.add_level(), post = qp.add_level();
+  const Eigen::RowVector2d c(1, 1);
+  // Polygon row c·x ≤ 0.2, CoM task c·x = 0.5 (outside), duplicated, then a posture task.
+  REQUIRE(qp.add_inequality(hard, c, Eigen::Matrix<double, 1, 1>(-1e30), Eigen::Matrix<double, 1, 1>(0.2)) == Status::ok);
+  Mat two(2, 2);
+  two << 1, 1, 1, 1;
+  REQUIRE(qp.add_task(com, two, Eigen::Vector2d(0.5, 0.5)) == Status::ok);
+  REQUIRE(qp.add_task(post, Eigen::Matrix2d::Identity(), Eigen::Vector2d(1.0, 0.0)) == Status::ok);
+  REQUIRE(qp.solve(x) == Status::ok);
+  CHECK(c.dot(x) == Approx(0.2).epsilon(1e-9));
+  CHECK(qp.result().level[1].task_residual == Approx(std::sqrt(2.0) * 0.3).epsilon(1e-9));
+  CHECK(x.isApprox(Eigen::Vector2d(0.6, -0.4), 1e-9));  // closest to (1, 0) on the line
+}
+
+TEST_CASE("contradictory hard constraints give a least-squares compromise and say so", "[hqp]") {
+  QP qp(2);
+  Vec x(2);
+  const int hard = qp.add_level(), task = qp.add_level();
+  REQUIRE(qp.add_bounds(hard, Eigen::Vector2d(0, -1), Eigen::Vector2d(1, 1)) == Status::ok);
+  REQUIRE(qp.add_inequality(hard, Eigen::RowVector2d(1, 0), Eigen::Matrix<double, 1, 1>(2.0),
+                            Eigen::Matrix<double, 1, 1>(1e30)) == Status::ok);  // x0 ≥ 2 contradicts x0 ≤ 1
+  REQUIRE(qp.add_task(task, Eigen::RowVector2d(0, 1), Eigen::Matrix<double, 1, 1>(0.3)) == Status::ok);
+  CHECK(qp.solve(x) == Status::infeasible_relaxed);
+  CHECK(qp.result().level[0].status == Status::infeasible_relaxed);
+  CHECK(x(0) == Approx(1.5).epsilon(1e-9));  // violations split in the least-squares sense
+  CHECK(x(1) == Approx(0.3).epsilon(1e-9));  // the lower level still gets the remaining freedom
+  CHECK(qp.result().level[0].violation == Approx(0.5).epsilon(1e-9));
+}
+
+TEST_CASE("feasible hard constraints do not change an unconstrained solution", "[hqp]") {
+  QP with(2), without(2);
+  Vec a(2), b(2);
+  for (QP* q : {&with, &without}) {
+    const int hard = q->add_level(), task = q->add_level();
+    if (q == &with) REQUIRE(q->add_bounds(hard, Eigen::Vector2d(-5, -5), Eigen::Vector2d(5, 5)) == Status::ok);
+    REQUIRE(q->add_task(task, Eigen::Matrix2d::Identity(), Eigen::Vector2d(0.3, -0.7)) == Status::ok);
+  }
+  REQUIRE(with.solve(a) == Status::ok);
+  REQUIRE(without.solve(b) == Status::ok);
+  CHECK(a.isApprox(b, 1e-12));
+}
+
+TEST_CASE("warm starts give the cold result", "[hqp]") {
+  std::mt19937 rng(11);
+  std::vector<Ineq> ineqs;
+  std::vector<Level> levels;
+  HierarchicalQPSettings cold_settings;
+  cold_settings.warm_start = false;
+  QP warm(8), cold(8, cold_settings);
+  Vec xw(8), xc(8);
+  random_problem(rng, 8, 3, 2, ineqs, levels);
+  for (int tick = 0; tick < 50; ++tick) {
+    for (auto& lv : levels) lv.b.array() += 0.05 * std::sin(0.3 * tick);  // slowly drifting targets
+    build(warm, ineqs, levels);
+    build(cold, ineqs, levels);
+    REQUIRE(is_success(warm.solve(xw)));
+    REQUIRE(is_success(cold.solve(xc)));
+    CHECK((xw - xc).norm() < 1e-9 * std::max(1.0, xc.norm()));
+  }
+}
+
+TEST_CASE("bad input is rejected without changing the problem", "[hqp][errors]") {
+  CHECK_THROWS_WITH(QP(20), Catch::Contains("capacity"));
+  QP qp(2);
+  Vec x(2), wrong(3);
+  const int l = qp.add_level();
+  CHECK(qp.add_task(l, Eigen::RowVector3d(1, 1, 1), Eigen::Matrix<double, 1, 1>(0)) == Status::invalid_input);
+  CHECK(qp.add_task(5, Eigen::RowVector2d(1, 1), Eigen::Matrix<double, 1, 1>(0)) == Status::invalid_input);
+  CHECK(qp.add_task(l, Eigen::RowVector2d(1, std::nan("")), Eigen::Matrix<double, 1, 1>(0)) == Status::invalid_input);
+  CHECK(qp.add_task(l, Eigen::RowVector2d(1, 1), Eigen::Matrix<double, 1, 1>(0), -1.0) == Status::invalid_input);
+  CHECK(qp.add_bounds(l, Eigen::Vector2d(1, 0), Eigen::Vector2d(0, 1)) == Status::invalid_input);  // lo > hi
+  CHECK(qp.rows() == 0);
+  CHECK(qp.solve(wrong) == Status::invalid_input);
+  for (int i = 0; i < 32; ++i) REQUIRE(qp.add_task(l, Eigen::RowVector2d(1, i), Eigen::Matrix<double, 1, 1>(0)) == Status::ok);
+  Mat big(40, 2);
+  big.setOnes();
+  CHECK(qp.add_task(l, big, Vec::Zero(40)) == Status::capacity_exceeded);
+}
