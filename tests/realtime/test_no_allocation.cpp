@@ -12,6 +12,8 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <memory>
+#include <random>
 
 using namespace prescient;
 
@@ -95,5 +97,35 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
     }
   });
   CHECK(predicting > 50);  // the loop really recognised and predicted
+  CHECK(count == 0);
+}
+
+#include <prescient/hqp/hierarchical_qp.hpp>
+
+TEST_CASE("building and solving the hierarchical QP allocates nothing", "[realtime]") {
+  auto qp = std::make_unique<HierarchicalQP<16, 64, 6>>(12);  // the workspace is allocated here
+  std::mt19937 rng(2);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd j1 = Eigen::MatrixXd::NullaryExpr(6, 12, [&] { return g(rng); });
+  Eigen::MatrixXd j2 = Eigen::MatrixXd::NullaryExpr(4, 12, [&] { return g(rng); });
+  Eigen::MatrixXd c = Eigen::MatrixXd::NullaryExpr(3, 12, [&] { return g(rng); });
+  Eigen::VectorXd t1 = Eigen::VectorXd::Zero(6), t2 = Eigen::VectorXd::Zero(4), x(12);
+  const Eigen::VectorXd lo = Eigen::VectorXd::Constant(12, -0.3), hi = -lo, clo = Eigen::VectorXd::Constant(3, -1e30),
+                        chi = Eigen::VectorXd::Constant(3, 0.1);
+  int ok = 0;
+  const long count = allocations_in([&] {
+    for (int tick = 0; tick < 300; ++tick) {
+      t1.setConstant(std::sin(0.05 * tick));
+      t2.setConstant(2.0 * std::cos(0.07 * tick));
+      qp->clear();
+      const int a = qp->add_level(), b = qp->add_level(), d = qp->add_level();
+      ok += qp->add_bounds(a, lo, hi) == Status::ok;
+      ok += qp->add_inequality(a, c, clo, chi) == Status::ok;
+      ok += qp->add_task(b, j1, t1) == Status::ok;
+      ok += qp->add_task(d, j2, t2, 0.5) == Status::ok;
+      ok += is_success(qp->solve(x));
+    }
+  });
+  CHECK(ok == 5 * 300);
   CHECK(count == 0);
 }

@@ -135,6 +135,7 @@ class HierarchicalQP {
       ws_->kind[std::size_t(m_)] = RowKind::inequality;
       ws_->level_of[std::size_t(m_)] = level;
       ws_->norm(m_) = 1;
+      ws_->bound_of[std::size_t(m_)] = int(i);
       ++m_;
     }
     return Status::ok;
@@ -149,6 +150,7 @@ class HierarchicalQP {
     if (x.size() != n_) return result_.status = Status::invalid_input;
     ws_->xbar.setZero(n_);
     ws_->z.setIdentity(n_, n_);
+    z_identity_ = true;
     inherited_count_ = 0;
     pending_level_ = -1;
     relaxed_ = false;
@@ -235,6 +237,7 @@ class HierarchicalQP {
       ws_->kind[std::size_t(m_)] = kind;
       ws_->level_of[std::size_t(m_)] = level;
       ws_->norm(m_) = std::max(ws_->rows.row(m_).norm(), Scalar(1e-300));
+      ws_->bound_of[std::size_t(m_)] = -1;
       ++m_;
     }
     return Status::ok;
@@ -250,28 +253,30 @@ class HierarchicalQP {
     [[nodiscard]] int count() const noexcept { return q->inherited_count_; }
     void prepare(const SVector& uu) noexcept {
       u = &uu;
-      w->noalias() = q->ws_->z * uu.head(q->ws_->z.cols());
+      if (q->z_identity_)
+        *w = uu.head(q->n_);
+      else
+        w->noalias() = q->ws_->z * uu.head(q->ws_->z.cols());
     }
     [[nodiscard]] Scalar value(int i) const noexcept {
       const int r = q->ws_->inherited[std::size_t(i)];
-      Scalar v = q->ws_->rows.row(r).dot(*w);
+      const int b = q->ws_->bound_of[std::size_t(r)];
+      Scalar v = b >= 0 ? (*w)(b) : q->ws_->rows.row(r).dot(*w);
       if (i >= soft_begin && i < soft_begin + soft_count) v += (*u)(q->ws_->z.cols() + (i - soft_begin));
       return v;
     }
     void normal(int i, Eigen::Ref<SVector> out) const noexcept {
       const int r = q->ws_->inherited[std::size_t(i)];
+      const int b = q->ws_->bound_of[std::size_t(r)];
       out.setZero();
-      out.head(q->ws_->z.cols()).noalias() = q->ws_->z.transpose() * q->ws_->rows.row(r).transpose();
+      if (b >= 0)
+        out.head(q->ws_->z.cols()) = q->ws_->z.row(b).transpose();
+      else
+        out.head(q->ws_->z.cols()).noalias() = q->ws_->z.transpose() * q->ws_->rows.row(r).transpose();
       if (i >= soft_begin && i < soft_begin + soft_count) out(q->ws_->z.cols() + (i - soft_begin)) = 1;
     }
-    [[nodiscard]] Scalar lower(int i) const noexcept {
-      const int r = q->ws_->inherited[std::size_t(i)];
-      return q->ws_->ilo(i) - q->ws_->rows.row(r).dot(q->ws_->xbar);
-    }
-    [[nodiscard]] Scalar upper(int i) const noexcept {
-      const int r = q->ws_->inherited[std::size_t(i)];
-      return q->ws_->ihi(i) - q->ws_->rows.row(r).dot(q->ws_->xbar);
-    }
+    [[nodiscard]] Scalar lower(int i) const noexcept { return q->ws_->ilo(i) - q->ws_->ivalue(i); }
+    [[nodiscard]] Scalar upper(int i) const noexcept { return q->ws_->ihi(i) - q->ws_->ivalue(i); }
     [[nodiscard]] Scalar norm(int i) const noexcept { return q->ws_->norm(q->ws_->inherited[std::size_t(i)]); }
   };
 
@@ -279,9 +284,18 @@ class HierarchicalQP {
   /// `soft_count` of which get slacks; applies x̄ += Z u. `level` < 0: the damping level.
   Status run_qp(int level, LevelReport* rep, int soft_count = 0) noexcept {
     ReducedRows rr{this, inherited_count_ - soft_count, soft_count, &ws_->zu};
-    if (is_error(ws_->solver.set_objective(ws_->h, ws_->g))) return Status::numerical_failure;
+    if (!factor_ready_) {
+      ws_->solver_size = ws_->h.rows();
+      if (is_error(ws_->solver.set_objective(ws_->h, ws_->g))) return Status::numerical_failure;
+    }
+    factor_ready_ = false;
+    for (int i = 0; i < inherited_count_; ++i) {
+      const int r = ws_->inherited[std::size_t(i)];
+      const int b = ws_->bound_of[std::size_t(r)];
+      ws_->ivalue(i) = b >= 0 ? ws_->xbar(b) : ws_->rows.row(r).dot(ws_->xbar);
+    }
     const int warm_count = s_.warm_start && level >= 0 ? ws_->warm_count[std::size_t(level)] : 0;
-    ws_->y.resize(ws_->h.rows());
+    ws_->y.resize(ws_->solver_size);
     const auto r = ws_->solver.solve(rr, ws_->y, warm_count ? ws_->warm[std::size_t(level)].data() : nullptr, warm_count,
                                  s_.max_iterations, Scalar(s_.tolerance));
     if (rep) rep->iterations += r.iterations;
@@ -390,46 +404,99 @@ class HierarchicalQP {
     return Status::infeasible_relaxed;
   }
 
-  /// The level's weighted task rows.
+  /// The level's weighted task rows. The QR of Mᵀ (M = W^½ A Z) gives both the factor J of the
+  /// QP (H = MᵀM + εI = Q diag(RRᵀ + εI, εI) Qᵀ, so J = Q diag(L⁻ᵀ, ε^-½ I) with
+  /// RRᵀ + εI = L Lᵀ) and the null space of the level kept for the lower levels, Q(:, rank:).
   Status solve_tasks(int level, LevelReport& rep) noexcept {
     int tasks = 0;
     for (int i = 0; i < m_; ++i)
       tasks += ws_->level_of[std::size_t(i)] == level && ws_->kind[std::size_t(i)] == RowKind::task;
     if (tasks == 0 || ws_->z.cols() == 0) return Status::ok;
-    build_objective(level, RowKind::task);
-    Status st = run_qp(level, &rep);
+    int rank = task_factor(level);
+    Status st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::infeasible && pending_level_ >= 0) {  // the deferred constraints were contradictory
       const Status rs = relax_pending(pending_level_);
       if (is_error(rs)) return rs;
-      build_objective(level, RowKind::task);
-      st = run_qp(level, &rep);
+      rank = task_factor(level);
+      st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     }
     if (is_error(st) && st != Status::iteration_limit) return st == Status::infeasible ? Status::numerical_failure : st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
-    rep.rank = freeze_rows(level, RowKind::task);
+    rep.rank = rank;
+    // Z ← Z · Q(:, rank:), with Q from the QR computed for the factor.
+    const Eigen::Index p = ws_->z.cols();
+    if (rank > 0) {
+      if (z_identity_)
+        ws_->z = ws_->qfull.rightCols(p - rank);
+      else {
+        ws_->znew.noalias() = ws_->z * ws_->qfull.rightCols(p - rank);
+        ws_->z = ws_->znew;
+      }
+      z_identity_ = false;
+    }
     return st == Status::iteration_limit ? Status::iteration_limit : Status::ok;
+  }
+
+  /// Builds M and c for the level's task rows, factorises, and hands J and g to the solver.
+  /// Returns the rank of M, or −1 on a numerical failure.
+  int task_factor(int level) noexcept {
+    build_objective(level, RowKind::task, false);
+    const Eigen::Index p = ws_->z.cols(), r = mcount_, kk = std::min(p, r);
+    ws_->mt = ws_->mrows.topLeftCorner(r, p).transpose();
+    ws_->qr.compute(ws_->mt);
+    const Scalar top = ws_->qr.maxPivot();
+    const auto& qrm = ws_->qr.matrixQR();
+    int rank = 0;
+    for (Eigen::Index i = 0; i < kk; ++i)
+      if (top > Scalar(0) && std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
+    ws_->qfull.setIdentity(p, p);
+    ws_->qfull.applyOnTheLeft(ws_->qr.householderQ());
+    const Scalar eps = Scalar(s_.regularisation) * std::max(Scalar(1), ws_->mrows.topLeftCorner(r, p).squaredNorm() / Scalar(p));
+    // B = R_top R_topᵀ + εI (kk × kk), L Lᵀ = B.
+    ws_->rtop = qrm.topRows(kk).template triangularView<Eigen::Upper>();
+    ws_->small.resize(kk, kk);
+    ws_->small.noalias() = ws_->rtop * ws_->rtop.transpose();
+    ws_->small.diagonal().array() += eps;
+    {
+      Eigen::LLT<Eigen::Ref<Square>> llt(ws_->small);
+      if (llt.info() != Eigen::Success) return -1;
+    }
+    // J(:, :kk) = Q₁ L⁻ᵀ, J(:, kk:) = Q₂ / √ε.
+    ws_->jfac.resize(p, p);
+    ws_->jfac.leftCols(kk) = ws_->qfull.leftCols(kk);
+    ws_->small.template triangularView<Eigen::Lower>().transpose().template solveInPlace<Eigen::OnTheRight>(
+        ws_->jfac.leftCols(kk));
+    ws_->jfac.rightCols(p - kk) = ws_->qfull.rightCols(p - kk) / std::sqrt(eps);
+    if (is_error(ws_->solver.set_inverse_factor(ws_->jfac, ws_->g.head(p)))) return -1;
+    factor_ready_ = true;
+    ws_->solver_size = p;
+    return rank;
   }
 
   /// h = Mᵀ M + ε I and g = −Mᵀ c for the rows of `kind` at `level`, M = W^½ A Z,
   /// c = W^½ (b − A x̄); m_rows_ keeps M for freeze_rows().
-  void build_objective(int level, RowKind kind) noexcept {
+  void build_objective(int level, RowKind kind, bool hessian = true) noexcept {
     const Eigen::Index p = ws_->z.cols();
     int r = 0;
     for (int i = 0; i < m_; ++i) {
       if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
       const Scalar sw = std::sqrt(ws_->weight(i));
-      ws_->mrows.row(r).head(p).noalias() = sw * ws_->rows.row(i) * ws_->z;
+      if (z_identity_)
+        ws_->mrows.row(r).head(p) = sw * ws_->rows.row(i);
+      else
+        ws_->mrows.row(r).head(p).noalias() = sw * ws_->rows.row(i) * ws_->z;
       ws_->crhs(r) = sw * (ws_->lo(i) - ws_->rows.row(i).dot(ws_->xbar));
       ++r;
     }
     mcount_ = r;
     const auto m = ws_->mrows.topLeftCorner(r, p);
+    ws_->g.resize(p);
+    ws_->g.noalias() = -(m.transpose() * ws_->crhs.head(r));
+    if (!hessian) return;
     ws_->h.resize(p, p);
     ws_->h.noalias() = m.transpose() * m;
     const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
     ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;
-    ws_->g.resize(p);
-    ws_->g.noalias() = -(m.transpose() * ws_->crhs.head(r));
   }
 
   /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
@@ -478,6 +545,7 @@ class HierarchicalQP {
     ws_->z.applyOnTheRight(ws_->qr.householderQ());
     ws_->znew = ws_->z.rightCols(p - rank);
     ws_->z = ws_->znew;
+    z_identity_ = false;
     return rank;
   }
 
@@ -517,16 +585,18 @@ class HierarchicalQP {
     Rows rows;
     Eigen::Matrix<Scalar, MaxRows, 1> lo, hi, weight, norm, ilo, ihi;
     std::array<RowKind, MaxRows> kind{};
-    std::array<int, MaxRows> level_of{}, inherited{};
+    std::array<int, MaxRows> level_of{}, inherited{}, bound_of{};
+    Eigen::Matrix<Scalar, MaxRows, 1> ivalue;
+    Eigen::Index solver_size = 0;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> xbar, zu;
     Square z, znew, qfull;
     Eigen::Matrix<Scalar, MaxRows, MaxVars> mrows;
     Eigen::Matrix<Scalar, MaxRows, 1> crhs;
-    Transposed mt;
+    Transposed mt, rtop;
     Eigen::ColPivHouseholderQR<Transposed> qr{MaxVars, MaxRows};
     SMatrix h;
     SVector g, y;
-    Square hu;
+    Square hu, small, jfac;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> gu;
     Solver solver;
     std::array<std::array<typename Solver::Active, MaxRows>, MaxLevels> warm{};
@@ -536,7 +606,7 @@ class HierarchicalQP {
   Eigen::Index n_;
   HierarchicalQPSettings s_;
   int m_ = 0, levels_ = 0, inherited_count_ = 0, mcount_ = 0, pending_level_ = -1, pending_begin_ = 0;
-  bool relaxed_ = false;
+  bool relaxed_ = false, z_identity_ = true, factor_ready_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
 };

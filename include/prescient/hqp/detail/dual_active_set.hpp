@@ -62,6 +62,18 @@ class DualActiveSet {
     return Status::ok;
   }
 
+  /// Sets the objective from a factor J with J Jᵀ = H⁻¹ (any such J, e.g. from a QR of the
+  /// least-squares rows) and the gradient g; skips the Cholesky factorisation.
+  [[nodiscard]] Status set_inverse_factor(const Eigen::Ref<const Matrix>& j, const Eigen::Ref<const Vector>& g) noexcept {
+    p_ = j.rows();
+    if (j.cols() != p_ || g.size() != p_) return Status::invalid_input;
+    j_ = j;
+    g_ = g;
+    r_.setZero(p_, p_);
+    q_ = 0;
+    return detail::all_finite(j_) ? Status::ok : Status::numerical_failure;
+  }
+
   /// Runs the active-set iterations. `rows` must provide
   ///   int count() const;                          number of two-sided constraints
   ///   void prepare(const Vector& u);              called before value() for a new iterate
