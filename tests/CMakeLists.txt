@@ -21,6 +21,9 @@ add_executable(prescient_tests
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp
   hqp/test_hierarchical_qp.cpp
+  robot/test_icub_model.cpp
+  control/test_whole_body_controller.cpp
+  retarget/test_retargeting.cpp
   data/test_recorded_data.cpp)
 set_target_properties(prescient_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 target_compile_definitions(prescient_tests PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

@@ -173,7 +173,12 @@ class HierarchicalQP {
       // Eq. (1)'s regularisation: the smallest x left free by every level.
       ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
       ws_->g.noalias() = ws_->z.transpose() * ws_->xbar;
+      saved_xbar_ = ws_->xbar;
       Status dst = run_qp(-1, nullptr);
+      if (dst == Status::infeasible && pending_level_ < 0) {  // rounding at a vertex (see solve_tasks)
+        ws_->xbar = saved_xbar_;
+        dst = Status::ok;
+      }
       if (dst == Status::infeasible && pending_level_ >= 0) {
         dst = relax_pending(pending_level_);
         if (!is_error(dst)) {
@@ -282,7 +287,7 @@ class HierarchicalQP {
 
   /// Solves min ½ yᵀ ws_->h y + ws_->gᵀ y over y = [u; slacks] subject to the inherited rows, the last
   /// `soft_count` of which get slacks; applies x̄ += Z u. `level` < 0: the damping level.
-  Status run_qp(int level, LevelReport* rep, int soft_count = 0) noexcept {
+  Status run_qp(int level, LevelReport* rep, int soft_count = 0, Scalar tolerance = Scalar(-1)) noexcept {
     ReducedRows rr{this, inherited_count_ - soft_count, soft_count, &ws_->zu};
     if (!factor_ready_) {
       ws_->solver_size = ws_->h.rows();
@@ -297,7 +302,7 @@ class HierarchicalQP {
     const int warm_count = s_.warm_start && level >= 0 ? ws_->warm_count[std::size_t(level)] : 0;
     ws_->y.resize(ws_->solver_size);
     const auto r = ws_->solver.solve(rr, ws_->y, warm_count ? ws_->warm[std::size_t(level)].data() : nullptr, warm_count,
-                                 s_.max_iterations, Scalar(s_.tolerance));
+                                 s_.max_iterations, tolerance > 0 ? tolerance : Scalar(s_.tolerance));
     if (rep) rep->iterations += r.iterations;
     if (r.status == Status::numerical_failure || !ws_->y.allFinite()) return Status::numerical_failure;
     if (level >= 0 && soft_count == 0) {  // remember the active set for the next solve
@@ -412,15 +417,29 @@ class HierarchicalQP {
     for (int i = 0; i < m_; ++i)
       tasks += ws_->level_of[std::size_t(i)] == level && ws_->kind[std::size_t(i)] == RowKind::task;
     if (tasks == 0 || ws_->z.cols() == 0) return Status::ok;
+    saved_xbar_ = ws_->xbar;
     int rank = task_factor(level);
     Status st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::infeasible && pending_level_ >= 0) {  // the deferred constraints were contradictory
+      ws_->xbar = saved_xbar_;
       const Status rs = relax_pending(pending_level_);
       if (is_error(rs)) return rs;
       rank = task_factor(level);
       st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     }
-    if (is_error(st) && st != Status::iteration_limit) return st == Status::infeasible ? Status::numerical_failure : st;
+    if (st == Status::infeasible) {
+      // The current point (u = 0) satisfies every inherited constraint, so a task level cannot be
+      // infeasible: this is rounding at a degenerate vertex. Retry with a looser tolerance, else
+      // keep the feasible current point for this level.
+      ws_->xbar = saved_xbar_;
+      rank = task_factor(level);
+      st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep, 0, Scalar(1e3) * Scalar(s_.tolerance));
+      if (st == Status::infeasible) {
+        ws_->xbar = saved_xbar_;
+        st = Status::fallback;
+      }
+    }
+    if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
     rep.rank = rank;
     // Z ← Z · Q(:, rank:), with Q from the QR computed for the factor.
@@ -434,7 +453,7 @@ class HierarchicalQP {
       }
       z_identity_ = false;
     }
-    return st == Status::iteration_limit ? Status::iteration_limit : Status::ok;
+    return st == Status::iteration_limit || st == Status::fallback ? st : Status::ok;
   }
 
   /// Builds M and c for the level's task rows, factorises, and hands J and g to the solver.
@@ -609,6 +628,7 @@ class HierarchicalQP {
   bool relaxed_ = false, z_identity_ = true, factor_ready_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> saved_xbar_;
 };
 
 }  // namespace prescient

@@ -29,6 +29,8 @@ class DualActiveSet {
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxN, 1>;
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxN, MaxN>;
   static constexpr int none = -1;
+  /// zᵀn below this (times max(1, ‖n‖²)) means the new constraint depends on the active ones.
+  static constexpr double dependence_tolerance = 1e-14;
 
   struct Active {
     int row;    ///< constraint index
@@ -151,9 +153,11 @@ class DualActiveSet {
             if (t < t1) t1 = t, drop = k;
           }
         // Full (primal) step: the t that makes the new constraint tight.
+        // zᵀn = ‖d₂‖² ≥ 0: the part of the new normal outside the span of the active ones, in the
+        // H⁻¹ metric; (numerically) zero when the new constraint depends on the active ones.
         const Scalar zn = z_.dot(np_);
         const Scalar slack = np_.dot(u_) - bound;
-        const Scalar t2 = std::abs(zn) > Scalar(1e-14) * std::max(Scalar(1), np_.squaredNorm())
+        const Scalar t2 = zn > Scalar(dependence_tolerance) * std::max(Scalar(1), np_.squaredNorm())
                               ? -slack / zn
                               : std::numeric_limits<Scalar>::infinity();
         const Scalar t = std::min(t1, t2);
@@ -215,7 +219,7 @@ class DualActiveSet {
         j_(i, k) = -s * x + c * y;
       }
     }
-    if (std::abs(d_(q_)) <= Scalar(1e-14) * std::max(Scalar(1), d_.head(q_ + 1).norm())) return false;
+    if (!(std::abs(d_(q_)) > Scalar(0))) return false;
     r_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
     active_[q_] = {row, side};
     mult_(q_) = multiplier;

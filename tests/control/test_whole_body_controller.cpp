@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Closed-loop tests of the iCub whole-body controller: feet stay fixed, the CoM stays in
+/// the support polygon, the references are tracked by priority.
+#include <prescient/control/whole_body_controller.hpp>
+
+#include <catch2/catch.hpp>
+
+using namespace prescient;
+using namespace prescient::icub_signals;
+
+TEST_CASE("the controller tracks the hands while keeping the feet fixed and the CoM supported", "[control]") {
+  const auto model = icub::model();
+  WholeBodyController c(model);
+  c.reset(icub::standing_posture());
+  REQUIRE(c.polygon_edges() >= 4);
+  const Eigen::VectorXd start = c.current_signals();
+  CHECK(c.polygon_distance(start.segment<2>(com_x)) > 0);  // the standing posture is balanced
+  Eigen::VectorXd ref = start;
+  int errors = 0;
+  double worst_feet = 0, worst_margin = 1;
+  for (int k = 0; k < 300; ++k) {
+    const double s = std::min(1.0, k / 200.0), e = s * s * (3 - 2 * s);
+    ref = start;
+    ref(r_hand_x) -= 0.08 * e;  // forward (x is backward)
+    ref(r_hand_z) += 0.05 * e;
+    ref(l_hand_y) -= 0.04 * e;
+    ref(waist_z) -= 0.03 * e;   // crouch 3 cm
+    ref(torso_pitch) += 0.2 * e;
+    const Status st = c.step(ref);
+    errors += is_error(st);
+    const auto te = c.tracking_error();
+    worst_feet = std::max(worst_feet, te.feet_m);
+    worst_margin = std::min(worst_margin, te.polygon_margin_m);
+  }
+  const auto te = c.tracking_error();
+  CHECK(errors == 0);
+  CHECK(worst_feet < 1e-3);                  // feet fixed (level 1)
+  CHECK(worst_margin > 0.0);                 // CoM projection inside the polygon (level 0)
+  CHECK(te.right_hand_m < 0.01);             // hands tracked (level 2)
+  CHECK(te.left_hand_m < 0.01);
+  CHECK(te.waist_m < 0.005);
+}
+
+TEST_CASE("a CoM reference outside the support polygon is held at the boundary", "[control]") {
+  const auto model = icub::model();
+  WholeBodyController c(model);
+  c.reset(icub::standing_posture());
+  Eigen::VectorXd ref = c.current_signals();
+  ref(com_y) += 0.3;  // far beyond the right foot
+  double worst = 1;
+  for (int k = 0; k < 200; ++k) {
+    REQUIRE(is_success(c.step(ref)));
+    worst = std::min(worst, c.tracking_error().polygon_margin_m);
+  }
+  CHECK(worst > 0.0);                                         // never leaves the polygon
+  CHECK(c.tracking_error().polygon_margin_m < c.settings().com_margin_m + 0.005);  // but goes to its margin
+  CHECK(c.tracking_error().feet_m < 1e-3);
+}
+
+TEST_CASE("joint limits and velocity bounds hold under an unreachable reference", "[control]") {
+  const auto model = icub::model();
+  WholeBodyController c(model);
+  c.reset(icub::standing_posture());
+  Eigen::VectorXd ref = c.current_signals();
+  ref(r_elbow) = 5.0;      // far past the elbow limit
+  ref(r_hand_x) -= 1.0;    // out of reach
+  Eigen::VectorXd before = c.q();
+  for (int k = 0; k < 200; ++k) {
+    REQUIRE(is_success(c.step(ref)));
+    const Eigen::VectorXd now = c.q();
+    for (int j = 0; j < 32; ++j) {
+      CHECK(now(j) >= model.joint(j).lower_rad - 1e-9);
+      CHECK(now(j) <= model.joint(j).upper_rad + 1e-9);
+      CHECK(std::abs(now(j) - before(j)) <= model.joint(j).velocity_rad_s * 0.01 + 1e-9);
+    }
+    before = now;
+  }
+  Eigen::VectorXd bad = ref;
+  bad(3) = std::nan("");
+  CHECK(c.step(bad) == Status::invalid_input);
+  CHECK(c.step(Eigen::VectorXd::Zero(5)) == Status::invalid_input);
+}
