@@ -1,3 +1,7 @@
+# The main demo: prescient teleoperation of a kinematic iCub (README's first command).
+add_executable(icub_prescient icub/icub_prescient.cpp)
+target_link_libraries(icub_prescient PRIVATE prescient::prescient prescient_dev_flags)
+
 add_executable(promp_predict promp_predict.cpp)
 target_compile_definitions(promp_predict PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 target_link_libraries(promp_predict PRIVATE prescient::prescient prescient_dev_flags)

@@ -37,7 +37,7 @@ std::vector<double> brute_force(int n, const std::vector<Ineq>& ineqs, const std
     Vec best_x;
     // Subsets of at most n active rows, each at its lower or upper bound.
     std::vector<int> pick;
-    std::function<void(int)> recurse = [&](int start) {
+    std::function<void()> recurse = [&]() {
       // Evaluate this active set.
       Mat c(eq.rows() + Eigen::Index(pick.size()), n);
       Vec d(c.rows());
@@ -71,7 +71,7 @@ std::vector<double> brute_force(int n, const std::vector<Ineq>& ineqs, const std
       if (f < best) best = f, best_x = x;
     };
     std::function<void(int)> enumerate = [&](int start) {
-      recurse(start);
+      recurse();
       if (int(pick.size()) >= n) return;
       for (int i = start; i < 2 * m; ++i) {
         if (i % 2 == 1 && std::find(pick.begin(), pick.end(), i - 1) != pick.end()) continue;

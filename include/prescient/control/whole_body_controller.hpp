@@ -157,7 +157,7 @@ class WholeBodyController {
     const Eigen::Vector2d c = state_.com().head<2>();
     for (int e = 0; e < edges_; ++e) {
       const double slack = offset_[std::size_t(e)] - s_.com_margin_m - normal_[std::size_t(e)].dot(c);
-      row_ = normal_[std::size_t(e)].transpose() * jc_.topRows<2>();
+      row_.noalias() = normal_[std::size_t(e)].transpose() * jc_.topRows<2>();
       add(qp.add_inequality(l0, row_, Eigen::Matrix<double, 1, 1>(-1e30), Eigen::Matrix<double, 1, 1>(s_.polygon_gain * slack / dt)));
     }
     // Level 1: feet fixed, CoM ground projection.

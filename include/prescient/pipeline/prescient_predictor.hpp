@@ -168,14 +168,14 @@ class PrescientPredictor {
   }
 
   /// One control tick at robot time `now_s`: writes the reference into `reference`.
-  /// Returns warming_up before the first sample, fallback while the reference is the delayed
+  /// Returns warming_up before the first sample (`reference` is then left untouched: keep the
+  /// robot where it is), fallback while the reference is the delayed
   /// command, ok when it is (partly) the prediction, unknown_task when recognition rejected the
   /// motion; invalid_input if `reference` has the wrong size.
   [[nodiscard]] Status tick(Scalar now_s, Eigen::Ref<Vector> reference) noexcept {
     if (reference.size() != n_ || !std::isfinite(now_s)) return Status::invalid_input;
     state_.used_buffer = false;
-    if (!receiver_.has_sample()) {
-      reference = reference_;
+    if (!receiver_.has_sample()) {  // nothing received yet: the caller's reference stays as it is
       state_.mode = PredictorMode::waiting;
       return Status::warming_up;
     }

@@ -41,6 +41,7 @@ class TaskSet {
     var_.resize(n, table_size * Eigen::Index(models_.size()));
     logvar_.resize(n, table_size * Eigen::Index(models_.size()));
     invstd_.resize(n, table_size * Eigen::Index(models_.size()));
+    inv_mean_var_.resize(n, Eigen::Index(models_.size()));
     for (std::size_t k = 0; k < models_.size(); ++k) {
       const auto dist = models_[k].distribution();
       for (Eigen::Index g = 0; g < table_size; ++g) {
@@ -51,6 +52,8 @@ class TaskSet {
         logvar_.col(col) = var_.col(col).array().log().matrix();
         invstd_.col(col) = var_.col(col).array().rsqrt().matrix();
       }
+      inv_mean_var_.col(Eigen::Index(k)) =
+          var_.middleCols(Eigen::Index(k) * table_size, table_size).rowwise().mean().array().inverse().matrix();
     }
   }
 
@@ -69,9 +72,11 @@ class TaskSet {
 
   /// Adds, for one observation y of task k at phase z, Σ_n |y_n − μ_n| to `l1` (Eq. (9)),
   /// Σ_n |y_n − μ_n| / √v_n to `wl1`, the Gaussian log-likelihood −½ Σ_n ((y_n − μ_n)²/v_n + log v_n)
-  /// to `loglik` and Σ_n (y_n − μ_n)²/v_n to `nsq`.
+  /// to `loglik`, Σ_n (y_n − μ_n)²/v_n to `nsq` and Σ_n (y_n − μ_n)²/v̄_n to `msq`, with v̄_n the
+  /// signal's variance averaged over the phase (a squared distance free of the phase-varying
+  /// variance, used for time modulation).
   void score(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& l1, Scalar& wl1, Scalar& loglik,
-             Scalar& nsq) const noexcept {
+             Scalar& nsq, Scalar& msq) const noexcept {
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
     for (Eigen::Index n = 0; n < y.size(); ++n) {
@@ -82,6 +87,7 @@ class TaskSet {
       l1 += std::abs(e);
       wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
       nsq += e * e / v;
+      msq += e * e * inv_mean_var_(n, k);
       loglik -= Scalar(0.5) * (e * e / v + logv);
     }
   }
@@ -98,6 +104,7 @@ class TaskSet {
   std::vector<std::string> names_;
   Eigen::Index grid_;
   Matrix mean_, var_, logvar_, invstd_;  // N × (K · grid)
+  Matrix inv_mean_var_;                 // N × K: 1 / (variance averaged over the phase)
 };
 
 /// Running scores of (task, duration) hypotheses over a stream of observations: for each
@@ -110,7 +117,8 @@ class HypothesisScores {
   using Vector = typename Tasks::Vector;
 
   HypothesisScores(const Tasks& tasks, std::size_t capacity)
-      : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), wl1_(capacity), ll_(capacity), nsq_(capacity) {}
+      : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), wl1_(capacity), ll_(capacity), nsq_(capacity),
+        msq_(capacity) {}
 
   /// Replaces the hypotheses (at most the capacity); scores restart from zero.
   [[nodiscard]] Status set(std::size_t index, Eigen::Index task, Scalar duration_s) noexcept {
@@ -126,6 +134,7 @@ class HypothesisScores {
     std::fill(wl1_.begin(), wl1_.end(), Scalar(0));
     std::fill(ll_.begin(), ll_.end(), Scalar(0));
     std::fill(nsq_.begin(), nsq_.end(), Scalar(0));
+    std::fill(msq_.begin(), msq_.end(), Scalar(0));
     observations_ = 0;
   }
 
@@ -134,7 +143,7 @@ class HypothesisScores {
     if (y.size() != tasks_->signals() || !std::isfinite(t_s)) return Status::invalid_input;
     for (Eigen::Index n = 0; n < y.size(); ++n)
       if (!std::isfinite(y(n))) return Status::invalid_input;
-    for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], wl1_[h], ll_[h], nsq_[h]);
+    for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], wl1_[h], ll_[h], nsq_[h], msq_[h]);
     ++observations_;
     return Status::ok;
   }
@@ -149,6 +158,8 @@ class HypothesisScores {
   [[nodiscard]] Scalar whitened_l1(std::size_t h) const noexcept { return wl1_[h]; }
   /// Σ of the per-signal Gaussian log-likelihoods under the prior.
   [[nodiscard]] Scalar loglik(std::size_t h) const noexcept { return ll_[h]; }
+  /// Σ (y − μ)² / v̄: squared distance to the prior mean in units of each signal's mean variance.
+  [[nodiscard]] Scalar mean_variance_sq(std::size_t h) const noexcept { return msq_[h]; }
   /// Mean squared normalised residual per observed value (≈ 1 when the observations follow the
   /// demonstrated distribution).
   [[nodiscard]] Scalar mean_normalised_sq(std::size_t h) const noexcept {
@@ -159,7 +170,7 @@ class HypothesisScores {
  private:
   const Tasks* tasks_;
   std::vector<Eigen::Index> task_;
-  std::vector<Scalar> duration_, l1_, wl1_, ll_, nsq_;
+  std::vector<Scalar> duration_, l1_, wl1_, ll_, nsq_, msq_;
   std::size_t count_ = 0;
   long observations_ = 0;
 };

@@ -73,17 +73,21 @@ struct TimeModulationSettings {
   double max_factor = 1.6;
   int grid = 41;             ///< Log-spaced candidates, refined by a parabola through the best three.
   /// Evidence weight: the observations count as `evidence` × m × (covered phase) independent
-  /// samples, whatever the sampling rate (consecutive samples are strongly correlated).
-  double evidence = 0.1;
+  /// scalar samples in all, whatever the sampling rate and the number of signals (consecutive
+  /// samples and the signals of one motion are strongly correlated).
+  double evidence = 0.2;
   /// Log-normal prior on T around T̄: σ_log² = variance of log(T_i / T̄) over the demos +
   /// prior_floor².
   double prior_floor = 0.05;
 };
 
 /// A continuous duration estimate, re-estimated as the motion goes on: maximises over
-/// T ∈ [min, max] · T̄ the tempered Gaussian log-likelihood of the observations under the task's
-/// prior plus a log-normal prior on T learned from the demonstrated durations (the demonstrated
-/// α set of Eq. (10) becomes a distribution instead of a list). Scores of all grid candidates are
+/// T ∈ [min, max] · T̄ a tempered Gaussian fit of the observations to the task's prior mean,
+/// −½ Σ (y − μ(t/T))² / v̄ with v̄ each signal's variance averaged over the phase (a
+/// phase-varying variance would bias the fit towards the phases where the demonstrations
+/// spread most, i.e. towards short durations), plus a log-normal prior on T learned from the
+/// demonstrated durations (the demonstrated α set of Eq. (10) becomes a distribution instead of
+/// a list). Scores of all grid candidates are
 /// kept up to date with every observation; the estimate refines the best grid point by a
 /// parabola in log T. Allocation-free after construction.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
@@ -147,14 +151,15 @@ class ContinuousAlphaEstimator {
     return Scalar(s_.min_factor) * std::pow(Scalar(s_.max_factor / s_.min_factor), Scalar(g) / Scalar(s_.grid - 1));
   }
   [[nodiscard]] int best_index() const noexcept {
-    const Scalar n = Scalar(std::max<long>(1, scores_.observations()));
+    const Scalar n = Scalar(std::max<long>(1, scores_.observations())) * Scalar(tasks_->signals());
     const Scalar m = Scalar(tasks_->model(task_).bases());
     int best = 0;
     for (int g = 0; g < s_.grid; ++g) {
       const Scalar t = scores_.duration_s(std::size_t(g));
       const Scalar effective = Scalar(s_.evidence) * m * std::min(Scalar(1), elapsed_ / t);
       const Scalar lf = std::log(t / mean_) / prior_sigma_;
-      objective_[std::size_t(g)] = effective / n * scores_.loglik(std::size_t(g)) - Scalar(0.5) * lf * lf;
+      const Scalar fit = -Scalar(0.5) * scores_.mean_variance_sq(std::size_t(g));
+      objective_[std::size_t(g)] = effective / n * fit - Scalar(0.5) * lf * lf;
       if (objective_[std::size_t(g)] > objective_[std::size_t(best)]) best = g;
     }
     return best;

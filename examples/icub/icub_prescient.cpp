@@ -1,0 +1,302 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief The end-to-end prescient teleoperation demo on a kinematic iCub (the paper's Fig. 7 in
+/// one process): a synthetic operator, retargeting, training demonstrations executed by the
+/// whole-body controller, ProMPs, then teleoperation through a delayed network with the prescient
+/// predictor, the controller tracking its references and the robot's state sent back delayed.
+///
+/// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
+///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
+///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out).
+#include "operator.hpp"
+
+#include "../../tests/support/allocation_counter.hpp"
+
+#include <prescient/channel/delayed_channel.hpp>
+#include <prescient/control/whole_body_controller.hpp>
+#include <prescient/pipeline/prescient_predictor.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <string>
+#include <vector>
+
+using namespace prescient;
+using namespace prescient::icub_signals;
+namespace fs = std::filesystem;
+
+namespace {
+
+using Signals = Eigen::Matrix<double, count, 1>;
+
+struct Options {
+  bool json = false;
+  std::string out = "icub_prescient_out";
+  int trials = 10;
+  double delay = 0.75, jitter = -1;
+  unsigned seed = 1;
+};
+
+/// One teleoperation run of one trial; what the operator sees vs what they command.
+struct TrialResult {
+  double hands_cm = 0, com_cm = 0, waist_cm = 0, joints_rad = 0;
+  double hand_axis_cm[3] = {0, 0, 0};  // right hand x, y, z
+  long qp_failures = 0, ticks = 0;
+};
+
+struct Timing {
+  std::vector<double> us;  // per control tick: predictor + controller
+};
+
+/// Executes a demonstration without delay through the controller and records the references it
+/// executed (the retargeted commands: the same signals teleoperation streams later).
+Demonstration record_training(const KinematicTree& model, int task, std::uint32_t seed, long& qp_failures) {
+  demo::SyntheticOperator op(task, seed);
+  WholeBodyController robot(model);
+  robot.reset(icub::standing_posture());
+  demo::IcubRetargeting rt(model);
+  rt.start(op.at(0), robot);
+  Demonstration d;
+  d.source = demo::task_names()[std::size_t(task)] + " demo " + std::to_string(seed);
+  for (const char* n : names()) d.names.push_back(n);
+  const int ticks = int(op.duration_s() * 100) + 1;
+  d.time_s.resize(ticks);
+  d.values.resize(ticks, count);
+  for (int k = 0; k < ticks; ++k) {
+    const double t = 0.01 * k;
+    const Signals command = rt.map(op.at(t));
+    qp_failures += is_error(robot.step(command));
+    d.time_s(k) = t;
+    d.values.row(k) = command.transpose();
+  }
+  return d;
+}
+
+/// Teleoperates one trial through the delayed network. `compensate`: the prescient predictor
+/// (Eq. (18), round trip) drives the robot; otherwise the newest received command does.
+TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
+                        const DelayModel& delay, std::uint64_t seed, bool compensate, Timing& timing, long& allocations,
+                        std::ofstream* trace) {
+  WholeBodyController robot(model);
+  robot.reset(icub::standing_posture());
+  demo::IcubRetargeting rt(model);
+  rt.start(op.at(0), robot);
+  PredictorSettings ps;
+  ps.compensation = Compensation::round_trip;
+  ps.ticks_per_unit.resize(count);
+  for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
+  PrescientPredictor<double, 20> predictor(tasks, ps);
+  DelayedChannel<double> forward(delay, seed, 1024, count), backward(delay, seed + 7777, 1024, count);
+  PacketReceiver<double> view(count);  // the operator's side of the backward channel (video)
+  const long ticks = long((op.duration_s() + delay.mean_s * 2 + 1.0) * 100);
+  std::vector<Signals> commands(static_cast<std::size_t>(ticks)), seen(static_cast<std::size_t>(ticks)),
+      sent(static_cast<std::size_t>(ticks));
+  Eigen::VectorXd reference = robot.current_signals(), y(count);
+  const Signals initial = robot.current_signals();
+  TrialResult r;
+  timing.us.reserve(timing.us.size() + std::size_t(ticks));
+  // The operator's side (motion capture + retargeting) runs outside the robot's control loop.
+  for (long k = 0; k < ticks; ++k) commands[std::size_t(k)] = rt.map(op.at(std::min(0.01 * double(k), op.duration_s())));
+  {
+    test::AllocationScope scope;  // the robot's loop: receive, predict, control, send back
+    for (long k = 0; k < ticks; ++k) {
+      const double now = 0.01 * double(k);
+      y = commands[std::size_t(k)];
+      static_cast<void>(forward.send(now, y));
+      const auto t0 = std::chrono::steady_clock::now();
+      forward.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+      if (compensate) {
+        static_cast<void>(predictor.tick(now, reference));
+      } else if (predictor.receiver().has_sample()) {
+        reference = predictor.receiver().newest();
+      }
+      const Status st = robot.step(reference);
+      const auto t1 = std::chrono::steady_clock::now();
+      timing.us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+      r.qp_failures += is_error(st);
+      sent[std::size_t(k)] = reference;
+      y = robot.current_signals();
+      static_cast<void>(backward.send(now, y));
+      backward.receive(now, [&](const Packet<double>& p) { static_cast<void>(view.receive(p, now)); });
+      seen[std::size_t(k)] = view.has_sample() ? Signals(view.newest()) : initial;
+    }
+    allocations += scope.count();
+  }
+  // Errors: what the operator sees now vs what they command now.
+  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(count);
+  for (long k = 0; k < ticks; ++k) sq += (seen[std::size_t(k)] - commands[std::size_t(k)]).array().square();
+  const Eigen::ArrayXd rms = (sq / double(ticks)).sqrt();
+  r.hands_cm = 100 * rms.segment(r_hand_x, 6).mean();
+  for (int a = 0; a < 3; ++a) r.hand_axis_cm[a] = 100 * rms(r_hand_x + a);
+  r.com_cm = 100 * rms.segment(com_x, 2).mean();
+  r.waist_cm = 100 * rms(waist_z);
+  r.joints_rad = rms.segment(neck_pitch, count - neck_pitch).mean();
+  r.ticks = ticks;
+  if (trace) {
+    for (long k = 0; k < ticks; ++k) {
+      *trace << 0.01 * double(k);
+      for (const Signals* s : {&commands[std::size_t(k)], &sent[std::size_t(k)], &seen[std::size_t(k)]})
+        for (int i = 0; i < count; ++i) *trace << ',' << (*s)(i);
+      *trace << '\n';
+    }
+  }
+  return r;
+}
+
+struct Summary {
+  double mean = 0, std = 0;
+};
+Summary summarise(const std::vector<double>& v) {
+  Summary s;
+  for (double x : v) s.mean += x / double(v.size());
+  for (double x : v) s.std += (x - s.mean) * (x - s.mean) / double(v.size());
+  s.std = std::sqrt(s.std);
+  return s;
+}
+
+std::string fmt(double v, int digits = 3) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw Error(a + " needs a value");
+      return argv[++i];
+    };
+    try {
+      if (a == "--json") o.json = true;
+      else if (a == "--out") o.out = value();
+      else if (a == "--trials") o.trials = std::stoi(value());
+      else if (a == "--delay") o.delay = std::stod(value());
+      else if (a == "--jitter") o.jitter = std::stod(value());
+      else if (a == "--seed") o.seed = unsigned(std::stoul(value()));
+      else throw Error("unknown option " + a);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]\n", e.what());
+      return 2;
+    }
+  }
+  if (o.trials < 1 || !(o.delay >= 0) || o.delay > 10) {
+    std::fprintf(stderr, "icub_prescient: need --trials >= 1 and 0 <= --delay <= 10 s\n");
+    return 2;
+  }
+  const auto wall0 = std::chrono::steady_clock::now();
+  const KinematicTree model = icub::model();
+  const auto& tasks_list = demo::task_names();
+  const int task_count = int(tasks_list.size());
+  // 1. Training: 5 demonstrations of each task without delay, executed by the controller.
+  long training_failures = 0;
+  std::vector<ProMP<double, 20>> promps;
+  for (int k = 0; k < task_count; ++k) {
+    std::vector<Demonstration> demos;
+    for (int d = 0; d < 5; ++d) demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures));
+    promps.push_back(learn_promp<double, 20>(demos));
+  }
+  const TaskSet<double, 20> tasks(std::move(promps), tasks_list);
+  // 2. Teleoperation of unseen trials.
+  std::vector<double> delays = {o.delay};
+  if (o.delay == 0.75) delays = {0.75, 0.1, 0.25, 0.5, 1.0};
+  fs::create_directories(o.out);
+  struct Row {
+    double delay;
+    std::vector<TrialResult> comp, plain;
+  };
+  std::vector<Row> rows;
+  Timing timing;
+  long allocations = 0, qp_failures = 0;
+  for (double mean : delays) {
+    const double jitter = o.jitter >= 0 && mean == o.delay ? o.jitter : 0.4 * mean;
+    DelayModel dm = DelayModel::with_jitter(mean, jitter);
+    Row row{mean, {}, {}};
+    for (int trial = 0; trial < o.trials; ++trial) {
+      const demo::SyntheticOperator op(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
+      for (bool compensate : {true, false}) {
+        std::ofstream trace;
+        if (mean == o.delay) {
+          trace.open(fs::path(o.out) / ("trial" + std::to_string(trial) + (compensate ? "_compensated" : "_delayed") + ".csv"));
+          trace << "t";
+          for (const char* what : {"command", "robot_reference", "operator_view"})
+            for (const char* n : names()) trace << ',' << what << '_' << n;
+          trace << '\n';
+        }
+        const auto r = teleoperate(model, tasks, op, dm, o.seed * 31u + unsigned(trial), compensate, timing, allocations,
+                                   trace.is_open() ? &trace : nullptr);
+        qp_failures += r.qp_failures;
+        (compensate ? row.comp : row.plain).push_back(r);
+      }
+    }
+    rows.push_back(row);
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  std::vector<double> tick = timing.us;
+  std::sort(tick.begin(), tick.end());
+  const double tick_mean = std::accumulate(tick.begin(), tick.end(), 0.0) / double(tick.size());
+  const double tick_p99 = tick[std::min(tick.size() - 1, std::size_t(0.99 * double(tick.size())))];
+  const double tick_max = tick.back();
+  const auto field = [](const std::vector<TrialResult>& v, double TrialResult::*m) {
+    std::vector<double> x;
+    for (const auto& r : v) x.push_back(r.*m);
+    return summarise(x);
+  };
+  const Row& main_row = rows.front();
+  if (o.json) {
+    const auto pair = [&](double TrialResult::*m) {
+      const auto c = field(main_row.comp, m), p = field(main_row.plain, m);
+      return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
+    };
+    std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
+                "\"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
+                main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
+                pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
+                tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
+    return 0;
+  }
+  std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
+  std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions\n",
+              task_count);
+  std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
+              "command now, RMS over each trial, mean +- std over %d unseen trials\n\n", o.trials);
+  for (const auto& row : rows) {
+    std::printf("forward and backward delay %.2f s +- %.2f s jitter\n", row.delay, 0.4 * row.delay);
+    std::printf("| %-22s | %-19s | %-19s |\n", "signal", "compensation", "no compensation");
+    std::printf("|------------------------|---------------------|---------------------|\n");
+    const auto line = [&](const char* name, double TrialResult::*m, int digits) {
+      const auto c = field(row.comp, m), p = field(row.plain, m);
+      std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", name, fmt(c.mean, digits).c_str(), fmt(c.std, digits).c_str(),
+                  fmt(p.mean, digits).c_str(), fmt(p.std, digits).c_str());
+    };
+    line("hands (mean xyz) [cm]", &TrialResult::hands_cm, 2);
+    for (int a = 0; a < 3; ++a) {
+      std::vector<double> c, p;
+      for (const auto& r : row.comp) c.push_back(r.hand_axis_cm[a]);
+      for (const auto& r : row.plain) p.push_back(r.hand_axis_cm[a]);
+      const auto sc = summarise(c), sp = summarise(p);
+      const char* nm[3] = {"r. hand x [cm]", "r. hand y [cm]", "r. hand z [cm]"};
+      std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", nm[a], fmt(sc.mean, 2).c_str(), fmt(sc.std, 2).c_str(),
+                  fmt(sp.mean, 2).c_str(), fmt(sp.std, 2).c_str());
+    }
+    line("com x/y [cm]", &TrialResult::com_cm, 2);
+    line("waist z [cm]", &TrialResult::waist_cm, 2);
+    line("joints (14) [rad]", &TrialResult::joints_rad, 4);
+    const double ratio = field(row.comp, &TrialResult::hands_cm).mean / field(row.plain, &TrialResult::hands_cm).mean;
+    std::printf("hands ratio compensated / not: %.2f\n\n", ratio);
+  }
+  std::printf("control tick (prediction + whole-body QP): mean %.1f us, p99 %.1f us, worst %.1f us over %zu ticks\n",
+              tick_mean, tick_p99, tick_max, tick.size());
+  std::printf("QP failures: %ld (training %ld); heap allocations in the teleoperation loops: %ld\n",
+              qp_failures + training_failures, training_failures, allocations);
+  std::printf("CSV traces of the %.2f s trials in %s/ (plot: scripts/plot_icub.py %s)\n", o.delay, o.out.c_str(), o.out.c_str());
+  std::printf("wall time %.1f s\n", wall);
+  return 0;
+}
