@@ -43,6 +43,13 @@ inline TaskSet<double> learn_tasks(const std::vector<Task>& train, const Setting
   return TaskSet<double>(std::move(models), std::move(names));
 }
 
+/// Index of the training task a test task is scored against; throws if there is none.
+inline Eigen::Index training_index(const TaskSet<double>& tasks, const std::string& name) {
+  for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
+    if (tasks.name(k) == name) return k;
+  throw Error("test task '" + name + "' is not among the training tasks");
+}
+
 /// RMS over the samples [from, end) of a demo, per signal, then averaged over signals, of the
 /// difference between the demo and `predict(t_since_start, out)`.
 template <typename F>
@@ -115,10 +122,7 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
   const auto tasks = learn_tasks(train, s);
   Table1 out;
   for (const auto& task : test) {
-    Eigen::Index truth = -1;
-    for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
-      if (tasks.name(k) == task.name) truth = k;
-    if (truth < 0) throw Error("test task '" + task.name + "' is not among the training tasks");
+    const Eigen::Index truth = training_index(tasks, task.name);
     for (const auto& d : task.demonstrations) {
       Table1Trial r;
       r.task = task.name;

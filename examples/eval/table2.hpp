@@ -114,9 +114,7 @@ inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& te
   Table2 out;
   std::uint64_t index = 0;
   for (const auto& task : test) {
-    bool known = false;
-    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) known |= tasks.name(k) == task.name;
-    if (!known) throw Error("test task '" + task.name + "' is not among the training tasks");
+    static_cast<void>(training_index(tasks, task.name));
     for (const auto& d : task.demonstrations) {
       auto r = stream_trial(tasks, s, o, d, o.seed * 1000003u + index++);
       r.task = task.name;
