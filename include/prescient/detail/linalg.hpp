@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Allocation-free dense kernels used on the real-time path (Cholesky, rank-1 update).
+/// @brief Allocation-free dense kernels used on the real-time path (in-place Cholesky and solves).
 #pragma once
 
 #include <Eigen/Core>
@@ -29,29 +29,6 @@ template <typename Derived>
     }
   }
   return true;
-}
-
-/// Rank-one update of a lower Cholesky factor: on return L Lᵀ = L₀ L₀ᵀ + x xᵀ.
-/// `x` is used as scratch and destroyed. Allocation-free, O(n²), numerically stable (rotations).
-template <typename DerivedL, typename DerivedX>
-void cholesky_rank_one_update(Eigen::MatrixBase<DerivedL>& l, Eigen::MatrixBase<DerivedX>& x) noexcept {
-  using Scalar = typename DerivedL::Scalar;
-  const Eigen::Index n = l.rows();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Scalar lkk = l(k, k);
-    const Scalar xk = x(k);
-    const Scalar r = std::sqrt(lkk * lkk + xk * xk);
-    const Scalar c = r / lkk;
-    const Scalar s = xk / lkk;
-    l(k, k) = r;
-    const Eigen::Index m = n - k - 1;
-    if (m > 0) {
-      auto lcol = l.col(k).tail(m);
-      auto xt = x.tail(m);
-      lcol = (lcol + s * xt) / c;
-      xt = c * xt - s * lcol;
-    }
-  }
 }
 
 /// Solves (L Lᵀ) x = b in place for a lower Cholesky factor stored in the lower triangle.
