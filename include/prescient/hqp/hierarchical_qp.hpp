@@ -442,36 +442,66 @@ class HierarchicalQP {
     if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
     rep.rank = rank;
-    // Z ← Z · Q(:, rank:), with Q from the QR computed for the factor.
+    // task_factor() rotated Z to Z Q; the level's null space is its last p − rank columns.
     const Eigen::Index p = ws_->z.cols();
     if (rank > 0) {
-      if (z_identity_)
-        ws_->z = ws_->qfull.rightCols(p - rank);
-      else {
-        ws_->znew.noalias() = ws_->z * ws_->qfull.rightCols(p - rank);
-        ws_->z = ws_->znew;
-      }
-      z_identity_ = false;
+      ws_->znew = ws_->z.rightCols(p - rank);
+      ws_->z = ws_->znew;
     }
     return st == Status::iteration_limit || st == Status::fallback ? st : Status::ok;
   }
 
-  /// Builds M and c for the level's task rows, factorises, and hands J and g to the solver.
-  /// Returns the rank of M, or −1 on a numerical failure.
+  /// Builds Mᵀ and c for the level's task rows, factorises, rotates the reduced coordinates and
+  /// hands J and g to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
+  /// (Z ← Z Q) make the Hessian block diagonal: Qᵀ(MᵀM + εI)Q = diag(R Rᵀ + εI, εI), so
+  /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI, and the level's null space is the last p − rank
+  /// columns of the rotated Z. Q is applied in compact WY form, Q = I − V T Vᵀ (one product of
+  /// matrices instead of one reflector at a time). Returns the rank of M, or −1 on a numerical
+  /// failure.
   int task_factor(int level) noexcept {
     build_objective(level, RowKind::task, false);
     const Eigen::Index p = ws_->z.cols(), r = mcount_, kk = std::min(p, r);
-    ws_->mt = ws_->mrows.topLeftCorner(r, p).transpose();
-    ws_->qr.compute(ws_->mt);
+    ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
     const Scalar top = ws_->qr.maxPivot();
     const auto& qrm = ws_->qr.matrixQR();
     int rank = 0;
     for (Eigen::Index i = 0; i < kk; ++i)
       if (top > Scalar(0) && std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
-    ws_->qfull.setIdentity(p, p);
-    ws_->qfull.applyOnTheLeft(ws_->qr.householderQ());
-    const Scalar eps = Scalar(s_.regularisation) * std::max(Scalar(1), ws_->mrows.topLeftCorner(r, p).squaredNorm() / Scalar(p));
-    // B = R_top R_topᵀ + εI (kk × kk), L Lᵀ = B.
+    const Scalar eps = Scalar(s_.regularisation) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
+    if (rank > 0) {
+      // V (p × kk, unit lower trapezoidal) and T (kk × kk, upper triangular) of Q = I − V T Vᵀ.
+      auto& v = ws_->vq;
+      auto& t = ws_->tq;
+      v = qrm.leftCols(kk).template triangularView<Eigen::UnitLower>();
+      t.setZero(kk, kk);
+      ws_->wv.resize(kk);
+      ws_->wt.resize(kk);
+      const auto& tau = ws_->qr.hCoeffs();
+      for (Eigen::Index i = 0; i < kk; ++i) {
+        for (Eigen::Index c = 0; c < i; ++c) ws_->wv(c) = -tau(i) * v.col(c).tail(p - i).dot(v.col(i).tail(p - i));
+        for (Eigen::Index rr = 0; rr < i; ++rr) {
+          Scalar acc = 0;
+          for (Eigen::Index c = rr; c < i; ++c) acc += t(rr, c) * ws_->wv(c);
+          t(rr, i) = acc;
+        }
+        t(i, i) = tau(i);
+      }
+      // g ← Qᵀ g = g − V Tᵀ Vᵀ g.
+      ws_->wv.head(kk).noalias() = v.transpose() * ws_->g.head(p);
+      ws_->wt.head(kk).noalias() = t.transpose() * ws_->wv.head(kk);
+      ws_->g.head(p).noalias() -= v * ws_->wt.head(kk);
+      // Z ← Z Q = Z − (Z V) T Vᵀ.
+      if (z_identity_) {
+        ws_->zv.noalias() = v * t;
+        ws_->z.setIdentity(p, p);
+      } else {
+        ws_->zvt.noalias() = ws_->z * v;
+        ws_->zv.noalias() = ws_->zvt * t;
+      }
+      ws_->z.noalias() -= ws_->zv * v.transpose();
+      z_identity_ = false;
+    }
+    // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (kk × kk).
     ws_->rtop = qrm.topRows(kk).template triangularView<Eigen::Upper>();
     ws_->small.resize(kk, kk);
     ws_->small.noalias() = ws_->rtop * ws_->rtop.transpose();
@@ -480,42 +510,54 @@ class HierarchicalQP {
       Eigen::LLT<Eigen::Ref<Square>> llt(ws_->small);
       if (llt.info() != Eigen::Success) return -1;
     }
-    // J(:, :kk) = Q₁ L⁻ᵀ, J(:, kk:) = Q₂ / √ε.
-    ws_->jfac.resize(p, p);
-    ws_->jfac.leftCols(kk) = ws_->qfull.leftCols(kk);
-    ws_->small.template triangularView<Eigen::Lower>().transpose().template solveInPlace<Eigen::OnTheRight>(
-        ws_->jfac.leftCols(kk));
-    ws_->jfac.rightCols(p - kk) = ws_->qfull.rightCols(p - kk) / std::sqrt(eps);
+    ws_->jfac.setZero(p, p);
+    ws_->jfac.topLeftCorner(kk, kk).setIdentity();
+    ws_->small.template triangularView<Eigen::Lower>().transpose().solveInPlace(ws_->jfac.topLeftCorner(kk, kk));
+    ws_->jfac.bottomRightCorner(p - kk, p - kk).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
     if (is_error(ws_->solver.set_inverse_factor(ws_->jfac, ws_->g.head(p)))) return -1;
     factor_ready_ = true;
     ws_->solver_size = p;
     return rank;
   }
 
-  /// h = Mᵀ M + ε I and g = −Mᵀ c for the rows of `kind` at `level`, M = W^½ A Z,
-  /// c = W^½ (b − A x̄); m_rows_ keeps M for freeze_rows().
+  /// Gathers the level's rows of `kind` into Mᵀ = (W^½ A Z)ᵀ (ws_->mt, p × r) and
+  /// c = W^½ (b − A x̄); with `hessian`, h = Mᵀ M + ε I; g = −Mᵀ c.
   void build_objective(int level, RowKind kind, bool hessian = true) noexcept {
+    const int r = gather_rows(level, kind, true);
     const Eigen::Index p = ws_->z.cols();
+    const auto mt = ws_->mt.topLeftCorner(p, r);
+    ws_->g.resize(p);
+    ws_->g.noalias() = -(mt * ws_->crhs.head(r));
+    if (!hessian) return;
+    ws_->h.resize(p, p);
+    ws_->h.noalias() = mt * mt.transpose();
+    const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
+    ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;
+  }
+
+  /// Mᵀ = (W^½ A Z)ᵀ for the level's rows of `kind` into ws_->mt (and c when `weighted`);
+  /// returns the row count.
+  int gather_rows(int level, RowKind kind, bool weighted) noexcept {
     int r = 0;
     for (int i = 0; i < m_; ++i) {
       if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
-      const Scalar sw = std::sqrt(ws_->weight(i));
-      if (z_identity_)
-        ws_->mrows.row(r).head(p) = sw * ws_->rows.row(i);
-      else
-        ws_->mrows.row(r).head(p).noalias() = sw * ws_->rows.row(i) * ws_->z;
-      ws_->crhs(r) = sw * (ws_->lo(i) - ws_->rows.row(i).dot(ws_->xbar));
+      const Scalar sw = weighted ? std::sqrt(ws_->weight(i)) : Scalar(1);
+      ws_->arows.row(r) = sw * ws_->rows.row(i);
+      if (weighted) ws_->crhs(r) = sw * (ws_->lo(i) - ws_->rows.row(i).dot(ws_->xbar));
       ++r;
     }
     mcount_ = r;
-    const auto m = ws_->mrows.topLeftCorner(r, p);
-    ws_->g.resize(p);
-    ws_->g.noalias() = -(m.transpose() * ws_->crhs.head(r));
-    if (!hessian) return;
-    ws_->h.resize(p, p);
-    ws_->h.noalias() = m.transpose() * m;
-    const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
-    ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;
+    transform_gathered(r);
+    return r;
+  }
+
+  /// ws_->mt = Zᵀ (first r rows of ws_->arows)ᵀ.
+  void transform_gathered(int r) noexcept {
+    const Eigen::Index p = ws_->z.cols();
+    if (z_identity_)
+      ws_->mt.topLeftCorner(p, r) = ws_->arows.topRows(r).leftCols(p).transpose();
+    else
+      ws_->mt.topLeftCorner(p, r).noalias() = ws_->z.transpose() * ws_->arows.topRows(r).transpose();
   }
 
   /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
@@ -526,31 +568,22 @@ class HierarchicalQP {
   }
 
   void freeze_violated(int ineq_begin) noexcept {
-    const Eigen::Index p = ws_->z.cols();
     int r = 0;
     for (int k = ineq_begin; k < inherited_count_; ++k) {
       if (ws_->ilo(k) != ws_->ihi(k)) continue;
-      ws_->mrows.row(r++).head(p).noalias() = ws_->rows.row(ws_->inherited[std::size_t(k)]) * ws_->z;
+      ws_->arows.row(r++) = ws_->rows.row(ws_->inherited[std::size_t(k)]);
     }
     mcount_ = r;
+    transform_gathered(r);
     restrict_to_null_space();
   }
 
-  void build_rows_only(int level, RowKind kind) noexcept {
-    const Eigen::Index p = ws_->z.cols();
-    int r = 0;
-    for (int i = 0; i < m_; ++i) {
-      if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
-      ws_->mrows.row(r++).head(p).noalias() = ws_->rows.row(i) * ws_->z;
-    }
-    mcount_ = r;
-  }
+  void build_rows_only(int level, RowKind kind) noexcept { gather_rows(level, kind, false); }
 
   int restrict_to_null_space() noexcept {
     const Eigen::Index p = ws_->z.cols(), r = mcount_;
     if (r == 0 || p == 0) return 0;
-    ws_->mt = ws_->mrows.topLeftCorner(r, p).transpose();  // p × r
-    ws_->qr.compute(ws_->mt);
+    ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
     const Scalar top = ws_->qr.maxPivot();
     int rank = 0;
     if (top > Scalar(0)) {
@@ -608,10 +641,12 @@ class HierarchicalQP {
     Eigen::Matrix<Scalar, MaxRows, 1> ivalue;
     Eigen::Index solver_size = 0;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> xbar, zu;
-    Square z, znew, qfull;
-    Eigen::Matrix<Scalar, MaxRows, MaxVars> mrows;
+    Square z, znew, vq, tq, zv, zvt;
+    Eigen::Matrix<Scalar, MaxRows, MaxVars> arows;
     Eigen::Matrix<Scalar, MaxRows, 1> crhs;
-    Transposed mt, rtop;
+    Eigen::Matrix<Scalar, MaxVars, MaxRows> mt;
+    Transposed rtop;
+    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> wv, wt;
     Eigen::ColPivHouseholderQR<Transposed> qr{MaxVars, MaxRows};
     SMatrix h;
     SVector g, y;
