@@ -19,8 +19,9 @@ using namespace prescient;
 namespace {
 constexpr int n = 38;
 // Column blocks: base 0–5, torso 6–8, head 9–11, right arm 12–18, left arm 19–25, right leg 26–31, left leg 32–37.
+using TaskJacobian = Eigen::Matrix<double, Eigen::Dynamic, n, 0, 12, n>;  // fixed capacity: no allocation
 struct Stack {
-  Eigen::MatrixXd j0[9], j1[9];  // per task: value and drift direction
+  TaskJacobian j0[9], j1[9];  // per task: value and drift direction
   std::vector<int> cols[9];
   int rows[9];
   double phase[9];
@@ -51,8 +52,8 @@ Stack make_stack(std::mt19937& rng) {
   s.rows[6] = 3, s.cols[6] = torso;
   s.rows[7] = 8, s.cols[7] = {15, 16, 17, 18, 22, 23, 24, 25};
   for (int t = 0; t < 8; ++t) {
-    s.j0[t] = Eigen::MatrixXd::Zero(s.rows[t], n);
-    s.j1[t] = Eigen::MatrixXd::Zero(s.rows[t], n);
+    s.j0[t] = TaskJacobian::Zero(s.rows[t], n);
+    s.j1[t] = TaskJacobian::Zero(s.rows[t], n);
     for (int r = 0; r < s.rows[t]; ++r)
       for (int c : s.cols[t]) {
         s.j0[t](r, c) = g(rng) * (t >= 5 ? 0.0 : 1.0);
@@ -69,8 +70,11 @@ Stack make_stack(std::mt19937& rng) {
 template <typename QP, typename Scalar>
 void build(QP& qp, const Stack& s, int tick) {
   const double time = 0.01 * tick;
-  const auto jac = [&](int t) -> Eigen::MatrixXd {
-    return s.j0[t] + std::sin(0.7 * time + s.phase[t]) * s.j1[t];
+  // The rows are built as a real-time controller would: into fixed-capacity storage, no allocation.
+  TaskJacobian jt;
+  const auto jac = [&](int t) -> const TaskJacobian& {
+    jt = s.j0[t] + std::sin(0.7 * time + s.phase[t]) * s.j1[t];
+    return jt;
   };
   qp.clear();
   const int l0 = qp.add_level(), l1 = qp.add_level(), l2 = qp.add_level(), l3 = qp.add_level();
@@ -81,7 +85,7 @@ void build(QP& qp, const Stack& s, int tick) {
   hi.tail(32).setConstant(Scalar(0.6));
   static_cast<void>(qp.add_bounds(l0, lo, hi));
   // Support polygon (hexagon of normals N) on the CoM: N J_com ẋ ≤ 2 (margin − N com).
-  const Eigen::MatrixXd jcom = jac(1);
+  const Eigen::Matrix<double, 2, n> jcom = jac(1);
   const Eigen::Vector2d com(0.05 * std::sin(0.9 * time), 0.04 * std::cos(0.6 * time));
   Eigen::Matrix<double, 6, n> poly;
   Eigen::Matrix<double, 6, 1> bound, minus;
@@ -93,7 +97,7 @@ void build(QP& qp, const Stack& s, int tick) {
   }
   static_cast<void>(qp.add_inequality(l0, poly.template cast<Scalar>(), minus.template cast<Scalar>(), bound.template cast<Scalar>()));
   // Level 1: feet fixed (zero velocity), CoM xy towards a reference that leaves the polygon.
-  static_cast<void>(qp.add_task(l1, jac(0).template cast<Scalar>(), Eigen::Matrix<Scalar, Eigen::Dynamic, 1>::Zero(12)));
+  static_cast<void>(qp.add_task(l1, jac(0).template cast<Scalar>(), Eigen::Matrix<Scalar, 12, 1>::Zero()));
   const Eigen::Vector2d com_ref(0.08 * std::sin(0.5 * time), 0.06 * std::sin(0.3 * time));
   static_cast<void>(qp.add_task(l1, jcom.template cast<Scalar>(), (2.0 * (com_ref - com)).template cast<Scalar>()));
   // Level 2: hands (w 1) and waist height (w 0.65).
@@ -105,7 +109,8 @@ void build(QP& qp, const Stack& s, int tick) {
   // Level 3: postures: head (1), torso (0.72), elbows and wrists (0.11).
   const double weights[3] = {1.0, 0.72, 0.11};
   for (int t : {5, 6, 7}) {
-    const Eigen::VectorXd v = 0.2 * Eigen::VectorXd::Ones(s.rows[t]) * std::sin(0.4 * time + t);
+    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1> v =
+        Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>::Constant(s.rows[t], 0.2 * std::sin(0.4 * time + t));
     static_cast<void>(qp.add_task(l3, jac(t).template cast<Scalar>(), v.template cast<Scalar>(), Scalar(weights[t - 5])));
   }
 }

@@ -51,7 +51,7 @@ class HierarchicalQP {
  public:
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1>;
   using Square = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxVars, MaxVars>;
-  using Rows = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxRows, MaxVars>;
+  using Rows = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, MaxRows, MaxVars>;
   using Transposed = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxVars, MaxRows>;
 
   enum class RowKind : unsigned char { task, equality, inequality };
@@ -151,6 +151,7 @@ class HierarchicalQP {
     ws_->xbar.setZero(n_);
     ws_->z.setIdentity(n_, n_);
     z_identity_ = true;
+    rotated_ = false;
     inherited_count_ = 0;
     pending_level_ = -1;
     relaxed_ = false;
@@ -235,7 +236,7 @@ class HierarchicalQP {
         return Status::invalid_input;
     }
     for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      ws_->rows.row(m_) = a.row(i).template cast<Scalar>();
+      for (Eigen::Index j = 0; j < n_; ++j) ws_->rows(m_, j) = Scalar(a(i, j));
       ws_->lo(m_) = Scalar(lo(i));
       ws_->hi(m_) = Scalar(hi(i));
       ws_->weight(m_) = weight;
@@ -255,13 +256,23 @@ class HierarchicalQP {
     int soft_begin = 0, soft_count = 0;  // rows of ws_->inherited that get a slack
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1>* w;  // Z u (original space)
     SVector const* u = nullptr;
+    bool rotated = false;  // the QP's coordinates are v = Qᵀu (task levels, see task_factor())
     [[nodiscard]] int count() const noexcept { return q->inherited_count_; }
     void prepare(const SVector& uu) noexcept {
       u = &uu;
-      if (q->z_identity_)
+      const Eigen::Index p = q->ws_->z.cols();
+      if (rotated) {
+        q->ws_->qy = uu.head(p);
+        q->apply_q(q->ws_->qy, false);
+        if (q->z_identity_)
+          *w = q->ws_->qy;
+        else
+          w->noalias() = q->ws_->z * q->ws_->qy;
+      } else if (q->z_identity_) {
         *w = uu.head(q->n_);
-      else
-        w->noalias() = q->ws_->z * uu.head(q->ws_->z.cols());
+      } else {
+        w->noalias() = q->ws_->z * uu.head(p);
+      }
     }
     [[nodiscard]] Scalar value(int i) const noexcept {
       const int r = q->ws_->inherited[std::size_t(i)];
@@ -278,6 +289,7 @@ class HierarchicalQP {
         out.head(q->ws_->z.cols()) = q->ws_->z.row(b).transpose();
       else
         out.head(q->ws_->z.cols()).noalias() = q->ws_->z.transpose() * q->ws_->rows.row(r).transpose();
+      if (rotated) q->apply_q(out.head(q->ws_->z.cols()), true);
       if (i >= soft_begin && i < soft_begin + soft_count) out(q->ws_->z.cols() + (i - soft_begin)) = 1;
     }
     [[nodiscard]] Scalar lower(int i) const noexcept { return q->ws_->ilo(i) - q->ws_->ivalue(i); }
@@ -289,6 +301,8 @@ class HierarchicalQP {
   /// `soft_count` of which get slacks; applies x̄ += Z u. `level` < 0: the damping level.
   Status run_qp(int level, LevelReport* rep, int soft_count = 0, Scalar tolerance = Scalar(-1)) noexcept {
     ReducedRows rr{this, inherited_count_ - soft_count, soft_count, &ws_->zu};
+    rr.rotated = rotated_;
+    rotated_ = false;
     if (!factor_ready_) {
       ws_->solver_size = ws_->h.rows();
       if (is_error(ws_->solver.set_objective(ws_->h, ws_->g))) return Status::numerical_failure;
@@ -313,7 +327,13 @@ class HierarchicalQP {
       }
       ws_->warm_count[std::size_t(level)] = c;
     }
-    ws_->xbar.noalias() += ws_->z * ws_->y.head(ws_->z.cols());
+    if (rr.rotated) {
+      ws_->qy = ws_->y.head(ws_->z.cols());
+      apply_q(ws_->qy, false);
+      ws_->xbar.noalias() += ws_->z * ws_->qy;
+    } else {
+      ws_->xbar.noalias() += ws_->z * ws_->y.head(ws_->z.cols());
+    }
     return r.status;
   }
 
@@ -442,21 +462,37 @@ class HierarchicalQP {
     if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
     rep.rank = rank;
-    // task_factor() rotated Z to Z Q; the level's null space is its last p − rank columns.
-    const Eigen::Index p = ws_->z.cols();
+    // The level's null space: the last p − rank columns of Z Q, i.e.
+    // Z(:, rank:) − (Z V) (T V(rank:, :)ᵀ) with Q = I − V T Vᵀ from task_factor().
+    const Eigen::Index p = ws_->z.cols(), kk = ws_->vq.cols();
     if (rank > 0) {
-      ws_->znew = ws_->z.rightCols(p - rank);
+      const Eigen::Index n = ws_->z.rows(), keep = p - rank;
+      ws_->tv.noalias() = ws_->tq * ws_->vq.bottomRows(keep).transpose();
+      if (z_identity_) {
+        ws_->znew.noalias() = -ws_->vq * ws_->tv;
+        ws_->znew.bottomRows(keep).diagonal().array() += Scalar(1);
+      } else if (p * kk * keep + n * p * keep < n * p * kk + n * kk * keep) {
+        // Q(:, rank:) explicitly, then Z Q(:, rank:): fewer flops when few columns are kept.
+        ws_->zv.noalias() = -ws_->vq * ws_->tv;
+        ws_->zv.bottomRows(keep).diagonal().array() += Scalar(1);
+        ws_->znew.noalias() = ws_->z * ws_->zv;
+      } else {
+        ws_->zv.noalias() = ws_->z * ws_->vq;
+        ws_->znew = ws_->z.rightCols(keep);
+        ws_->znew.noalias() -= ws_->zv * ws_->tv;
+      }
       ws_->z = ws_->znew;
+      z_identity_ = false;
     }
     return st == Status::iteration_limit || st == Status::fallback ? st : Status::ok;
   }
 
-  /// Builds Mᵀ and c for the level's task rows, factorises, rotates the reduced coordinates and
-  /// hands J and g to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
+  /// Builds Mᵀ and c for the level's task rows, factorises, and hands J and g, in rotated
+  /// coordinates, to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
   /// (Z ← Z Q) make the Hessian block diagonal: Qᵀ(MᵀM + εI)Q = diag(R Rᵀ + εI, εI), so
   /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI, and the level's null space is the last p − rank
-  /// columns of the rotated Z. Q is applied in compact WY form, Q = I − V T Vᵀ (one product of
-  /// matrices instead of one reflector at a time). Returns the rank of M, or −1 on a numerical
+  /// columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
+  /// rotated on the fly and only the kept columns of Z Q are formed afterwards (solve_tasks()). Returns the rank of M, or −1 on a numerical
   /// failure.
   int task_factor(int level) noexcept {
     build_objective(level, RowKind::task, false);
@@ -486,38 +522,42 @@ class HierarchicalQP {
         }
         t(i, i) = tau(i);
       }
-      // g ← Qᵀ g = g − V Tᵀ Vᵀ g.
-      ws_->wv.head(kk).noalias() = v.transpose() * ws_->g.head(p);
-      ws_->wt.head(kk).noalias() = t.transpose() * ws_->wv.head(kk);
-      ws_->g.head(p).noalias() -= v * ws_->wt.head(kk);
-      // Z ← Z Q = Z − (Z V) T Vᵀ.
-      if (z_identity_) {
-        ws_->zv.noalias() = v * t;
-        ws_->z.setIdentity(p, p);
-      } else {
-        ws_->zvt.noalias() = ws_->z * v;
-        ws_->zv.noalias() = ws_->zvt * t;
-      }
-      ws_->z.noalias() -= ws_->zv * v.transpose();
-      z_identity_ = false;
+      apply_q(ws_->g.head(p), true);  // g ← Qᵀ g
+    } else {
+      ws_->vq.resize(p, 0);
     }
     // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (kk × kk).
     ws_->rtop = qrm.topRows(kk).template triangularView<Eigen::Upper>();
     ws_->small.resize(kk, kk);
-    ws_->small.noalias() = ws_->rtop * ws_->rtop.transpose();
+    ws_->small.noalias() = ws_->rtop.lazyProduct(ws_->rtop.transpose());
     ws_->small.diagonal().array() += eps;
     {
       Eigen::LLT<Eigen::Ref<Square>> llt(ws_->small);
       if (llt.info() != Eigen::Success) return -1;
     }
-    ws_->jfac.setZero(p, p);
-    ws_->jfac.topLeftCorner(kk, kk).setIdentity();
-    ws_->small.template triangularView<Eigen::Lower>().transpose().solveInPlace(ws_->jfac.topLeftCorner(kk, kk));
-    ws_->jfac.bottomRightCorner(p - kk, p - kk).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
-    if (is_error(ws_->solver.set_inverse_factor(ws_->jfac, ws_->g.head(p)))) return -1;
+    auto& j = ws_->solver.inverse_factor(p);
+    j.setZero();
+    j.topLeftCorner(kk, kk).setIdentity();
+    ws_->small.template triangularView<Eigen::Lower>().transpose().solveInPlace(j.topLeftCorner(kk, kk));
+    j.bottomRightCorner(p - kk, p - kk).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
+    if (is_error(ws_->solver.set_gradient(ws_->g.head(p)))) return -1;
+    rotated_ = rank > 0;
     factor_ready_ = true;
     ws_->solver_size = p;
     return rank;
+  }
+
+  /// y ← Q y (or Qᵀ y when `transposed`) for Q = I − V T Vᵀ of the last task_factor().
+  template <typename D>
+  void apply_q(Eigen::MatrixBase<D> const& y_, bool transposed) noexcept {
+    auto& y = const_cast<Eigen::MatrixBase<D>&>(y_);
+    const Eigen::Index kk = ws_->vq.cols();
+    ws_->wv.head(kk).noalias() = ws_->vq.transpose() * y;
+    if (transposed)
+      ws_->wt.head(kk).noalias() = ws_->tq.transpose() * ws_->wv.head(kk);
+    else
+      ws_->wt.head(kk).noalias() = ws_->tq * ws_->wv.head(kk);
+    y.noalias() -= ws_->vq * ws_->wt.head(kk);
   }
 
   /// Gathers the level's rows of `kind` into Mᵀ = (W^½ A Z)ᵀ (ws_->mt, p × r) and
@@ -542,7 +582,7 @@ class HierarchicalQP {
     for (int i = 0; i < m_; ++i) {
       if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
       const Scalar sw = weighted ? std::sqrt(ws_->weight(i)) : Scalar(1);
-      ws_->arows.row(r) = sw * ws_->rows.row(i);
+      ws_->arows.row(r).head(n_) = sw * ws_->rows.row(i);
       if (weighted) ws_->crhs(r) = sw * (ws_->lo(i) - ws_->rows.row(i).dot(ws_->xbar));
       ++r;
     }
@@ -557,7 +597,7 @@ class HierarchicalQP {
     if (z_identity_)
       ws_->mt.topLeftCorner(p, r) = ws_->arows.topRows(r).leftCols(p).transpose();
     else
-      ws_->mt.topLeftCorner(p, r).noalias() = ws_->z.transpose() * ws_->arows.topRows(r).transpose();
+      ws_->mt.topLeftCorner(p, r).noalias() = ws_->z.transpose() * ws_->arows.topLeftCorner(r, n_).transpose();
   }
 
   /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
@@ -571,7 +611,7 @@ class HierarchicalQP {
     int r = 0;
     for (int k = ineq_begin; k < inherited_count_; ++k) {
       if (ws_->ilo(k) != ws_->ihi(k)) continue;
-      ws_->arows.row(r++) = ws_->rows.row(ws_->inherited[std::size_t(k)]);
+      ws_->arows.row(r++).head(n_) = ws_->rows.row(ws_->inherited[std::size_t(k)]);
     }
     mcount_ = r;
     transform_gathered(r);
@@ -641,8 +681,9 @@ class HierarchicalQP {
     Eigen::Matrix<Scalar, MaxRows, 1> ivalue;
     Eigen::Index solver_size = 0;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> xbar, zu;
-    Square z, znew, vq, tq, zv, zvt;
-    Eigen::Matrix<Scalar, MaxRows, MaxVars> arows;
+    Square z, znew, vq, tq, zv, tv;
+    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> qy;
+    Eigen::Matrix<Scalar, MaxRows, MaxVars, Eigen::RowMajor> arows;
     Eigen::Matrix<Scalar, MaxRows, 1> crhs;
     Eigen::Matrix<Scalar, MaxVars, MaxRows> mt;
     Transposed rtop;
@@ -650,7 +691,7 @@ class HierarchicalQP {
     Eigen::ColPivHouseholderQR<Transposed> qr{MaxVars, MaxRows};
     SMatrix h;
     SVector g, y;
-    Square hu, small, jfac;
+    Square hu, small;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> gu;
     Solver solver;
     std::array<std::array<typename Solver::Active, MaxRows>, MaxLevels> warm{};
@@ -660,7 +701,7 @@ class HierarchicalQP {
   Eigen::Index n_;
   HierarchicalQPSettings s_;
   int m_ = 0, levels_ = 0, inherited_count_ = 0, mcount_ = 0, pending_level_ = -1, pending_begin_ = 0;
-  bool relaxed_ = false, z_identity_ = true, factor_ready_ = false;
+  bool relaxed_ = false, z_identity_ = true, factor_ready_ = false, rotated_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> saved_xbar_;

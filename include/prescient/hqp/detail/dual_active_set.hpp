@@ -76,6 +76,21 @@ class DualActiveSet {
     return detail::all_finite(j_) ? Status::ok : Status::numerical_failure;
   }
 
+  /// The storage of J (p × p), to be filled in place before set_gradient().
+  [[nodiscard]] Matrix& inverse_factor(Eigen::Index p) noexcept {
+    p_ = p;
+    j_.resize(p, p);
+    return j_;
+  }
+  /// Completes an objective whose J was written through inverse_factor().
+  [[nodiscard]] Status set_gradient(const Eigen::Ref<const Vector>& g) noexcept {
+    if (g.size() != p_) return Status::invalid_input;
+    g_ = g;
+    r_.resize(p_, p_);  // only R's leading q × q upper triangle is ever read
+    q_ = 0;
+    return detail::all_finite(j_) && detail::all_finite(g_) ? Status::ok : Status::numerical_failure;
+  }
+
   /// Runs the active-set iterations. `rows` must provide
   ///   int count() const;                          number of two-sided constraints
   ///   void prepare(const Vector& u);              called before value() for a new iterate
@@ -221,6 +236,7 @@ class DualActiveSet {
     }
     if (!(std::abs(d_(q_)) > Scalar(0))) return false;
     r_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
+    r_.col(q_).tail(p_ - q_ - 1).setZero();
     active_[q_] = {row, side};
     mult_(q_) = multiplier;
     ++q_;
