@@ -6,6 +6,7 @@
 
 #include <Eigen/SVD>
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -113,8 +114,10 @@ void build(QP& qp, const std::vector<Ineq>& ineqs, const std::vector<Level>& lev
 double residual(const Level& lv, const Vec& x) { return (lv.a * x - lv.b).squaredNorm(); }
 
 /// A random problem: box |x_i| ≤ 1, two general inequalities, `levels` task levels.
+/// With `sparse`, each level's rows use only a random half of the columns (as whole-body rows do),
+/// which takes the solver's structurally sparse product path.
 void random_problem(std::mt19937& rng, int n, int nlevels, int rows_per_level, std::vector<Ineq>& ineqs,
-                    std::vector<Level>& levels) {
+                    std::vector<Level>& levels, bool sparse = false) {
   std::normal_distribution<double> g;
   ineqs.clear();
   levels.clear();
@@ -132,6 +135,12 @@ void random_problem(std::mt19937& rng, int n, int nlevels, int rows_per_level, s
     Level lv{Mat(rows_per_level, n), Vec(rows_per_level)};
     for (Eigen::Index k = 0; k < lv.a.size(); ++k) lv.a.data()[k] = g(rng);
     for (Eigen::Index k = 0; k < lv.b.size(); ++k) lv.b(k) = 3 * g(rng);
+    if (sparse) {
+      std::vector<int> cols(static_cast<std::size_t>(n));
+      for (int j = 0; j < n; ++j) cols[std::size_t(j)] = j;
+      std::shuffle(cols.begin(), cols.end(), rng);
+      for (std::size_t j = std::size_t(std::max(1, n / 2)); j < cols.size(); ++j) lv.a.col(cols[j]).setZero();
+    }
     levels.push_back(lv);
   }
 }
@@ -180,7 +189,7 @@ TEST_CASE("random small stacks match the brute-force lexicographic optimum", "[h
   for (int trial = 0; trial < 60; ++trial) {
     std::vector<Ineq> ineqs;
     std::vector<Level> levels;
-    random_problem(rng, 3, 3, 1 + trial % 2, ineqs, levels);
+    random_problem(rng, 3, 3, 1 + trial % 2, ineqs, levels, trial % 3 == 2);
     build(qp, ineqs, levels);
     const Status st = qp.solve(x);
     REQUIRE(is_success(st));
@@ -202,7 +211,7 @@ TEST_CASE("random larger stacks satisfy the KKT conditions of every level", "[hq
   for (int trial = 0; trial < 40; ++trial) {
     std::vector<Ineq> ineqs;
     std::vector<Level> levels;
-    random_problem(rng, 10, 3, 3, ineqs, levels);
+    random_problem(rng, 10, 3, 3, ineqs, levels, trial % 2 == 1);
     build(qp, ineqs, levels);
     REQUIRE(is_success(qp.solve(x)));
     // Active inequalities at the solution.

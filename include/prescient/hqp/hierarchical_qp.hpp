@@ -537,8 +537,16 @@ class HierarchicalQP {
     }
     auto& j = ws_->solver.inverse_factor(p);
     j.setZero();
-    j.topLeftCorner(kk, kk).setIdentity();
-    ws_->small.template triangularView<Eigen::Lower>().transpose().solveInPlace(j.topLeftCorner(kk, kk));
+    // L⁻ᵀ by forward substitution on the columns of L⁻¹ (kk is small: plain loops beat a blocked solve).
+    const auto& l = ws_->small;
+    for (Eigen::Index c = 0; c < kk; ++c) {
+      j(c, c) = Scalar(1) / l(c, c);
+      for (Eigen::Index i = c + 1; i < kk; ++i) {
+        Scalar acc = 0;
+        for (Eigen::Index k = c; k < i; ++k) acc += l(i, k) * j(c, k);
+        j(c, i) = -acc / l(i, i);
+      }
+    }
     j.bottomRightCorner(p - kk, p - kk).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
     if (is_error(ws_->solver.set_gradient(ws_->g.head(p)))) return -1;
     rotated_ = rank > 0;
@@ -591,13 +599,31 @@ class HierarchicalQP {
     return r;
   }
 
-  /// ws_->mt = Zᵀ (first r rows of ws_->arows)ᵀ.
+  /// ws_->mt = Zᵀ (first r rows of ws_->arows)ᵀ. Whole-body rows are structurally sparse (a hand
+  /// depends on the base, torso and one arm): only the columns some row uses enter the product.
   void transform_gathered(int r) noexcept {
     const Eigen::Index p = ws_->z.cols();
-    if (z_identity_)
+    if (z_identity_) {
       ws_->mt.topLeftCorner(p, r) = ws_->arows.topRows(r).leftCols(p).transpose();
-    else
+      return;
+    }
+    int used = 0;
+    for (Eigen::Index c = 0; c < n_; ++c) {
+      bool any = false;
+      for (int i = 0; i < r && !any; ++i) any = ws_->arows(i, c) != Scalar(0);
+      if (any) ws_->support[std::size_t(used++)] = int(c);
+    }
+    if (4 * used >= 3 * n_) {
       ws_->mt.topLeftCorner(p, r).noalias() = ws_->z.transpose() * ws_->arows.topLeftCorner(r, n_).transpose();
+      return;
+    }
+    for (int k = 0; k < used; ++k) {
+      const int c = ws_->support[std::size_t(k)];
+      ws_->zs.row(k).head(p) = ws_->z.row(c);
+      ws_->acomp.col(k).head(r) = ws_->arows.col(c).head(r);
+    }
+    ws_->mt.topLeftCorner(p, r).noalias() =
+        ws_->zs.topLeftCorner(used, p).transpose() * ws_->acomp.topLeftCorner(r, used).transpose();
   }
 
   /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
@@ -684,6 +710,9 @@ class HierarchicalQP {
     Square z, znew, vq, tq, zv, tv;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> qy;
     Eigen::Matrix<Scalar, MaxRows, MaxVars, Eigen::RowMajor> arows;
+    Eigen::Matrix<Scalar, MaxRows, MaxVars> acomp;
+    Eigen::Matrix<Scalar, MaxVars, MaxVars> zs;
+    std::array<int, MaxVars> support{};
     Eigen::Matrix<Scalar, MaxRows, 1> crhs;
     Eigen::Matrix<Scalar, MaxVars, MaxRows> mt;
     Transposed rtop;
