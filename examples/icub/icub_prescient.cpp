@@ -45,6 +45,9 @@ struct Options {
 struct TrialResult {
   double hands_cm = 0, com_cm = 0, waist_cm = 0, joints_rad = 0;
   double hand_axis_cm[3] = {0, 0, 0};  // right hand x, y, z
+  /// Hands error counted only while the operator still sees the initial posture (the first round
+  /// trip of the motion): no robot reaction can be shown earlier, so no predictor can remove it.
+  double hands_first_round_trip_cm = 0;
   long qp_failures = 0, ticks = 0;
 };
 
@@ -127,8 +130,13 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
     allocations += scope.count();
   }
   // Errors: what the operator sees now vs what they command now.
-  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(count);
-  for (long k = 0; k < ticks; ++k) sq += (seen[std::size_t(k)] - commands[std::size_t(k)]).array().square();
+  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(count), sq_first = Eigen::ArrayXd::Zero(count);
+  for (long k = 0; k < ticks; ++k) {
+    const Eigen::ArrayXd e2 = (seen[std::size_t(k)] - commands[std::size_t(k)]).array().square();
+    sq += e2;
+    if ((seen[std::size_t(k)] - initial).cwiseAbs().maxCoeff() < 1e-6) sq_first += e2;
+  }
+  r.hands_first_round_trip_cm = 100 * (sq_first / double(ticks)).sqrt().segment(r_hand_x, 6).mean();
   const Eigen::ArrayXd rms = (sq / double(ticks)).sqrt();
   r.hands_cm = 100 * rms.segment(r_hand_x, 6).mean();
   for (int a = 0; a < 3; ++a) r.hand_axis_cm[a] = 100 * rms(r_hand_x + a);
@@ -256,10 +264,10 @@ int main(int argc, char** argv) {
       return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
     };
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
-                "\"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
+                "\"hands_first_round_trip_cm\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
                 pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
-                tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
+                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
@@ -290,7 +298,10 @@ int main(int argc, char** argv) {
     line("waist z [cm]", &TrialResult::waist_cm, 2);
     line("joints (14) [rad]", &TrialResult::joints_rad, 4);
     const double ratio = field(row.comp, &TrialResult::hands_cm).mean / field(row.plain, &TrialResult::hands_cm).mean;
-    std::printf("hands ratio compensated / not: %.2f\n\n", ratio);
+    const double first = field(row.plain, &TrialResult::hands_first_round_trip_cm).mean;
+    std::printf("hands ratio compensated / not: %.2f (the first round trip alone, which no prediction can show\n"
+                "earlier, is %.2f cm without compensation: a floor of %.2f on this ratio)\n\n",
+                ratio, first, first / field(row.plain, &TrialResult::hands_cm).mean);
   }
   std::printf("control tick (prediction + whole-body QP): mean %.1f us, p99 %.1f us, worst %.1f us over %zu ticks\n",
               tick_mean, tick_p99, tick_max, tick.size());
