@@ -163,3 +163,41 @@ TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][error
   s.ticks_per_unit = Eigen::VectorXd::Ones(5);
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, s), Catch::Contains("ticks_per_unit"));
 }
+
+TEST_CASE("anchoring makes the prediction continuous with the newest received sample", "[pipeline]") {
+  // Zero delay and forward compensation: the anticipated time is the newest sample's own time, so
+  // the anchored reference must be that sample exactly, however well the posterior fits it; the
+  // posterior mean alone is not (the operator deviates from the identical demonstrations).
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  const auto deviating = [](double t, Eigen::VectorXd& y) {
+    smooth_motion(t, y);
+    const double u = std::clamp((t - 1.4) / 0.2, 0.0, 1.0);
+    y(0) += 0.8 * u * u * (3 - 2 * u);  // an offset that appears mid-motion and persists
+  };
+  for (const bool anchor : {false, true}) {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    s.anchor = anchor;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.0, 0.0}, 1, 1024, 2);
+    Eigen::VectorXd y(2), ref(2);
+    double worst = 0;
+    long predicting = 0;
+    for (long k = 0; k <= 300; ++k) {
+      const double now = 0.01 * double(k);
+      deviating(now, y);
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      static_cast<void>(p.tick(now, ref));
+      if (p.state().mode != PredictorMode::predicting) continue;
+      ++predicting;
+      worst = std::max(worst, (ref - p.receiver().newest()).cwiseAbs().maxCoeff());
+    }
+    CAPTURE(anchor, worst, predicting);
+    CHECK(predicting > 100);
+    if (anchor)
+      CHECK(worst < 1e-9);
+    else
+      CHECK(worst > 1e-3);
+  }
+}

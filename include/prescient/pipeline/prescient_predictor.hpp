@@ -43,6 +43,11 @@ struct PredictorSettings {
   int refold_per_tick = 6;          ///< Stored samples folded per tick while a posterior is built.
   std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
   Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets.
+  /// Anticipate from the newest received sample: the reference is y_newest + μ(z_ref) − μ(z_newest),
+  /// the posterior's predicted displacement, so an offset the posterior mean keeps at the newest
+  /// observation (a deviation the prior does not explain) does not carry into the prediction.
+  /// false: μ(z_ref) alone (Eq. (16)–(18)).
+  bool anchor = true;
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
@@ -105,7 +110,8 @@ class PrescientPredictor {
         reference_(Vector::Zero(tasks.signals())),
         previous_(Vector::Zero(tasks.signals())),
         mean_(tasks.signals()),
-        var_(tasks.signals()) {
+        var_(tasks.signals()),
+        anchor_(Vector::Zero(tasks.signals())) {
     if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
       throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
@@ -388,6 +394,10 @@ class PrescientPredictor {
     state_.reference_time_s = times.reference_s;
     const Scalar z = ProMP<Scalar, Bases>::phase(Scalar(times.reference_s), duration_);
     if (is_success(active().mean_at(z, predicted_))) {
+      if (s_.anchor) {  // the predicted displacement from the newest received sample
+        const Scalar zn = ProMP<Scalar, Bases>::phase(receiver_.newest_send_time_s() - Scalar(onset_.onset_time_s()), duration_);
+        if (is_success(active().mean_at(zn, anchor_))) predicted_ += delayed_ - anchor_;
+      }
       // Refresh the following samples every half horizon: buffer time 0 is this tick.
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
@@ -417,7 +427,7 @@ class PrescientPredictor {
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;
   Vector history_time_;
-  Vector delayed_, predicted_, reference_, previous_, mean_, var_;
+  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_;
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
   std::size_t active_index_ = 0;
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
