@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <random>
+#include <tuple>
 #include <vector>
 
 using namespace prescient;
@@ -368,4 +369,39 @@ TEST_CASE("bad input is rejected without changing the problem", "[hqp][errors]")
   Mat big(40, 2);
   big.setOnes();
   CHECK(qp.add_task(l, big, Vec::Zero(40)) == Status::capacity_exceeded);
+}
+
+TEST_CASE("the pivoted QR reconstructs A P, orders its pivots and reveals rank", "[hqp]") {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  detail::PivotedQR<12, 16> qr;
+  for (const auto& [m, k, rank] : {std::tuple{9, 5, 5}, std::tuple{5, 9, 5}, std::tuple{10, 7, 3}, std::tuple{6, 6, 0}}) {
+    Mat a = Mat::Zero(m, k);
+    if (rank > 0) {
+      Mat l(m, rank), r(rank, k);
+      for (Eigen::Index i = 0; i < l.size(); ++i) l.data()[i] = g(rng);
+      for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = g(rng);
+      a = l * r;
+    }
+    qr.compute(a);
+    const Eigen::Index steps = std::min(m, k);
+    Mat q = Mat::Identity(m, m);
+    q.applyOnTheLeft(qr.householderQ());
+    const Mat rr = qr.matrixQR().triangularView<Eigen::Upper>();
+    CAPTURE(m, k, rank);
+    CHECK((q.transpose() * q - Mat::Identity(m, m)).norm() < 1e-12);
+    // Q R is A with its columns permuted: every column of Q R is a column of A.
+    const Mat qrp = q * rr;
+    for (Eigen::Index j = 0; j < k; ++j) {
+      double best = 1e300;
+      for (Eigen::Index c = 0; c < k; ++c) best = std::min(best, (qrp.col(j) - a.col(c)).norm());
+      CHECK(best < 1e-10 * std::max(1.0, a.norm()));
+    }
+    int revealed = 0;
+    for (Eigen::Index i = 0; i < steps; ++i) {
+      if (i > 0) CHECK(std::abs(rr(i, i)) <= std::abs(rr(i - 1, i - 1)) * (1 + 1e-12) + 1e-14);
+      revealed += std::abs(rr(i, i)) > 1e-10 * std::max(qr.maxPivot(), 1e-300);
+    }
+    CHECK(revealed == rank);
+  }
 }

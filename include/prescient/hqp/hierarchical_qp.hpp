@@ -5,10 +5,10 @@
 #pragma once
 
 #include <prescient/hqp/detail/dual_active_set.hpp>
+#include <prescient/hqp/detail/pivoted_qr.hpp>
 #include <prescient/status.hpp>
 
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -717,7 +717,7 @@ class HierarchicalQP {
     Eigen::Matrix<Scalar, MaxVars, MaxRows> mt;
     Transposed rtop;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> wv, wt;
-    Eigen::ColPivHouseholderQR<Transposed> qr{MaxVars, MaxRows};
+    detail::PivotedQR<MaxVars, MaxRows, Scalar> qr;
     SMatrix h;
     SVector g, y;
     Square hu, small;
