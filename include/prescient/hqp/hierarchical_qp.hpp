@@ -462,28 +462,7 @@ class HierarchicalQP {
     if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
     rep.rank = rank;
-    // The level's null space: the last p − rank columns of Z Q, i.e.
-    // Z(:, rank:) − (Z V) (T V(rank:, :)ᵀ) with Q = I − V T Vᵀ from task_factor().
-    const Eigen::Index p = ws_->z.cols(), kk = ws_->vq.cols();
-    if (rank > 0) {
-      const Eigen::Index n = ws_->z.rows(), keep = p - rank;
-      ws_->tv.noalias() = ws_->tq * ws_->vq.bottomRows(keep).transpose();
-      if (z_identity_) {
-        ws_->znew.noalias() = -ws_->vq * ws_->tv;
-        ws_->znew.bottomRows(keep).diagonal().array() += Scalar(1);
-      } else if (p * kk * keep + n * p * keep < n * p * kk + n * kk * keep) {
-        // Q(:, rank:) explicitly, then Z Q(:, rank:): fewer flops when few columns are kept.
-        ws_->zv.noalias() = -ws_->vq * ws_->tv;
-        ws_->zv.bottomRows(keep).diagonal().array() += Scalar(1);
-        ws_->znew.noalias() = ws_->z * ws_->zv;
-      } else {
-        ws_->zv.noalias() = ws_->z * ws_->vq;
-        ws_->znew = ws_->z.rightCols(keep);
-        ws_->znew.noalias() -= ws_->zv * ws_->tv;
-      }
-      ws_->z = ws_->znew;
-      z_identity_ = false;
-    }
+    keep_null_space(rank);  // Z ← (Z Q)(:, rank:), Q from task_factor()
     return st == Status::iteration_limit || st == Status::fallback ? st : Status::ok;
   }
 
@@ -492,8 +471,8 @@ class HierarchicalQP {
   /// (Z ← Z Q) make the Hessian block diagonal: Qᵀ(MᵀM + εI)Q = diag(R Rᵀ + εI, εI), so
   /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI, and the level's null space is the last p − rank
   /// columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
-  /// rotated on the fly and only the kept columns of Z Q are formed afterwards (solve_tasks()). Returns the rank of M, or −1 on a numerical
-  /// failure.
+  /// rotated on the fly and only the kept columns of Z Q are formed afterwards
+  /// (keep_null_space()). Returns the rank of M, or −1 on a numerical failure.
   int task_factor(int level) noexcept {
     build_objective(level, RowKind::task, false);
     const Eigen::Index p = ws_->z.cols(), r = mcount_, kk = std::min(p, r);
@@ -505,23 +484,7 @@ class HierarchicalQP {
       if (top > Scalar(0) && std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
     const Scalar eps = Scalar(s_.regularisation) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
     if (rank > 0) {
-      // V (p × kk, unit lower trapezoidal) and T (kk × kk, upper triangular) of Q = I − V T Vᵀ.
-      auto& v = ws_->vq;
-      auto& t = ws_->tq;
-      v = qrm.leftCols(kk).template triangularView<Eigen::UnitLower>();
-      t.setZero(kk, kk);
-      ws_->wv.resize(kk);
-      ws_->wt.resize(kk);
-      const auto& tau = ws_->qr.hCoeffs();
-      for (Eigen::Index i = 0; i < kk; ++i) {
-        for (Eigen::Index c = 0; c < i; ++c) ws_->wv(c) = -tau(i) * v.col(c).tail(p - i).dot(v.col(i).tail(p - i));
-        for (Eigen::Index rr = 0; rr < i; ++rr) {
-          Scalar acc = 0;
-          for (Eigen::Index c = rr; c < i; ++c) acc += t(rr, c) * ws_->wv(c);
-          t(rr, i) = acc;
-        }
-        t(i, i) = tau(i);
-      }
+      build_wy(kk);
       apply_q(ws_->g.head(p), true);  // g ← Qᵀ g
     } else {
       ws_->vq.resize(p, 0);
@@ -553,6 +516,51 @@ class HierarchicalQP {
     factor_ready_ = true;
     ws_->solver_size = p;
     return rank;
+  }
+
+  /// V (p × kk, unit lower trapezoidal) and T (kk × kk, upper triangular) of the compact WY form
+  /// Q = I − V T Vᵀ of the first kk reflectors of the last QR.
+  void build_wy(Eigen::Index kk) noexcept {
+    const Eigen::Index p = ws_->z.cols();
+    auto& v = ws_->vq;
+    auto& t = ws_->tq;
+    v = ws_->qr.matrixQR().leftCols(kk).template triangularView<Eigen::UnitLower>();
+    t.setZero(kk, kk);
+    ws_->wv.resize(kk);
+    ws_->wt.resize(kk);
+    const auto& tau = ws_->qr.hCoeffs();
+    for (Eigen::Index i = 0; i < kk; ++i) {
+      for (Eigen::Index c = 0; c < i; ++c) ws_->wv(c) = -tau(i) * v.col(c).tail(p - i).dot(v.col(i).tail(p - i));
+      for (Eigen::Index rr = 0; rr < i; ++rr) {
+        Scalar acc = 0;
+        for (Eigen::Index c = rr; c < i; ++c) acc += t(rr, c) * ws_->wv(c);
+        t(rr, i) = acc;
+      }
+      t(i, i) = tau(i);
+    }
+  }
+
+  /// Z ← (Z Q)(:, rank:) = Z(:, rank:) − (Z V)(T V(rank:, :)ᵀ) for Q = I − V T Vᵀ of build_wy():
+  /// only the columns the lower levels keep are formed, in the cheaper of two product orders.
+  void keep_null_space(Eigen::Index rank) noexcept {
+    if (rank <= 0) return;
+    const Eigen::Index p = ws_->z.cols(), n = ws_->z.rows(), kk = ws_->vq.cols(), keep = p - rank;
+    ws_->tv.noalias() = ws_->tq * ws_->vq.bottomRows(keep).transpose();
+    if (z_identity_) {
+      ws_->znew.noalias() = -ws_->vq * ws_->tv;
+      ws_->znew.bottomRows(keep).diagonal().array() += Scalar(1);
+    } else if (p * kk * keep + n * p * keep < n * p * kk + n * kk * keep) {
+      // Q(:, rank:) explicitly, then Z Q(:, rank:): fewer flops when few columns are kept.
+      ws_->zv.noalias() = -ws_->vq * ws_->tv;
+      ws_->zv.bottomRows(keep).diagonal().array() += Scalar(1);
+      ws_->znew.noalias() = ws_->z * ws_->zv;
+    } else {
+      ws_->zv.noalias() = ws_->z * ws_->vq;
+      ws_->znew = ws_->z.rightCols(keep);
+      ws_->znew.noalias() -= ws_->zv * ws_->tv;
+    }
+    ws_->z = ws_->znew;
+    z_identity_ = false;
   }
 
   /// y ← Q y (or Qᵀ y when `transposed`) for Q = I − V T Vᵀ of the last task_factor().
@@ -629,7 +637,7 @@ class HierarchicalQP {
   /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
   /// Returns the rank of M.
   int freeze_rows(int level, RowKind kind) noexcept {
-    build_rows_only(level, kind);
+    gather_rows(level, kind, false);
     return restrict_to_null_space();
   }
 
@@ -644,8 +652,6 @@ class HierarchicalQP {
     restrict_to_null_space();
   }
 
-  void build_rows_only(int level, RowKind kind) noexcept { gather_rows(level, kind, false); }
-
   int restrict_to_null_space() noexcept {
     const Eigen::Index p = ws_->z.cols(), r = mcount_;
     if (r == 0 || p == 0) return 0;
@@ -659,11 +665,8 @@ class HierarchicalQP {
         if (std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
     }
     if (rank == 0) return 0;
-    // Z ← Z · Q(:, rank:), applying the Householder reflections of the QR to Z from the right.
-    ws_->z.applyOnTheRight(ws_->qr.householderQ());
-    ws_->znew = ws_->z.rightCols(p - rank);
-    ws_->z = ws_->znew;
-    z_identity_ = false;
+    build_wy(std::min(p, r));
+    keep_null_space(rank);
     return rank;
   }
 

@@ -394,10 +394,15 @@ class PrescientPredictor {
     state_.reference_time_s = times.reference_s;
     const Scalar z = ProMP<Scalar, Bases>::phase(Scalar(times.reference_s), duration_);
     if (is_success(active().mean_at(z, predicted_))) {
-      if (s_.anchor) {  // the predicted displacement from the newest received sample
+      // anchor_: the offset that turns the posterior mean into the predicted displacement from the
+      // newest received sample (zero without anchoring); the following samples get it too.
+      anchor_.setZero();
+      if (s_.anchor) {
         const Scalar zn = ProMP<Scalar, Bases>::phase(receiver_.newest_send_time_s() - Scalar(onset_.onset_time_s()), duration_);
-        if (is_success(active().mean_at(zn, anchor_))) predicted_ += delayed_ - anchor_;
+        if (is_success(active().mean_at(zn, anchor_))) anchor_ = delayed_ - anchor_;
+        else anchor_.setZero();
       }
+      predicted_ += anchor_;
       // Refresh the following samples every half horizon: buffer time 0 is this tick.
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
@@ -406,6 +411,7 @@ class PrescientPredictor {
         const Scalar t_ref = Scalar(times.reference_s);
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
           static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), col));
+          col += anchor_;
         });
       }
     } else if (is_success(buffer_.at(now_s - buffer_filled_at_, predicted_))) {

@@ -65,18 +65,8 @@ class DualActiveSet {
   }
 
   /// Sets the objective from a factor J with J Jᵀ = H⁻¹ (any such J, e.g. from a QR of the
-  /// least-squares rows) and the gradient g; skips the Cholesky factorisation.
-  [[nodiscard]] Status set_inverse_factor(const Eigen::Ref<const Matrix>& j, const Eigen::Ref<const Vector>& g) noexcept {
-    p_ = j.rows();
-    if (j.cols() != p_ || g.size() != p_) return Status::invalid_input;
-    j_ = j;
-    g_ = g;
-    r_.setZero(p_, p_);
-    q_ = 0;
-    return detail::all_finite(j_) ? Status::ok : Status::numerical_failure;
-  }
-
-  /// The storage of J (p × p), to be filled in place before set_gradient().
+  /// least-squares rows), skipping the Cholesky factorisation: write J (p × p) into the storage
+  /// this returns, then call set_gradient().
   [[nodiscard]] Matrix& inverse_factor(Eigen::Index p) noexcept {
     p_ = p;
     j_.resize(p, p);
