@@ -469,8 +469,8 @@ class HierarchicalQP {
   /// Builds Mᵀ and c for the level's task rows, factorises, and hands J and g, in rotated
   /// coordinates, to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
   /// (Z ← Z Q) make the Hessian block diagonal: Qᵀ(MᵀM + εI)Q = diag(R Rᵀ + εI, εI), so
-  /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI, and the level's null space is the last p − rank
-  /// columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
+  /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI (or R⁻ᵀ when R is square and well conditioned),
+  /// and the level's null space is the last p − rank columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
   /// rotated on the fly and only the kept columns of Z Q are formed afterwards
   /// (keep_null_space()). Returns the rank of M, or −1 on a numerical failure.
   int task_factor(int level) noexcept {
@@ -489,29 +489,44 @@ class HierarchicalQP {
     } else {
       ws_->vq.resize(p, 0);
     }
-    // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (kk × kk).
-    ws_->rtop = qrm.topRows(kk).template triangularView<Eigen::Upper>();
-    ws_->small.resize(kk, kk);
-    ws_->small.noalias() = ws_->rtop.lazyProduct(ws_->rtop.transpose());
-    ws_->small.diagonal().array() += eps;
-    {
-      Eigen::LLT<Eigen::Ref<Square>> llt(ws_->small);
-      if (llt.info() != Eigen::Success) return -1;
-    }
     auto& j = ws_->solver.inverse_factor(p);
     j.setZero();
-    // L⁻ᵀ by forward substitution on the columns of L⁻¹ (kk is small: plain loops beat a blocked solve).
-    const auto& l = ws_->small;
-    for (Eigen::Index c = 0; c < kk; ++c) {
-      j(c, c) = Scalar(1) / l(c, c);
-      for (Eigen::Index i = c + 1; i < kk; ++i) {
-        Scalar acc = 0;
-        for (Eigen::Index k = c; k < i; ++k) acc += l(i, k) * j(c, k);
-        j(c, i) = -acc / l(i, i);
+    const Scalar last = kk > 0 ? std::abs(qrm(kk - 1, kk - 1)) : Scalar(0);
+    if (rank == kk && kk == r && last * last > Scalar(1e6) * eps) {
+      // Square, full rank and well conditioned (the pivots do not increase, so the last one
+      // bounds the others): R Rᵀ is positive definite and ε would shift it by less than 1e-6
+      // relative, so J = R⁻ᵀ (lower triangular, by forward substitution on Rᵀ J = I) skips
+      // forming R Rᵀ + εI and its Cholesky factor. ε stays on the null-space block.
+      for (Eigen::Index c = 0; c < kk; ++c) {
+        j(c, c) = Scalar(1) / qrm(c, c);
+        for (Eigen::Index i = c + 1; i < kk; ++i)
+          j(i, c) = -qrm.col(i).segment(c, i - c).dot(j.col(c).segment(c, i - c)) / qrm(i, i);
+      }
+    } else {
+      // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (kk × kk).
+      ws_->rtop = qrm.topRows(kk).template triangularView<Eigen::Upper>();
+      ws_->small.resize(kk, kk);
+      ws_->small.noalias() = ws_->rtop.lazyProduct(ws_->rtop.transpose());
+      ws_->small.diagonal().array() += eps;
+      {
+        Eigen::LLT<Eigen::Ref<Square>> llt(ws_->small);
+        if (llt.info() != Eigen::Success) return -1;
+      }
+      // L⁻ᵀ by forward substitution on the columns of L⁻¹ (kk is small: plain loops beat a blocked solve).
+      const auto& l = ws_->small;
+      for (Eigen::Index c = 0; c < kk; ++c) {
+        j(c, c) = Scalar(1) / l(c, c);
+        for (Eigen::Index i = c + 1; i < kk; ++i) {
+          Scalar acc = 0;
+          for (Eigen::Index k = c; k < i; ++k) acc += l(i, k) * j(c, k);
+          j(c, i) = -acc / l(i, i);
+        }
       }
     }
     j.bottomRightCorner(p - kk, p - kk).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
-    if (is_error(ws_->solver.set_gradient(ws_->g.head(p)))) return -1;
+    // Only the leading block was computed; the rest is zero or the finite constant above.
+    if (!j.topLeftCorner(kk, kk).allFinite()) return -1;
+    if (is_error(ws_->solver.set_gradient(ws_->g.head(p), false))) return -1;
     rotated_ = rank > 0;
     factor_ready_ = true;
     ws_->solver_size = p;

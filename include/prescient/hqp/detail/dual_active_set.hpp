@@ -72,13 +72,14 @@ class DualActiveSet {
     j_.resize(p, p);
     return j_;
   }
-  /// Completes an objective whose J was written through inverse_factor().
-  [[nodiscard]] Status set_gradient(const Eigen::Ref<const Vector>& g) noexcept {
+  /// Completes an objective whose J was written through inverse_factor(). `check_factor` false:
+  /// the caller has already checked that J is finite.
+  [[nodiscard]] Status set_gradient(const Eigen::Ref<const Vector>& g, bool check_factor = true) noexcept {
     if (g.size() != p_) return Status::invalid_input;
     g_ = g;
     r_.resize(p_, p_);  // only R's leading q × q upper triangle is ever read
     q_ = 0;
-    return detail::all_finite(j_) && detail::all_finite(g_) ? Status::ok : Status::numerical_failure;
+    return (!check_factor || detail::all_finite(j_)) && detail::all_finite(g_) ? Status::ok : Status::numerical_failure;
   }
 
   /// Runs the active-set iterations. `rows` must provide
