@@ -9,14 +9,15 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace prescient::detail {
 
 /// A P = Q R for an m × k matrix A (m ≤ MaxRows, k ≤ MaxCols), Q = H₀ H₁ … with
 /// H_i = I − τ_i v_i v_iᵀ. Storage as in LAPACK's geqp3: R on and above the diagonal of
 /// matrixQR(), the essential part of v_i below it (v_i(i) = 1 implicit). Columns are chosen by
-/// largest remaining norm (recomputed at every step, not downdated: exact, and cheap at these
-/// sizes). Allocation-free.
+/// largest remaining norm, downdated step by step and recomputed where the downdate cancels.
+/// Allocation-free.
 template <int MaxRows, int MaxCols, typename Scalar = double>
 class PivotedQR {
  public:
@@ -30,15 +31,19 @@ class PivotedQR {
     tau_.resize(steps);
     norms_.resize(k);
     max_pivot_ = 0;
+    full_.resize(k);
+    for (Eigen::Index j = 0; j < k; ++j) full_(j) = norms_(j) = qr_.col(j).squaredNorm();
     for (Eigen::Index i = 0; i < steps; ++i) {
       // Pivot: the column with the largest norm below row i.
       Eigen::Index best = i;
       Scalar best_norm = -1;
-      for (Eigen::Index j = i; j < k; ++j) {
-        norms_(j) = qr_.col(j).tail(m - i).squaredNorm();
+      for (Eigen::Index j = i; j < k; ++j)
         if (norms_(j) > best_norm) best_norm = norms_(j), best = j;
+      if (best != i) {
+        qr_.col(i).swap(qr_.col(best));
+        std::swap(norms_(i), norms_(best));
+        std::swap(full_(i), full_(best));
       }
-      if (best != i) qr_.col(i).tail(m).swap(qr_.col(best).tail(m));
       // Reflector for column i (the conventions of Eigen's makeHouseholder).
       const Scalar c0 = qr_(i, i);
       const Scalar tail = m - i - 1 > 0 ? qr_.col(i).tail(m - i - 1).squaredNorm() : Scalar(0);
@@ -66,6 +71,13 @@ class PivotedQR {
           if (m - i - 1 > 0) qr_.col(j).tail(m - i - 1) -= w * qr_.col(i).tail(m - i - 1);
         }
       }
+      // Downdate the remaining norms by the row just finished; recompute where that cancels
+      // (the safeguard of LAPACK's xLAQP2: below √ε of the last exact value).
+      for (Eigen::Index j = i + 1; j < k; ++j) {
+        norms_(j) -= qr_(i, j) * qr_(i, j);
+        if (!(norms_(j) > downdate_limit * full_(j)))
+          full_(j) = norms_(j) = m - i - 1 > 0 ? qr_.col(j).tail(m - i - 1).squaredNorm() : Scalar(0);
+      }
     }
   }
 
@@ -79,7 +91,8 @@ class PivotedQR {
  private:
   Matrix qr_;
   Coeffs tau_;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxCols, 1> norms_;
+  static constexpr Scalar downdate_limit = Scalar(1.4901161193847656e-08);  // √ε of double
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxCols, 1> norms_, full_;
   Scalar max_pivot_ = 0;
 };
 
