@@ -287,6 +287,8 @@ class HierarchicalQP {
       out.setZero();
       if (b >= 0)
         out.head(q->ws_->z.cols()) = q->ws_->z.row(b).transpose();
+      else if (q->z_identity_)
+        out.head(q->n_) = q->ws_->rows.row(r).transpose();
       else
         out.head(q->ws_->z.cols()).noalias() = q->ws_->z.transpose() * q->ws_->rows.row(r).transpose();
       if (rotated) q->apply_q(out.head(q->ws_->z.cols()), true);
