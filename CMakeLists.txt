@@ -8,6 +8,7 @@ option(PRESCIENT_BUILD_TESTS "Build the prescient tests" ${PROJECT_IS_TOP_LEVEL}
 option(PRESCIENT_BUILD_EXAMPLES "Build the prescient examples" ${PROJECT_IS_TOP_LEVEL})
 option(PRESCIENT_BUILD_BENCHMARKS "Build the prescient benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(PRESCIENT_INSTALL "Generate the prescient install target" ${PROJECT_IS_TOP_LEVEL})
+option(PRESCIENT_NATIVE "Compile our tests, examples and benchmarks for this machine's CPU (-march=native)" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
@@ -25,6 +26,27 @@ if(PRESCIENT_BUILD_TESTS OR PRESCIENT_BUILD_EXAMPLES OR PRESCIENT_BUILD_BENCHMAR
   add_library(prescient_dev_flags INTERFACE)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(prescient_dev_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow)
+  endif()
+  if(PRESCIENT_NATIVE)
+    # The instruction set of the build machine (AVX2/FMA where present): what a robot's control
+    # computer would be built with. Off for binaries that must run on another CPU. Consumers of
+    # the header-only library choose their own flags; this never reaches the consumer interface.
+    include(CheckCXXCompilerFlag)
+    check_cxx_compiler_flag(-march=native PRESCIENT_HAS_MARCH_NATIVE)
+    if(PRESCIENT_HAS_MARCH_NATIVE)
+      target_compile_options(prescient_dev_flags INTERFACE -march=native)
+      # Up to AVX2/FMA on x86: with GCC 12, Eigen 3.4's AVX-512 code raises false-positive
+      # warnings, and its 512-bit packets measured slower on our matrix sizes (bench_hqp).
+      check_cxx_compiler_flag(-mno-avx512f PRESCIENT_HAS_MNO_AVX512F)
+      if(PRESCIENT_HAS_MNO_AVX512F AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+        target_compile_options(prescient_dev_flags INTERFACE -mno-avx512f)
+      endif()
+      if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+        # GCC false positive on Eigen's unaligned AVX loads of small fixed vectors (GCC bug
+        # 106247, Eigen issue 2506); real out-of-bounds accesses are the sanitizer build's job.
+        target_compile_options(prescient_dev_flags INTERFACE -Wno-array-bounds)
+      endif()
+    endif()
   endif()
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     # GCC 12 false positive on `"literal" + std::string` (GCC bug 105329).
