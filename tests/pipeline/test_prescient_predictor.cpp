@@ -201,3 +201,59 @@ TEST_CASE("anchoring makes the prediction continuous with the newest received sa
       CHECK(worst > 1e-3);
   }
 }
+
+TEST_CASE("soft anticipation predicts before the decision, continuously, from the task posterior", "[pipeline]") {
+  // Two tasks that share x and mirror y; the decision is held back to 1 s of motion, so the
+  // window between the onset and the decision is long. Soft anticipation must beat the delayed
+  // command there, without jumps; switched off, the reference is the delayed command itself.
+  const auto mirrored = [](double t, Eigen::VectorXd& y) {
+    smooth_motion(t, y);
+    y(1) = -y(1);
+  };
+  const auto a = exact_task(smooth_motion, 3.0), b = exact_task(mirrored, 3.0);
+  const TaskSet<double> tasks({a.model(0), b.model(0)}, {"up", "down"});
+  double hard_worst_step = 0;  // the largest per-tick step of the paper's blending alone
+  for (const bool soft : {false, true}) {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    s.soft_anticipation = soft;
+    s.recognition.early_margin = 1e9;  // decide at decision_time_s only
+    s.recognition.decision_time_s = 1.0;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    Eigen::VectorXd y(2), truth(2), ref(2), previous(2);
+    double sc = 0, sd = 0, worst_step = 0, worst_delayed_gap = 0;
+    long window = 0, soft_ticks = 0;
+    bool has_previous = false;
+    for (long k = 0; k <= 400; ++k) {
+      const double now = 0.01 * double(k);
+      smooth_motion(std::min(now, 3.0), y);
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      if (p.tick(now, ref) == Status::warming_up) continue;
+      REQUIRE(ref.allFinite());
+      if (has_previous) worst_step = std::max(worst_step, (ref - previous).cwiseAbs().maxCoeff());
+      previous = ref;
+      has_previous = true;
+      soft_ticks += p.state().soft;
+      if (p.state().task >= 0 || p.state().mode != PredictorMode::delayed || now < 0.8) continue;
+      ++window;  // after the onset and the soft ramp, before the decision
+      smooth_motion(std::min(now, 3.0), truth);
+      sc += (ref - truth).squaredNorm();
+      sd += (p.receiver().newest() - truth).squaredNorm();
+      worst_delayed_gap = std::max(worst_delayed_gap, (ref - p.receiver().newest()).cwiseAbs().maxCoeff());
+    }
+    CAPTURE(soft, window, soft_ticks, std::sqrt(sc / double(window)), std::sqrt(sd / double(window)), worst_step);
+    REQUIRE(window > 30);
+    if (soft) {
+      CHECK(worst_step <= 1.05 * hard_worst_step);  // no step beyond what Eq. (20)'s ramps take anyway
+      CHECK(soft_ticks > window);
+      CHECK(sc < 0.25 * sd);  // RMS error below half the delayed command's
+    } else {
+      CHECK(soft_ticks == 0);
+      CHECK(worst_delayed_gap == 0.0);
+      hard_worst_step = worst_step;
+      CHECK(hard_worst_step < 5.0);
+    }
+  }
+}

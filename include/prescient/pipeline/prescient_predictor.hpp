@@ -48,6 +48,13 @@ struct PredictorSettings {
   /// observation (a deviation the prior does not explain) does not carry into the prediction.
   /// false: μ(z_ref) alone (Eq. (16)–(18)).
   bool anchor = true;
+  /// Anticipate before the task is decided (from the onset until the posterior of the decided
+  /// task takes over) with the recognition posterior's mixture of the tasks' prior
+  /// displacements: y_newest + Σ_k p_k (μ_k(z_ref) − μ_k(z_newest)), each task k at its
+  /// best-scoring duration, p_k its tempered posterior probability (RecognitionSettings::
+  /// temperature), ramped in from the delayed command by Eq. (20) like the prediction.
+  /// false: the delayed command until the decision (the paper).
+  bool soft_anticipation = true;
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
@@ -77,6 +84,7 @@ struct PredictorState {
   double blend = 0;                 ///< Mean β over signals.
   bool unknown_task = false;        ///< Recognition said: not a demonstrated task.
   bool used_buffer = false;         ///< The reference came from the buffer of following samples.
+  bool soft = false;                ///< The soft anticipation (before the decision) is in the reference.
   long fallbacks = 0;               ///< Fallbacks to delayed teleoperation since construction.
 };
 
@@ -102,6 +110,8 @@ class PrescientPredictor {
         timing_(tasks, s_.timing),
         blender_(s_.ticks_per_unit.size() ? Vector(s_.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(tasks.signals()),
                  s_.min_ramp_ticks, s_.max_ramp_ticks),
+        soft_blender_(s_.ticks_per_unit.size() ? Vector(s_.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(tasks.signals()),
+                      s_.min_ramp_ticks, s_.max_ramp_ticks),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
         history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
         history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
@@ -111,7 +121,12 @@ class PrescientPredictor {
         previous_(Vector::Zero(tasks.signals())),
         mean_(tasks.signals()),
         var_(tasks.signals()),
-        anchor_(Vector::Zero(tasks.signals())) {
+        anchor_(Vector::Zero(tasks.signals())),
+        soft_(Vector::Zero(tasks.signals())),
+        soft_ref_(Vector::Zero(tasks.signals())),
+        soft_disp_(Vector::Zero(tasks.signals())),
+        task_loglik_(std::size_t(tasks.tasks())),
+        task_duration_(std::size_t(tasks.tasks())) {
     if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
       throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
@@ -195,11 +210,15 @@ class PrescientPredictor {
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && still_since_ >= 0 &&
         receiver_.newest_send_time_s() - still_since_ >= Scalar(s_.stop_time_s))
       new_motion();
+    update_soft(now_s);
+    // What the prediction is blended in from: the soft anticipation while it runs, else the
+    // delayed command.
+    const Vector& from = soft_on_ ? soft_ref_ : delayed_;
     if (task_ >= 0) {
       build(active(), active_built_, duration_);
       if (mode_ == PredictorMode::preparing && active_built_ == stored_) {
         predict(now_s);
-        static_cast<void>(blender_.start(Scalar(1), delayed_, predicted_));
+        static_cast<void>(blender_.start(Scalar(1), from, predicted_));
         mode_ = PredictorMode::blending_in;
       }
       if (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting) {
@@ -209,8 +228,12 @@ class PrescientPredictor {
     }
     if (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting || mode_ == PredictorMode::falling_back) {
       predict(now_s);
-      static_cast<void>(blender_.step(delayed_, predicted_, reference_));
-      if (mode_ == PredictorMode::blending_in && blender_.settled()) mode_ = PredictorMode::predicting;
+      static_cast<void>(blender_.step(from, predicted_, reference_));
+      if (mode_ == PredictorMode::blending_in && blender_.settled()) {
+        mode_ = PredictorMode::predicting;
+        soft_on_ = false;
+        soft_blender_.reset();
+      }
       if (mode_ == PredictorMode::falling_back && blender_.settled()) {
         if (retry_) {
           reopen();
@@ -220,7 +243,7 @@ class PrescientPredictor {
         }
       }
     } else {
-      reference_ = delayed_;
+      reference_ = from;
     }
     reference = reference_;
     state_.mode = mode_;
@@ -229,8 +252,10 @@ class PrescientPredictor {
     state_.onset_s = double(onset_.onset_time_s());
     state_.divergence = double(divergence_);
     state_.blend = double(blender_.weights().mean());
+    state_.soft = soft_on_;
     if (state_.unknown_task) return Status::unknown_task;
-    return (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting) ? Status::ok : Status::fallback;
+    return (mode_ == PredictorMode::blending_in || mode_ == PredictorMode::predicting || soft_on_) ? Status::ok
+                                                                                                     : Status::fallback;
   }
 
   [[nodiscard]] const PredictorState& state() const noexcept { return state_; }
@@ -326,6 +351,69 @@ class PrescientPredictor {
     active_built_ = 0;
     last_retime_ = now_s;
     mode_ = PredictorMode::preparing;
+  }
+
+  /// The soft anticipation (PredictorSettings::soft_anticipation) into soft_ref_. It runs from
+  /// the onset while no posterior has taken over; when recognition cannot score (unknown task,
+  /// a new motion) it ramps back to the delayed command with its last displacement.
+  void update_soft(Scalar now_s) noexcept {
+    const bool wanted = s_.soft_anticipation && onset_.started() && !state_.unknown_task &&
+                        (mode_ == PredictorMode::delayed || mode_ == PredictorMode::preparing ||
+                         mode_ == PredictorMode::blending_in);
+    if (wanted && soft_mixture(now_s)) {
+      soft_ = delayed_ + soft_disp_;
+      if (!soft_on_ || soft_blender_.target() < Scalar(1)) static_cast<void>(soft_blender_.start(Scalar(1), delayed_, soft_));
+      soft_on_ = true;
+    } else if (soft_on_) {
+      soft_ = delayed_ + soft_disp_;  // the last displacement, faded out
+      if (soft_blender_.target() > Scalar(0)) static_cast<void>(soft_blender_.start(Scalar(0), delayed_, soft_));
+    }
+    if (!soft_on_) return;
+    static_cast<void>(soft_blender_.step(delayed_, soft_, soft_ref_));
+    if (soft_blender_.target() == Scalar(0) && soft_blender_.settled()) {
+      soft_on_ = false;
+      soft_blender_.reset();
+    }
+  }
+
+  /// soft_disp_ = Σ_k p_k (μ_k(z_ref) − μ_k(z_newest)) from the recognizer's scores; false when
+  /// there is nothing to score yet.
+  bool soft_mixture(Scalar now_s) noexcept {
+    const auto& sc = recognizer_.scores();
+    if (sc.observations() == 0) return false;
+    const Eigen::Index k_count = tasks_->tasks();
+    Scalar mx = -std::numeric_limits<Scalar>::infinity();
+    for (Eigen::Index k = 0; k < k_count; ++k) task_loglik_[std::size_t(k)] = -std::numeric_limits<Scalar>::infinity();
+    for (std::size_t h = 0; h < sc.size(); ++h) {
+      const auto k = std::size_t(sc.task(h));
+      if (recognizer_.excluded(Eigen::Index(k)) || !(sc.loglik(h) > task_loglik_[k])) continue;
+      task_loglik_[k] = sc.loglik(h);
+      task_duration_[k] = sc.duration_s(h);
+      mx = std::max(mx, sc.loglik(h));
+    }
+    if (!std::isfinite(mx)) return false;
+    Scalar z = 0;
+    const Scalar temperature = Scalar(s_.recognition.temperature);
+    for (Eigen::Index k = 0; k < k_count; ++k) {
+      Scalar& w = task_loglik_[std::size_t(k)];
+      w = std::isfinite(w) ? std::exp(temperature * (w - mx)) : Scalar(0);
+      z += w;
+    }
+    const auto times = anticipation_times(double(now_s), double(receiver_.newest_send_time_s()),
+                                          double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
+    const Scalar t_ref = Scalar(times.reference_s);
+    const Scalar t_new = receiver_.newest_send_time_s() - onset_.onset_time_s();
+    soft_disp_.setZero();
+    for (Eigen::Index k = 0; k < k_count; ++k) {
+      const Scalar w = task_loglik_[std::size_t(k)] / z;
+      if (!(w > Scalar(1e-4))) continue;  // negligible tasks are skipped
+      const Scalar dur = task_duration_[std::size_t(k)];
+      tasks_->prior_mean_at(k, t_ref / dur, mean_);
+      soft_disp_ += w * mean_;
+      tasks_->prior_mean_at(k, t_new / dur, mean_);
+      soft_disp_ -= w * mean_;
+    }
+    return soft_disp_.allFinite();
   }
 
   /// Folds up to refold_per_tick stored samples into `c` at duration `duration`.
@@ -428,12 +516,14 @@ class PrescientPredictor {
   MotionOnsetDetector<Scalar> onset_;
   TaskRecognizer<Scalar, Bases> recognizer_;
   ContinuousAlphaEstimator<Scalar, Bases> timing_;
-  PolicyBlender<Scalar> blender_;
+  PolicyBlender<Scalar> blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;
   Vector history_time_;
-  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_;
+  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_;
+  std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
+  bool soft_on_ = false;
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
   std::size_t active_index_ = 0;
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;

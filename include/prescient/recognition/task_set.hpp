@@ -70,6 +70,12 @@ class TaskSet {
     var = (Scalar(1) - a) * var_.col(col) + a * var_.col(col + 1);
   }
 
+  /// Prior mean of every signal of task k at phase z (clamped to [0, 1]), from the table.
+  void prior_mean_at(Eigen::Index k, Scalar z, Eigen::Ref<Vector> mean) const noexcept {
+    const auto [col, a] = locate(k, z);
+    mean = (Scalar(1) - a) * mean_.col(col) + a * mean_.col(col + 1);
+  }
+
   /// Adds, for one observation y of task k at phase z, Σ_n |y_n − μ_n| to `l1` (Eq. (9)),
   /// Σ_n |y_n − μ_n| / √v_n to `wl1`, the Gaussian log-likelihood −½ Σ_n ((y_n − μ_n)²/v_n + log v_n)
   /// to `loglik`, Σ_n (y_n − μ_n)²/v_n to `nsq` and Σ_n (y_n − μ_n)²/v̄_n to `msq`, with v̄_n the
