@@ -110,9 +110,13 @@ struct RecognitionSettings {
   double decision_time_s = 1.0;   ///< Decide at this time at the latest (the paper: about 1 s).
   /// Early decision (before decision_time_s), distance score: the best task's lead over the
   /// second, in demonstrated standard deviations per observed value,
-  /// (W₂ − W₁) / (observations · N) with W = Σ |y − μ| / σ, is at least early_margin.
+  /// (W₂ − W₁) / (observations · N) with W = Σ |y − μ| / σ, is at least early_margin. The
+  /// default asks for a clear lead: until the decision the predictor's soft anticipation already
+  /// predicts from the mixture of the tasks, so a sure decision is worth more than an early one
+  /// (LASA Table 2 ratio at 0.75 s, seeds 1 / 2 / 3: 0.450 / 0.413 / 0.437 with 0.25, 0.423 /
+  /// 0.389 / 0.390 with 1.0).
   /// Likelihood score: the best task's posterior probability is at least early_probability.
-  double early_margin = 0.25;
+  double early_margin = 1.0;
   double early_probability = 0.99;
   /// Likelihood tempering for the posterior probabilities (observations are autocorrelated, so
   /// the raw likelihood is overconfident): each observation counts `temperature` times.
