@@ -228,15 +228,14 @@ class HierarchicalQP {
     if (level < 0 || level >= levels_ || a.cols() != n_ || lo.size() != a.rows() || hi.size() != a.rows())
       return Status::invalid_input;
     if (m_ + a.rows() > MaxRows) return Status::capacity_exceeded;
+    if (!a.allFinite()) return Status::invalid_input;
     for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      for (Eigen::Index j = 0; j < n_; ++j)
-        if (!std::isfinite(a(i, j))) return Status::invalid_input;
       const bool inequality = kind == RowKind::inequality;
       if (std::isnan(lo(i)) || std::isnan(hi(i)) || (!inequality && !std::isfinite(lo(i))) || lo(i) > hi(i))
         return Status::invalid_input;
     }
     for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      for (Eigen::Index j = 0; j < n_; ++j) ws_->rows(m_, j) = Scalar(a(i, j));
+      ws_->rows.row(m_).head(n_) = a.row(i).template cast<Scalar>();
       ws_->lo(m_) = Scalar(lo(i));
       ws_->hi(m_) = Scalar(hi(i));
       ws_->weight(m_) = weight;
@@ -247,6 +246,12 @@ class HierarchicalQP {
       ++m_;
     }
     return Status::ok;
+  }
+
+  /// Row i times x̄ (a variable bound reads its variable).
+  [[nodiscard]] Scalar row_value(int i) const noexcept {
+    const int b = ws_->bound_of[std::size_t(i)];
+    return b >= 0 ? ws_->xbar(b) : ws_->rows.row(i).dot(ws_->xbar);
   }
 
   /// The constraints the current QP must respect, in the reduced coordinates u (x = x̄ + Z u),
@@ -313,7 +318,7 @@ class HierarchicalQP {
     for (int i = 0; i < inherited_count_; ++i) {
       const int r = ws_->inherited[std::size_t(i)];
       const int b = ws_->bound_of[std::size_t(r)];
-      ws_->ivalue(i) = b >= 0 ? ws_->xbar(b) : ws_->rows.row(r).dot(ws_->xbar);
+      ws_->ivalue(i) = row_value(r);
     }
     const int warm_count = s_.warm_start && level >= 0 ? ws_->warm_count[std::size_t(level)] : 0;
     ws_->y.resize(ws_->solver_size);
@@ -366,7 +371,7 @@ class HierarchicalQP {
       bool holds = true;
       for (int k = ineq_begin; k < inherited_count_ && holds; ++k) {
         const int r = ws_->inherited[std::size_t(k)];
-        const Scalar v = ws_->rows.row(r).dot(ws_->xbar), tol = Scalar(s_.tolerance) * ws_->norm(r);
+        const Scalar v = row_value(r), tol = Scalar(s_.tolerance) * ws_->norm(r);
         holds = v >= ws_->ilo(k) - tol && v <= ws_->ihi(k) + tol;
       }
       if (!holds) {
@@ -421,7 +426,7 @@ class HierarchicalQP {
     const Status relaxed = run_qp(level, &rep, int(ns));
     if (is_error(relaxed) && relaxed != Status::iteration_limit) return relaxed;
     for (int k = begin; k < inherited_count_; ++k) {
-      const Scalar v = ws_->rows.row(ws_->inherited[std::size_t(k)]).dot(ws_->xbar);
+      const Scalar v = row_value(ws_->inherited[std::size_t(k)]);
       if (v < ws_->ilo(k) || v > ws_->ihi(k)) ws_->ilo(k) = ws_->ihi(k) = v;
     }
     freeze_rows(level, RowKind::equality);
@@ -616,7 +621,7 @@ class HierarchicalQP {
       if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
       const Scalar sw = weighted ? std::sqrt(ws_->weight(i)) : Scalar(1);
       ws_->arows.row(r).head(n_) = sw * ws_->rows.row(i);
-      if (weighted) ws_->crhs(r) = sw * (ws_->lo(i) - ws_->rows.row(i).dot(ws_->xbar));
+      if (weighted) ws_->crhs(r) = sw * (ws_->lo(i) - row_value(i));
       ++r;
     }
     mcount_ = r;
@@ -691,7 +696,7 @@ class HierarchicalQP {
     Scalar task = 0, eq = 0, viol = 0;
     for (int i = 0; i < m_; ++i) {
       if (ws_->level_of[std::size_t(i)] != level) continue;
-      const Scalar v = ws_->rows.row(i).dot(ws_->xbar);
+      const Scalar v = row_value(i);
       switch (ws_->kind[std::size_t(i)]) {
         case RowKind::task: task += ws_->weight(i) * (v - ws_->lo(i)) * (v - ws_->lo(i)); break;
         case RowKind::equality: eq += (v - ws_->lo(i)) * (v - ws_->lo(i)); break;
@@ -707,7 +712,7 @@ class HierarchicalQP {
     int c = 0;
     for (int k = 0; k < inherited_count_; ++k) {
       const int r = ws_->inherited[std::size_t(k)];
-      const Scalar v = ws_->rows.row(r).dot(ws_->xbar);
+      const Scalar v = row_value(r);
       const Scalar tol = Scalar(1e3 * s_.tolerance) * ws_->norm(r);
       if (std::abs(v - ws_->lo(r)) <= tol || std::abs(v - ws_->hi(r)) <= tol) {
         result_.active_rows[std::size_t(c)] = r;
