@@ -315,11 +315,7 @@ class HierarchicalQP {
       if (is_error(ws_->solver.set_objective(ws_->h, ws_->g))) return Status::numerical_failure;
     }
     factor_ready_ = false;
-    for (int i = 0; i < inherited_count_; ++i) {
-      const int r = ws_->inherited[std::size_t(i)];
-      const int b = ws_->bound_of[std::size_t(r)];
-      ws_->ivalue(i) = row_value(r);
-    }
+    for (int i = 0; i < inherited_count_; ++i) ws_->ivalue(i) = row_value(ws_->inherited[std::size_t(i)]);
     const int warm_count = s_.warm_start && level >= 0 ? ws_->warm_count[std::size_t(level)] : 0;
     ws_->y.resize(ws_->solver_size);
     const auto r = ws_->solver.solve(rr, ws_->y, warm_count ? ws_->warm[std::size_t(level)].data() : nullptr, warm_count,
