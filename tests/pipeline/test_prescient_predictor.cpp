@@ -257,3 +257,51 @@ TEST_CASE("soft anticipation predicts before the decision, continuously, from th
     }
   }
 }
+
+TEST_CASE("duration averaging anticipates the mean over the duration posterior", "[pipeline]") {
+  // Demonstrations of different durations make T̂ uncertain. With averaging on, the reference
+  // in the predicting mode must equal the 3-point Gauss–Hermite mean over log T of the anchored
+  // prediction, recomputed here from the posterior; at T̂ alone it differs.
+  const auto tasks = TaskSet<double>({learn_promp(test::shape_demos(2, 6, 21, 2.5, 3.5))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 777, 3.2, 3.2)[0];
+  for (const bool averaging : {false, true}) {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    s.duration_averaging = averaging;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    Eigen::VectorXd y(2), ref(2), at_mode(2), mean(2), other(2);
+    long checked = 0;
+    double worst = 0, worst_central = 0, sigma = 0;
+    for (long k = 0; k <= 400; ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      static_cast<void>(p.tick(now, ref));
+      const auto& st = p.state();
+      if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
+      const double t_ref = st.reference_time_s, t_new = p.receiver().newest_send_time_s() - st.onset_s;
+      const double d = st.duration_s, spread = std::exp(std::sqrt(3.0) * st.duration_log_sigma);
+      sigma = std::max(sigma, st.duration_log_sigma);
+      // Gauss–Hermite mean of the displacement, and the displacement at T̂ alone.
+      Eigen::VectorXd disp = Eigen::VectorXd::Zero(2), central(2);
+      const std::pair<double, double> nodes[3] = {{1.0, 2.0 / 3.0}, {spread, 1.0 / 6.0}, {1.0 / spread, 1.0 / 6.0}};
+      for (const auto& [f, w] : nodes) {
+        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_ref, d * f), mean)));
+        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_new, d * f), other)));
+        disp += w * (mean - other);
+        if (f == 1.0) central = mean - other;
+      }
+      const Eigen::VectorXd expected = p.receiver().newest() + (averaging ? disp : central);
+      worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
+      worst_central = std::max(worst_central, (disp - central).cwiseAbs().maxCoeff());
+      ++checked;
+    }
+    CAPTURE(averaging, checked, worst, worst_central, sigma);
+    REQUIRE(checked > 50);
+    CHECK(sigma > 0.005);              // the durations are uncertain …
+    CHECK(worst_central > 1e-3);       // … so averaging changes the reference,
+    CHECK(worst < 1e-9);               // and the predictor computes exactly the chosen rule
+  }
+}

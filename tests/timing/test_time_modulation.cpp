@@ -57,3 +57,30 @@ TEST_CASE("the paper's estimator picks one of the demonstrated durations (Eq. 10
   CHECK(est.duration_s() == Approx(target).epsilon(0.05));
   CHECK(est.set_task(3) == Status::invalid_input);
 }
+
+TEST_CASE("the duration's uncertainty starts at the prior's and shrinks as the motion is observed", "[timing]") {
+  const auto tasks = one_task();
+  ContinuousAlphaEstimator<double> est(tasks);
+  // The prior's σ of log T: the spread of the demonstrated durations and the floor.
+  const auto& durations = tasks.model(0).durations_s();
+  const double mean = tasks.model(0).mean_duration_s();
+  double var = 0;
+  for (double d : durations) var += std::pow(std::log(d / mean), 2);
+  var /= double(durations.size());
+  const double prior = std::sqrt(var + std::pow(est.settings().prior_floor, 2));
+  CHECK(est.log_duration_sigma() == Approx(prior));
+  const auto demo = test::shape_demos(2, 1, 501, 2.6, 2.6)[0];
+  std::vector<double> sigma;
+  for (const double fraction : {0.25, 0.5, 1.0}) {
+    REQUIRE(est.set_task(0) == Status::ok);
+    const auto upto = Eigen::Index(fraction * double(demo.samples() - 1));
+    for (Eigen::Index i = 0; i <= upto; ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+    sigma.push_back(est.log_duration_sigma());
+  }
+  CAPTURE(prior, sigma[0], sigma[1], sigma[2]);
+  CHECK(sigma[0] > 0);
+  CHECK(sigma[0] <= prior);
+  CHECK(sigma[1] < sigma[0]);
+  CHECK(sigma[2] < sigma[1]);
+  CHECK(sigma[2] < 0.5 * prior);
+}

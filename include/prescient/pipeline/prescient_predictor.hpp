@@ -55,6 +55,11 @@ struct PredictorSettings {
   /// temperature), ramped in from the delayed command by Eq. (20) like the prediction.
   /// false: the delayed command until the decision (the paper).
   bool soft_anticipation = true;
+  /// Average the anticipated prediction over the uncertainty of the duration estimate: a
+  /// 3-point Gauss–Hermite rule in log T around T̂ with the time modulation's
+  /// log_duration_sigma(), i.e. the expected reference under the duration posterior instead of
+  /// the reference at the most likely duration. false: T̂ only.
+  bool duration_averaging = true;
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
@@ -76,6 +81,7 @@ struct PredictorState {
   PredictorMode mode = PredictorMode::waiting;
   Eigen::Index task = -1;           ///< Recognised task, −1 if none.
   double duration_s = 0;            ///< Current duration estimate T̂.
+  double duration_log_sigma = 0;    ///< Its uncertainty: σ of log T (see duration_averaging).
   double onset_s = 0;               ///< Motion start t₀ (receiver clock).
   double forward_delay_s = 0;       ///< τ_f of the newest sample (Eq. (15)).
   double backward_delay_s = 0;      ///< τ̂_b.
@@ -249,6 +255,7 @@ class PrescientPredictor {
     state_.mode = mode_;
     state_.task = task_;
     state_.duration_s = double(duration_);
+    state_.duration_log_sigma = double(log_sigma_);
     state_.onset_s = double(onset_.onset_time_s());
     state_.divergence = double(divergence_);
     state_.blend = double(blender_.weights().mean());
@@ -347,6 +354,7 @@ class PrescientPredictor {
       if (history_time_(i) >= onset_.onset_time_s())
         static_cast<void>(timing_.observe(history_time_(i) - onset_.onset_time_s(), history_values_.col(i)));
     duration_ = timing_.duration_s();
+    log_sigma_ = timing_.log_duration_sigma();
     active().reset();
     active_built_ = 0;
     last_retime_ = now_s;
@@ -439,6 +447,7 @@ class PrescientPredictor {
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
     const Scalar estimate = timing_.duration_s();
+    log_sigma_ = timing_.log_duration_sigma();
     if (std::abs(estimate / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
       shadow_duration_ = estimate;
       shadow().reset();
@@ -480,14 +489,13 @@ class PrescientPredictor {
     const auto times = anticipation_times(double(now_s), double(receiver_.newest_send_time_s()),
                                           double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
     state_.reference_time_s = times.reference_s;
-    const Scalar z = ProMP<Scalar, Bases>::phase(Scalar(times.reference_s), duration_);
-    if (is_success(active().mean_at(z, predicted_))) {
+    const Scalar t_ref = Scalar(times.reference_s);
+    if (averaged_mean(t_ref, predicted_)) {
       // anchor_: the offset that turns the posterior mean into the predicted displacement from the
       // newest received sample (zero without anchoring); the following samples get it too.
       anchor_.setZero();
       if (s_.anchor) {
-        const Scalar zn = ProMP<Scalar, Bases>::phase(receiver_.newest_send_time_s() - Scalar(onset_.onset_time_s()), duration_);
-        if (is_success(active().mean_at(zn, anchor_))) anchor_ = delayed_ - anchor_;
+        if (averaged_mean(receiver_.newest_send_time_s() - Scalar(onset_.onset_time_s()), anchor_)) anchor_ = delayed_ - anchor_;
         else anchor_.setZero();
       }
       predicted_ += anchor_;
@@ -496,7 +504,6 @@ class PrescientPredictor {
         buffer_filled_at_ = now_s;
         auto& c = active();
         const Scalar dur = duration_;
-        const Scalar t_ref = Scalar(times.reference_s);
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
           static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), col));
           col += anchor_;
@@ -507,6 +514,23 @@ class PrescientPredictor {
     } else {
       predicted_ = delayed_;
     }
+  }
+
+  /// The posterior mean at time t since the onset into `out`: at T̂, or averaged over the
+  /// duration posterior (PredictorSettings::duration_averaging). False if the posterior cannot
+  /// be queried.
+  bool averaged_mean(Scalar t, Vector& out) noexcept {
+    using Model = ProMP<Scalar, Bases>;
+    if (!s_.duration_averaging || !(log_sigma_ > Scalar(0))) return is_success(active().mean_at(Model::phase(t, duration_), out));
+    // Gauss–Hermite, 3 nodes: log T̂ + {−√3, 0, √3} σ with weights 1/6, 2/3, 1/6.
+    const Scalar spread = std::exp(std::sqrt(Scalar(3)) * log_sigma_);
+    if (!is_success(active().mean_at(Model::phase(t, duration_), out))) return false;
+    out *= Scalar(2) / Scalar(3);
+    for (const Scalar f : {spread, Scalar(1) / spread}) {
+      if (!is_success(active().mean_at(Model::phase(t, duration_ * f), mean_))) return false;
+      out += mean_ / Scalar(6);
+    }
+    return true;
   }
 
   const Tasks* tasks_;
@@ -527,6 +551,7 @@ class PrescientPredictor {
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
   std::size_t active_index_ = 0;
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
+  Scalar log_sigma_ = 0;  // uncertainty of log T̂ (time modulation), refreshed with T̂
   Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;
   bool rebuilding_ = false, has_previous_ = false, retry_ = false;
   PredictorMode mode_ = PredictorMode::waiting;

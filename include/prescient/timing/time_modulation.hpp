@@ -143,6 +143,18 @@ class ContinuousAlphaEstimator {
     return mean_ * factor(g) * std::exp(shift * step);
   }
   [[nodiscard]] Scalar alpha() const noexcept { return mean_ / duration_s(); }
+  /// The uncertainty of T̂: the standard deviation of log T when the objective is read as a
+  /// log-posterior in log T (a Laplace approximation from its curvature at the best grid point),
+  /// at most the prior's; the prior's before any observation or at a search bound.
+  [[nodiscard]] Scalar log_duration_sigma() const noexcept {
+    if (scores_.observations() == 0) return prior_sigma_;
+    const int g = best_index();
+    if (g == 0 || g == s_.grid - 1) return prior_sigma_;
+    const Scalar a = objective_[std::size_t(g - 1)], b = objective_[std::size_t(g)], c = objective_[std::size_t(g + 1)];
+    const Scalar den = a - 2 * b + c;
+    const Scalar step = std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1);
+    return den < 0 ? std::min(prior_sigma_, step / std::sqrt(-den)) : prior_sigma_;
+  }
   [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
   [[nodiscard]] const TimeModulationSettings& settings() const noexcept { return s_; }
 
