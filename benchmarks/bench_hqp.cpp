@@ -6,7 +6,8 @@
 /// (w = 1), waist height (w = 0.65); level 3: head 3 (w = 1), torso 3 (w = 0.72), elbows and
 /// wrists 8 (w = 0.11). Jacobians and targets drift slowly over 2000 consecutive ticks.
 /// Times include building every row. Residuals are compared with the same cascade run cold in
-/// long double with a 1e-18 regularisation.
+/// long double with a 1e-18 regularisation. Five passes over the same ticks: the first with the
+/// reference solved between ticks (caches disturbed), the others back to back.
 #include <prescient/hqp/hierarchical_qp.hpp>
 
 #include "harness.hpp"
@@ -130,15 +131,8 @@ int main() {
   int failures = 0, relaxed = 0, level1_infeasible = 0;
   long active_total = 0;
   double worst[4] = {0, 0, 0, 0}, worst_violation = 0;
-  for (int tick = 0; tick < 2000; ++tick) {
-    const auto a = std::chrono::steady_clock::now();
-    build<decltype(*qp), double>(*qp, stack, tick);
-    const Status st = qp->solve(x);
-    const auto b = std::chrono::steady_clock::now();
-    us.push_back(std::chrono::duration<double, std::micro>(b - a).count());
-    failures += is_error(st);
-    relaxed += st == Status::infeasible_relaxed;
-    active_total += qp->result().active_count;
+  // The residuals of the tick's solution x against the long-double reference, level by level.
+  const auto check = [&](int tick) {
     build<decltype(*ref), long double>(*ref, stack, tick);
     static_cast<void>(ref->solve(xr));
     level1_infeasible += ref->result().level[1].task_residual > 1e-9L;
@@ -159,13 +153,43 @@ int main() {
       }
       worst[l] = std::max(worst[l], double(std::abs(std::sqrt(rq) - std::sqrt(rr))));
     }
+  };
+  // The same 2000 ticks, 5 passes. In the first, the long-double reference is solved between
+  // the ticks (for the residuals): its workspace evicts the solver's from the caches, as other
+  // work in a control loop would. The other 4 run back to back. A shared machine's interference
+  // shows as passes that differ.
+  constexpr int passes = 5;
+  std::vector<bench::Timing> per_pass;
+  std::vector<double> first_us;
+  for (int pass = 0; pass < passes; ++pass) {
+    std::vector<double> pass_us;
+    for (int tick = 0; tick < 2000; ++tick) {
+      const auto a = std::chrono::steady_clock::now();
+      build<decltype(*qp), double>(*qp, stack, tick);
+      const Status st = qp->solve(x);
+      const auto b = std::chrono::steady_clock::now();
+      pass_us.push_back(std::chrono::duration<double, std::micro>(b - a).count());
+      failures += is_error(st);
+      relaxed += st == Status::infeasible_relaxed && pass == 0;
+      if (pass > 0) continue;
+      active_total += qp->result().active_count;
+      check(tick);
+    }
+    if (pass == 0)
+      first_us = pass_us;
+    else
+      us.insert(us.end(), pass_us.begin(), pass_us.end());
+    per_pass.push_back(bench::summarise(pass_us));
   }
   std::printf("HQP benchmark: iCub-shaped stack, 38 variables, 4 levels, %d rows (32 bounds + 6 polygon | 14 | 7 | 14),\n"
-              "2000 consecutive ticks, warm start, build + solve timed\n\n",
-              qp->rows());
+              "2000 consecutive ticks x %d passes, warm start, build + solve timed\n\n",
+              qp->rows(), passes);
   bench::print_header();
-  bench::print_row("build + solve", bench::summarise(us));
-  std::printf("\nfailures (error status): %d; infeasible_relaxed: %d; level 1 infeasible (CoM outside): %d ticks\n",
+  bench::print_row("build + solve, passes 2-5 (back to back)", bench::summarise(us));
+  bench::print_row("build + solve, pass 1 (reference between ticks)", bench::summarise(first_us));
+  std::printf("\nper pass, median / p99 us:");
+  for (const auto& t : per_pass) std::printf("  %.1f / %.1f", t.median_us, t.p99_us);
+  std::printf("\nfailures (error status) over all passes: %d; infeasible_relaxed: %d; level 1 infeasible (CoM outside): %d ticks\n",
               failures, relaxed, level1_infeasible);
   std::printf("mean active inequalities: %.2f; worst hard-constraint violation: %.2e\n", double(active_total) / 2000.0,
               std::max(0.0, worst_violation));
