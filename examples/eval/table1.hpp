@@ -21,10 +21,17 @@ struct Settings {
   /// The paper's method for comparison: independent per-signal ProMPs, recognition by Eq. (9)
   /// at the mean duration only, and time modulation by Eq. (10) among the demonstrated α.
   bool paper = false;
+  /// This library's prediction of the rest, as the predictor anticipates (PredictorSettings::
+  /// anchor and duration_averaging): the displacement from the last sample before the cut,
+  /// averaged over the duration posterior. The paper's method: the posterior mean at T̂.
+  bool anchor = true;
+  bool duration_averaging = true;
 
   [[nodiscard]] static Settings paper_method() {
     Settings s;
     s.paper = true;
+    s.anchor = false;
+    s.duration_averaging = false;
     s.learning.coupling = Coupling::per_signal;
     s.recognition.duration_steps = 1;
     return s;
@@ -94,7 +101,7 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   recognizer.decide_now();
   const Eigen::Index task = recognizer.result().task;
   task_out = task;
-  double duration = 0;
+  double duration = 0, log_sigma = 0;
   if (s.paper) {
     DiscreteAlphaEstimator<double> timing(tasks);
     static_cast<void>(timing.set_task(task));
@@ -105,6 +112,7 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     static_cast<void>(timing.set_task(task));
     for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
     duration = timing.duration_s();
+    log_sigma = timing.log_duration_sigma();
   }
   ProMPConditioner<double> rt(tasks.model(task));
   for (Eigen::Index k = 0; k < cut; ++k) {
@@ -112,8 +120,26 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     if (rt.observe(ProMP<double>::phase(d.time_s(k) - d.time_s(0), duration), y) != Status::ok)
       throw Error(d.source + ": observation rejected");
   }
-  return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
+  // The posterior mean at time t: at T̂, or the 3-point Gauss–Hermite mean over log T (weights
+  // 1/6, 2/3, 1/6 at log T̂ − √3σ, log T̂, log T̂ + √3σ), as PrescientPredictor does.
+  Eigen::VectorXd other(d.signals()), offset = Eigen::VectorXd::Zero(d.signals());
+  const auto mean_at = [&](double t, Eigen::VectorXd& out) {
     if (rt.mean_at(ProMP<double>::phase(t, duration), out) != Status::ok) throw Error("prediction failed");
+    if (!s.duration_averaging || !(log_sigma > 0)) return;
+    const double spread = std::exp(std::sqrt(3.0) * log_sigma);
+    out *= 2.0 / 3.0;
+    for (const double f : {spread, 1.0 / spread}) {
+      if (rt.mean_at(ProMP<double>::phase(t, duration * f), other) != Status::ok) throw Error("prediction failed");
+      out += other / 6.0;
+    }
+  };
+  if (s.anchor) {  // the predicted displacement from the last sample before the cut
+    mean_at(d.time_s(cut - 1) - d.time_s(0), offset);
+    offset = d.values.row(cut - 1).transpose() - offset;
+  }
+  return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
+    mean_at(t, out);
+    out += offset;
   });
 }
 
