@@ -111,8 +111,9 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     ContinuousAlphaEstimator<double> timing(tasks, s.timing);
     static_cast<void>(timing.set_task(task));
     for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
-    duration = timing.duration_s();
-    log_sigma = timing.log_duration_sigma();
+    const auto e = timing.estimate();
+    duration = e.duration_s;
+    log_sigma = e.log_sigma;
   }
   ProMPConditioner<double> rt(tasks.model(task));
   for (Eigen::Index k = 0; k < cut; ++k) {
@@ -120,18 +121,11 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     if (rt.observe(ProMP<double>::phase(d.time_s(k) - d.time_s(0), duration), y) != Status::ok)
       throw Error(d.source + ": observation rejected");
   }
-  // The posterior mean at time t: at T̂, or the 3-point Gauss–Hermite mean over log T (weights
-  // 1/6, 2/3, 1/6 at log T̂ − √3σ, log T̂, log T̂ + √3σ), as PrescientPredictor does.
+  // The posterior mean at time t, averaged over the duration posterior as PrescientPredictor does.
   Eigen::VectorXd other(d.signals()), offset = Eigen::VectorXd::Zero(d.signals());
   const auto mean_at = [&](double t, Eigen::VectorXd& out) {
-    if (rt.mean_at(ProMP<double>::phase(t, duration), out) != Status::ok) throw Error("prediction failed");
-    if (!s.duration_averaging || !(log_sigma > 0)) return;
-    const double spread = std::exp(std::sqrt(3.0) * log_sigma);
-    out *= 2.0 / 3.0;
-    for (const double f : {spread, 1.0 / spread}) {
-      if (rt.mean_at(ProMP<double>::phase(t, duration * f), other) != Status::ok) throw Error("prediction failed");
-      out += other / 6.0;
-    }
+    const auto at = [&](double duration_s, Eigen::VectorXd& v) { return rt.mean_at(ProMP<double>::phase(t, duration_s), v); };
+    if (!duration_averaged(at, duration, s.duration_averaging ? log_sigma : 0.0, out, other)) throw Error("prediction failed");
   };
   if (s.anchor) {  // the predicted displacement from the last sample before the cut
     mean_at(d.time_s(cut - 1) - d.time_s(0), offset);

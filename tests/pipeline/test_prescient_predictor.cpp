@@ -54,6 +54,15 @@ Run stream(PrescientPredictor<double>& p, DelayedChannel<double>& channel, doubl
   return r;
 }
 
+/// One robot tick at `now`: the operator's sample y is sent, the packets that arrived are
+/// received, and the predictor writes its reference into `ref`.
+Status tick(PrescientPredictor<double>& p, DelayedChannel<double>& ch, double now, const Eigen::VectorXd& y,
+            Eigen::VectorXd& ref) {
+  REQUIRE(is_success(ch.send(now, y)));
+  ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+  return p.tick(now, ref);
+}
+
 /// A task whose demonstrations are all exactly `f` over `duration` seconds.
 TaskSet<double> exact_task(const std::function<void(double, Eigen::VectorXd&)>& f, double duration) {
   std::vector<Demonstration> demos;
@@ -186,9 +195,7 @@ TEST_CASE("anchoring makes the prediction continuous with the newest received sa
     for (long k = 0; k <= 300; ++k) {
       const double now = 0.01 * double(k);
       deviating(now, y);
-      REQUIRE(is_success(ch.send(now, y)));
-      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
-      static_cast<void>(p.tick(now, ref));
+      static_cast<void>(tick(p, ch, now, y, ref));
       if (p.state().mode != PredictorMode::predicting) continue;
       ++predicting;
       worst = std::max(worst, (ref - p.receiver().newest()).cwiseAbs().maxCoeff());
@@ -228,9 +235,7 @@ TEST_CASE("soft anticipation predicts before the decision, continuously, from th
     for (long k = 0; k <= 400; ++k) {
       const double now = 0.01 * double(k);
       smooth_motion(std::min(now, 3.0), y);
-      REQUIRE(is_success(ch.send(now, y)));
-      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
-      if (p.tick(now, ref) == Status::warming_up) continue;
+      if (tick(p, ch, now, y, ref) == Status::warming_up) continue;
       REQUIRE(ref.allFinite());
       if (has_previous) worst_step = std::max(worst_step, (ref - previous).cwiseAbs().maxCoeff());
       previous = ref;
@@ -270,15 +275,13 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
     s.duration_averaging = averaging;
     PrescientPredictor<double> p(tasks, s);
     DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-    Eigen::VectorXd y(2), ref(2), at_mode(2), mean(2), other(2);
+    Eigen::VectorXd y(2), ref(2), mean(2), other(2);
     long checked = 0;
     double worst = 0, worst_central = 0, sigma = 0;
     for (long k = 0; k <= 400; ++k) {
       const double now = 0.01 * double(k);
       y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
-      REQUIRE(is_success(ch.send(now, y)));
-      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
-      static_cast<void>(p.tick(now, ref));
+      static_cast<void>(tick(p, ch, now, y, ref));
       const auto& st = p.state();
       if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
       const double t_ref = st.reference_time_s, t_new = p.receiver().newest_send_time_s() - st.onset_s;

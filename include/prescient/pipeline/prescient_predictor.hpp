@@ -114,10 +114,8 @@ class PrescientPredictor {
         onset_(tasks.signals(), onset_threshold(tasks, s_.onset_fraction)),
         recognizer_(tasks, s_.recognition),
         timing_(tasks, s_.timing),
-        blender_(s_.ticks_per_unit.size() ? Vector(s_.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(tasks.signals()),
-                 s_.min_ramp_ticks, s_.max_ramp_ticks),
-        soft_blender_(s_.ticks_per_unit.size() ? Vector(s_.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(tasks.signals()),
-                      s_.min_ramp_ticks, s_.max_ramp_ticks),
+        blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
+        soft_blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
         history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
         history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
@@ -274,6 +272,11 @@ class PrescientPredictor {
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
  private:
+  /// Eq. (20)'s ticks per signal unit (1 when the settings leave it empty).
+  static Vector ramp_per_unit(const PredictorSettings& s, Eigen::Index signals) {
+    return s.ticks_per_unit.size() ? Vector(s.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(signals);
+  }
+
   static Scalar onset_threshold(const Tasks& tasks, double fraction) {
     if (!(fraction > 0)) throw Error("PrescientPredictor: onset_fraction must be > 0");
     return Scalar(fraction) * MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
@@ -353,8 +356,9 @@ class PrescientPredictor {
     for (Eigen::Index i = 0; i < stored_; ++i)
       if (history_time_(i) >= onset_.onset_time_s())
         static_cast<void>(timing_.observe(history_time_(i) - onset_.onset_time_s(), history_values_.col(i)));
-    duration_ = timing_.duration_s();
-    log_sigma_ = timing_.log_duration_sigma();
+    const auto e = timing_.estimate();
+    duration_ = e.duration_s;
+    log_sigma_ = e.log_sigma;
     active().reset();
     active_built_ = 0;
     last_retime_ = now_s;
@@ -368,15 +372,12 @@ class PrescientPredictor {
     const bool wanted = s_.soft_anticipation && onset_.started() && !state_.unknown_task &&
                         (mode_ == PredictorMode::delayed || mode_ == PredictorMode::preparing ||
                          mode_ == PredictorMode::blending_in);
-    if (wanted && soft_mixture(now_s)) {
-      soft_ = delayed_ + soft_disp_;
-      if (!soft_on_ || soft_blender_.target() < Scalar(1)) static_cast<void>(soft_blender_.start(Scalar(1), delayed_, soft_));
-      soft_on_ = true;
-    } else if (soft_on_) {
-      soft_ = delayed_ + soft_disp_;  // the last displacement, faded out
-      if (soft_blender_.target() > Scalar(0)) static_cast<void>(soft_blender_.start(Scalar(0), delayed_, soft_));
-    }
-    if (!soft_on_) return;
+    const bool fresh = wanted && soft_mixture(now_s);  // else: the last displacement, faded out
+    if (!fresh && !soft_on_) return;
+    soft_ = delayed_ + soft_disp_;
+    const Scalar target = fresh ? Scalar(1) : Scalar(0);
+    if (!soft_on_ || soft_blender_.target() != target) static_cast<void>(soft_blender_.start(target, delayed_, soft_));
+    soft_on_ = true;
     static_cast<void>(soft_blender_.step(delayed_, soft_, soft_ref_));
     if (soft_blender_.target() == Scalar(0) && soft_blender_.settled()) {
       soft_on_ = false;
@@ -446,10 +447,10 @@ class PrescientPredictor {
     }
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
-    const Scalar estimate = timing_.duration_s();
-    log_sigma_ = timing_.log_duration_sigma();
-    if (std::abs(estimate / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
-      shadow_duration_ = estimate;
+    const auto e = timing_.estimate();
+    log_sigma_ = e.log_sigma;
+    if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
+      shadow_duration_ = e.duration_s;
       shadow().reset();
       shadow_built_ = 0;
       rebuilding_ = true;
@@ -520,17 +521,8 @@ class PrescientPredictor {
   /// duration posterior (PredictorSettings::duration_averaging). False if the posterior cannot
   /// be queried.
   bool averaged_mean(Scalar t, Vector& out) noexcept {
-    using Model = ProMP<Scalar, Bases>;
-    if (!s_.duration_averaging || !(log_sigma_ > Scalar(0))) return is_success(active().mean_at(Model::phase(t, duration_), out));
-    // Gauss–Hermite, 3 nodes: log T̂ + {−√3, 0, √3} σ with weights 1/6, 2/3, 1/6.
-    const Scalar spread = std::exp(std::sqrt(Scalar(3)) * log_sigma_);
-    if (!is_success(active().mean_at(Model::phase(t, duration_), out))) return false;
-    out *= Scalar(2) / Scalar(3);
-    for (const Scalar f : {spread, Scalar(1) / spread}) {
-      if (!is_success(active().mean_at(Model::phase(t, duration_ * f), mean_))) return false;
-      out += mean_ / Scalar(6);
-    }
-    return true;
+    const auto at = [&](Scalar duration, Vector& v) { return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), v); };
+    return duration_averaged(at, duration_, s_.duration_averaging ? log_sigma_ : Scalar(0), out, mean_);
   }
 
   const Tasks* tasks_;

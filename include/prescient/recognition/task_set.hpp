@@ -65,8 +65,8 @@ class TaskSet {
 
   /// Prior mean and marginal variance of every signal of task k at phase z (clamped to [0, 1]).
   void prior_at(Eigen::Index k, Scalar z, Eigen::Ref<Vector> mean, Eigen::Ref<Vector> var) const noexcept {
+    prior_mean_at(k, z, mean);
     const auto [col, a] = locate(k, z);
-    mean = (Scalar(1) - a) * mean_.col(col) + a * mean_.col(col + 1);
     var = (Scalar(1) - a) * var_.col(col) + a * var_.col(col + 1);
   }
 

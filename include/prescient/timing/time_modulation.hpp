@@ -129,32 +129,30 @@ class ContinuousAlphaEstimator {
     return s;
   }
 
-  /// The estimated duration T̂ in seconds (T̄ before any observation).
-  [[nodiscard]] Scalar duration_s() const noexcept {
-    if (scores_.observations() == 0) return mean_;
+  /// The estimate and its uncertainty, from one pass over the grid.
+  struct Estimate {
+    Scalar duration_s;  ///< T̂ (T̄ before any observation).
+    /// σ of log T when the objective is read as a log-posterior in log T (a Laplace
+    /// approximation from its curvature at the best grid point), at most the prior's; the
+    /// prior's before any observation or at a search bound.
+    Scalar log_sigma;
+  };
+  [[nodiscard]] Estimate estimate() const noexcept {
+    if (scores_.observations() == 0) return {mean_, prior_sigma_};
     const int g = best_index();
-    if (g == 0 || g == s_.grid - 1) return mean_ * factor(g);  // at the search bound
+    if (g == 0 || g == s_.grid - 1) return {mean_ * factor(g), prior_sigma_};  // at the search bound
     // Parabola through (log f, J) at g−1, g, g+1 (uniform spacing in log f).
     const Scalar a = objective_[std::size_t(g - 1)], b = objective_[std::size_t(g)], c = objective_[std::size_t(g + 1)];
     const Scalar den = a - 2 * b + c;
-    Scalar shift = den < 0 ? Scalar(0.5) * (a - c) / den : Scalar(0);
-    shift = std::clamp(shift, Scalar(-0.5), Scalar(0.5));
+    const Scalar shift = den < 0 ? std::clamp(Scalar(0.5) * (a - c) / den, Scalar(-0.5), Scalar(0.5)) : Scalar(0);
     const Scalar step = std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1);
-    return mean_ * factor(g) * std::exp(shift * step);
+    return {mean_ * factor(g) * std::exp(shift * step), den < 0 ? std::min(prior_sigma_, step / std::sqrt(-den)) : prior_sigma_};
   }
+  /// The estimated duration T̂ in seconds (T̄ before any observation).
+  [[nodiscard]] Scalar duration_s() const noexcept { return estimate().duration_s; }
   [[nodiscard]] Scalar alpha() const noexcept { return mean_ / duration_s(); }
-  /// The uncertainty of T̂: the standard deviation of log T when the objective is read as a
-  /// log-posterior in log T (a Laplace approximation from its curvature at the best grid point),
-  /// at most the prior's; the prior's before any observation or at a search bound.
-  [[nodiscard]] Scalar log_duration_sigma() const noexcept {
-    if (scores_.observations() == 0) return prior_sigma_;
-    const int g = best_index();
-    if (g == 0 || g == s_.grid - 1) return prior_sigma_;
-    const Scalar a = objective_[std::size_t(g - 1)], b = objective_[std::size_t(g)], c = objective_[std::size_t(g + 1)];
-    const Scalar den = a - 2 * b + c;
-    const Scalar step = std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1);
-    return den < 0 ? std::min(prior_sigma_, step / std::sqrt(-den)) : prior_sigma_;
-  }
+  /// The uncertainty of T̂ (Estimate::log_sigma).
+  [[nodiscard]] Scalar log_duration_sigma() const noexcept { return estimate().log_sigma; }
   [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
   [[nodiscard]] const TimeModulationSettings& settings() const noexcept { return s_; }
 
@@ -184,5 +182,23 @@ class ContinuousAlphaEstimator {
   Eigen::Index task_ = 0;
   Scalar mean_ = 1, prior_sigma_ = 0.1, elapsed_ = 0;
 };
+
+/// The mean over the duration posterior of a prediction that depends on the duration: a 3-point
+/// Gauss–Hermite rule in log T around `duration` with σ = `log_sigma` (nodes log T̂ and
+/// log T̂ ± √3 σ, weights 2/3, 1/6, 1/6); σ ≤ 0 gives the prediction at `duration` alone.
+/// `at(T, v)` writes the prediction for duration T into v and returns a Status; `scratch` has
+/// the size of `out`. Returns false when a query fails. Allocation-free.
+template <typename Scalar, typename At, typename Out, typename Scratch>
+[[nodiscard]] bool duration_averaged(At&& at, Scalar duration, Scalar log_sigma, Out& out, Scratch& scratch) noexcept {
+  if (!is_success(at(duration, out))) return false;
+  if (!(log_sigma > Scalar(0))) return true;
+  const Scalar spread = std::exp(std::sqrt(Scalar(3)) * log_sigma);
+  out *= Scalar(2) / Scalar(3);
+  for (const Scalar f : {spread, Scalar(1) / spread}) {
+    if (!is_success(at(duration * f, scratch))) return false;
+    out += scratch / Scalar(6);
+  }
+  return true;
+}
 
 }  // namespace prescient
