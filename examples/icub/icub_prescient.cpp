@@ -48,6 +48,12 @@ struct TrialResult {
   /// Hands error counted only while the operator still sees the initial posture (the first round
   /// trip of the motion): no robot reaction can be shown earlier, so no predictor can remove it.
   double hands_first_round_trip_cm = 0;
+  /// The paper's Table 2 protocol: the reference the robot's controller gets vs what the operator
+  /// commands at that tick (no backward delay, no tracking error).
+  double ref_hands_cm = 0, ref_com_cm = 0, ref_waist_cm = 0, ref_joints_rad = 0;
+  /// Its hands error counted only until the first command reaches the robot (the floor of that
+  /// protocol).
+  double ref_hands_first_delay_cm = 0;
   long qp_failures = 0, ticks = 0;
 };
 
@@ -79,17 +85,19 @@ Demonstration record_training(const KinematicTree& model, int task, std::uint32_
   return d;
 }
 
-/// Teleoperates one trial through the delayed network. `compensate`: the prescient predictor
-/// (Eq. (18), round trip) drives the robot; otherwise the newest received command does.
+/// Teleoperates one trial through the delayed network. With `mode` round_trip (Eq. (18)) or
+/// forward (Eq. (17), the paper's Table 2 protocol) the prescient predictor drives the robot;
+/// with none the newest received command does.
 TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
-                        const DelayModel& delay, std::uint64_t seed, bool compensate, Timing& timing, long& allocations,
+                        const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
                         std::ofstream* trace) {
+  const bool compensate = mode != Compensation::none;
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
   rt.start(op.at(0), robot);
   PredictorSettings ps;
-  ps.compensation = Compensation::round_trip;
+  ps.compensation = compensate ? mode : Compensation::round_trip;
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
   PrescientPredictor<double, 20> predictor(tasks, ps);
@@ -98,6 +106,7 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
   const long ticks = long((op.duration_s() + delay.mean_s * 2 + 1.0) * 100);
   std::vector<Signals> commands(static_cast<std::size_t>(ticks)), seen(static_cast<std::size_t>(ticks)),
       sent(static_cast<std::size_t>(ticks));
+  std::vector<char> received(static_cast<std::size_t>(ticks), 0);  // a command has reached the robot
   Eigen::VectorXd reference = robot.current_signals(), y(count);
   const Signals initial = robot.current_signals();
   TrialResult r;
@@ -122,6 +131,7 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
       timing.us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
       r.qp_failures += is_error(st);
       sent[std::size_t(k)] = reference;
+      received[std::size_t(k)] = predictor.receiver().has_sample();
       y = robot.current_signals();
       static_cast<void>(backward.send(now, y));
       backward.receive(now, [&](const Packet<double>& p) { static_cast<void>(view.receive(p, now)); });
@@ -130,10 +140,13 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
     allocations += scope.count();
   }
   // Errors: what the operator sees now vs what they command now.
-  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(count), sq_first = Eigen::ArrayXd::Zero(count);
+  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(count), sq_first = sq, sq_ref = sq, sq_ref_first = sq;
   for (long k = 0; k < ticks; ++k) {
     const Eigen::ArrayXd e2 = (seen[std::size_t(k)] - commands[std::size_t(k)]).array().square();
     sq += e2;
+    const Eigen::ArrayXd r2 = (sent[std::size_t(k)] - commands[std::size_t(k)]).array().square();
+    sq_ref += r2;
+    if (!received[std::size_t(k)]) sq_ref_first += r2;
     if ((seen[std::size_t(k)] - initial).cwiseAbs().maxCoeff() < 1e-6) sq_first += e2;
   }
   r.hands_first_round_trip_cm = 100 * (sq_first / double(ticks)).sqrt().segment(r_hand_x, 6).mean();
@@ -143,6 +156,12 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
   r.com_cm = 100 * rms.segment(com_x, 2).mean();
   r.waist_cm = 100 * rms(waist_z);
   r.joints_rad = rms.segment(neck_pitch, count - neck_pitch).mean();
+  const Eigen::ArrayXd ref = (sq_ref / double(ticks)).sqrt();
+  r.ref_hands_cm = 100 * ref.segment(r_hand_x, 6).mean();
+  r.ref_com_cm = 100 * ref.segment(com_x, 2).mean();
+  r.ref_waist_cm = 100 * ref(waist_z);
+  r.ref_joints_rad = ref.segment(neck_pitch, count - neck_pitch).mean();
+  r.ref_hands_first_delay_cm = 100 * (sq_ref_first / double(ticks)).sqrt().segment(r_hand_x, 6).mean();
   r.ticks = ticks;
   if (trace) {
     for (long k = 0; k < ticks; ++k) {
@@ -218,7 +237,7 @@ int main(int argc, char** argv) {
   fs::create_directories(o.out);
   struct Row {
     double delay;
-    std::vector<TrialResult> comp, plain;
+    std::vector<TrialResult> comp, forward, plain;  // round trip (Eq. (18)), forward only (Eq. (17)), none
   };
   std::vector<Row> rows;
   Timing timing;
@@ -226,22 +245,23 @@ int main(int argc, char** argv) {
   for (double mean : delays) {
     const double jitter = o.jitter >= 0 && mean == o.delay ? o.jitter : 0.4 * mean;
     DelayModel dm = DelayModel::with_jitter(mean, jitter);
-    Row row{mean, {}, {}};
+    Row row{mean, {}, {}, {}};
     for (int trial = 0; trial < o.trials; ++trial) {
       const demo::SyntheticOperator op(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
-      for (bool compensate : {true, false}) {
+      for (const Compensation mode : {Compensation::round_trip, Compensation::forward, Compensation::none}) {
         std::ofstream trace;
         if (mean == o.delay) {
-          trace.open(fs::path(o.out) / ("trial" + std::to_string(trial) + (compensate ? "_compensated" : "_delayed") + ".csv"));
+          const char* kind = mode == Compensation::round_trip ? "_compensated" : mode == Compensation::forward ? "_forward" : "_delayed";
+          trace.open(fs::path(o.out) / ("trial" + std::to_string(trial) + kind + ".csv"));
           trace << "t";
           for (const char* what : {"command", "robot_reference", "operator_view"})
             for (const char* n : names()) trace << ',' << what << '_' << n;
           trace << '\n';
         }
-        const auto r = teleoperate(model, tasks, op, dm, o.seed * 31u + unsigned(trial), compensate, timing, allocations,
+        const auto r = teleoperate(model, tasks, op, dm, o.seed * 31u + unsigned(trial), mode, timing, allocations,
                                    trace.is_open() ? &trace : nullptr);
         qp_failures += r.qp_failures;
-        (compensate ? row.comp : row.plain).push_back(r);
+        (mode == Compensation::round_trip ? row.comp : mode == Compensation::forward ? row.forward : row.plain).push_back(r);
       }
     }
     rows.push_back(row);
@@ -263,11 +283,18 @@ int main(int argc, char** argv) {
       const auto c = field(main_row.comp, m), p = field(main_row.plain, m);
       return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
     };
+    const auto ref_pair = [&](double TrialResult::*m) {
+      const auto c = field(main_row.forward, m), p = field(main_row.plain, m);
+      return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
+    };
+    const std::string table2 = "{\"hands_cm\": " + ref_pair(&TrialResult::ref_hands_cm) + ", \"com_cm\": " +
+                               ref_pair(&TrialResult::ref_com_cm) + ", \"waist_cm\": " + ref_pair(&TrialResult::ref_waist_cm) +
+                               ", \"joints_rad\": " + ref_pair(&TrialResult::ref_joints_rad) + "}";
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
-                "\"hands_first_round_trip_cm\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
+                "\"hands_first_round_trip_cm\": %s, \"table2_protocol\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
                 pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
-                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
+                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
@@ -302,6 +329,24 @@ int main(int argc, char** argv) {
     std::printf("hands ratio compensated / not: %.2f (the first round trip alone, which no prediction can show\n"
                 "earlier, is %.2f cm without compensation: a floor of %.2f on this ratio)\n\n",
                 ratio, first, first / field(row.plain, &TrialResult::hands_cm).mean);
+    std::printf("the paper's Table 2 protocol: forward delay only (Eq. (17)), the controller's reference vs the\n"
+                "operator's retargeted command now (no backward delay, no tracking error)\n");
+    std::printf("| %-22s | %-19s | %-19s |\n", "signal", "compensation", "no compensation");
+    std::printf("|------------------------|---------------------|---------------------|\n");
+    const auto ref_line = [&](const char* name, double TrialResult::*m, int digits) {
+      const auto c = field(row.forward, m), p = field(row.plain, m);
+      std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", name, fmt(c.mean, digits).c_str(), fmt(c.std, digits).c_str(),
+                  fmt(p.mean, digits).c_str(), fmt(p.std, digits).c_str());
+    };
+    ref_line("hands (mean xyz) [cm]", &TrialResult::ref_hands_cm, 2);
+    ref_line("com x/y [cm]", &TrialResult::ref_com_cm, 2);
+    ref_line("waist z [cm]", &TrialResult::ref_waist_cm, 2);
+    ref_line("joints (14) [rad]", &TrialResult::ref_joints_rad, 4);
+    const double plain_ref = field(row.plain, &TrialResult::ref_hands_cm).mean;
+    std::printf("hands ratio compensated / not: %.2f (the time before the first command reaches the robot: a floor\n"
+                "of %.2f on this ratio)\n\n",
+                field(row.forward, &TrialResult::ref_hands_cm).mean / plain_ref,
+                field(row.plain, &TrialResult::ref_hands_first_delay_cm).mean / plain_ref);
   }
   std::printf("control tick (prediction + whole-body QP): mean %.1f us, p99 %.1f us, worst %.1f us over %zu ticks\n",
               tick_mean, tick_p99, tick_max, tick.size());
