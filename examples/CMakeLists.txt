@@ -23,6 +23,11 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4)
   set_tests_properties(eval.table2_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
+  # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
+  set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
+  add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
+  set_tests_properties(demo.icub_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2}\n$")
   set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
   # Each case: name, expected stderr, then the arguments separated by '!'.
   foreach(case

@@ -242,6 +242,16 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   Timing timing;
   long allocations = 0, qp_failures = 0;
+  // The controller's own tracking error: the same trials without delay. It is in every error
+  // of the operator's view, with compensation or without.
+  std::vector<TrialResult> tracking;
+  for (int trial = 0; trial < o.trials; ++trial) {
+    const demo::SyntheticOperator op(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
+    Timing untimed;
+    tracking.push_back(teleoperate(model, tasks, op, DelayModel::with_jitter(0, 0), o.seed * 31u + unsigned(trial),
+                                   Compensation::none, untimed, allocations, nullptr));
+    qp_failures += tracking.back().qp_failures;
+  }
   for (double mean : delays) {
     const double jitter = o.jitter >= 0 && mean == o.delay ? o.jitter : 0.4 * mean;
     DelayModel dm = DelayModel::with_jitter(mean, jitter);
@@ -287,21 +297,28 @@ int main(int argc, char** argv) {
       const auto c = field(main_row.forward, m), p = field(main_row.plain, m);
       return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
     };
+    const auto one = [&](double TrialResult::*m) { return fmt(field(tracking, m).mean, 4); };
+    const std::string zero = "{\"hands_cm\": " + one(&TrialResult::hands_cm) + ", \"com_cm\": " + one(&TrialResult::com_cm) +
+                             ", \"waist_cm\": " + one(&TrialResult::waist_cm) + ", \"joints_rad\": " + one(&TrialResult::joints_rad) + "}";
     const std::string table2 = "{\"hands_cm\": " + ref_pair(&TrialResult::ref_hands_cm) + ", \"com_cm\": " +
                                ref_pair(&TrialResult::ref_com_cm) + ", \"waist_cm\": " + ref_pair(&TrialResult::ref_waist_cm) +
                                ", \"joints_rad\": " + ref_pair(&TrialResult::ref_joints_rad) + "}";
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
-                "\"hands_first_round_trip_cm\": %s, \"table2_protocol\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
+                "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
                 pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
-                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
+                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
   std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions\n",
               task_count);
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
-              "command now, RMS over each trial, mean +- std over %d unseen trials\n\n", o.trials);
+              "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);
+  std::printf("the controller's own tracking error (the same trials without delay), part of every such error:\n"
+              "hands %.2f cm, com %.2f cm, waist %.2f cm, joints %.4f rad\n\n",
+              field(tracking, &TrialResult::hands_cm).mean, field(tracking, &TrialResult::com_cm).mean,
+              field(tracking, &TrialResult::waist_cm).mean, field(tracking, &TrialResult::joints_rad).mean);
   for (const auto& row : rows) {
     std::printf("forward and backward delay %.2f s +- %.2f s jitter\n", row.delay, 0.4 * row.delay);
     std::printf("| %-22s | %-19s | %-19s |\n", "signal", "compensation", "no compensation");
