@@ -191,6 +191,16 @@ std::string fmt(double v, int digits = 3) {
   return b;
 }
 
+void table_header() {
+  std::printf("| %-22s | %-19s | %-19s |\n", "signal", "compensation", "no compensation");
+  std::printf("|------------------------|---------------------|---------------------|\n");
+}
+
+void table_line(const char* name, const Summary& c, const Summary& p, int digits) {
+  std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", name, fmt(c.mean, digits).c_str(), fmt(c.std, digits).c_str(),
+              fmt(p.mean, digits).c_str(), fmt(p.std, digits).c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -289,14 +299,11 @@ int main(int argc, char** argv) {
   };
   const Row& main_row = rows.front();
   if (o.json) {
-    const auto pair = [&](double TrialResult::*m) {
-      const auto c = field(main_row.comp, m), p = field(main_row.plain, m);
-      return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
+    const auto pair_of = [&](const std::vector<TrialResult>& comp, double TrialResult::*m) {
+      return "{\"compensation\": " + fmt(field(comp, m).mean, 4) + ", \"no_compensation\": " + fmt(field(main_row.plain, m).mean, 4) + "}";
     };
-    const auto ref_pair = [&](double TrialResult::*m) {
-      const auto c = field(main_row.forward, m), p = field(main_row.plain, m);
-      return "{\"compensation\": " + fmt(c.mean, 4) + ", \"no_compensation\": " + fmt(p.mean, 4) + "}";
-    };
+    const auto pair = [&](double TrialResult::*m) { return pair_of(main_row.comp, m); };
+    const auto ref_pair = [&](double TrialResult::*m) { return pair_of(main_row.forward, m); };
     const auto one = [&](double TrialResult::*m) { return fmt(field(tracking, m).mean, 4); };
     const std::string zero = "{\"hands_cm\": " + one(&TrialResult::hands_cm) + ", \"com_cm\": " + one(&TrialResult::com_cm) +
                              ", \"waist_cm\": " + one(&TrialResult::waist_cm) + ", \"joints_rad\": " + one(&TrialResult::joints_rad) + "}";
@@ -321,22 +328,17 @@ int main(int argc, char** argv) {
               field(tracking, &TrialResult::waist_cm).mean, field(tracking, &TrialResult::joints_rad).mean);
   for (const auto& row : rows) {
     std::printf("forward and backward delay %.2f s +- %.2f s jitter\n", row.delay, 0.4 * row.delay);
-    std::printf("| %-22s | %-19s | %-19s |\n", "signal", "compensation", "no compensation");
-    std::printf("|------------------------|---------------------|---------------------|\n");
+    table_header();
     const auto line = [&](const char* name, double TrialResult::*m, int digits) {
-      const auto c = field(row.comp, m), p = field(row.plain, m);
-      std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", name, fmt(c.mean, digits).c_str(), fmt(c.std, digits).c_str(),
-                  fmt(p.mean, digits).c_str(), fmt(p.std, digits).c_str());
+      table_line(name, field(row.comp, m), field(row.plain, m), digits);
     };
     line("hands (mean xyz) [cm]", &TrialResult::hands_cm, 2);
     for (int a = 0; a < 3; ++a) {
       std::vector<double> c, p;
       for (const auto& r : row.comp) c.push_back(r.hand_axis_cm[a]);
       for (const auto& r : row.plain) p.push_back(r.hand_axis_cm[a]);
-      const auto sc = summarise(c), sp = summarise(p);
       const char* nm[3] = {"r. hand x [cm]", "r. hand y [cm]", "r. hand z [cm]"};
-      std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", nm[a], fmt(sc.mean, 2).c_str(), fmt(sc.std, 2).c_str(),
-                  fmt(sp.mean, 2).c_str(), fmt(sp.std, 2).c_str());
+      table_line(nm[a], summarise(c), summarise(p), 2);
     }
     line("com x/y [cm]", &TrialResult::com_cm, 2);
     line("waist z [cm]", &TrialResult::waist_cm, 2);
@@ -348,12 +350,9 @@ int main(int argc, char** argv) {
                 ratio, first, first / field(row.plain, &TrialResult::hands_cm).mean);
     std::printf("the paper's Table 2 protocol: forward delay only (Eq. (17)), the controller's reference vs the\n"
                 "operator's retargeted command now (no backward delay, no tracking error)\n");
-    std::printf("| %-22s | %-19s | %-19s |\n", "signal", "compensation", "no compensation");
-    std::printf("|------------------------|---------------------|---------------------|\n");
+    table_header();
     const auto ref_line = [&](const char* name, double TrialResult::*m, int digits) {
-      const auto c = field(row.forward, m), p = field(row.plain, m);
-      std::printf("| %-22s | %8s +- %-7s | %8s +- %-7s |\n", name, fmt(c.mean, digits).c_str(), fmt(c.std, digits).c_str(),
-                  fmt(p.mean, digits).c_str(), fmt(p.std, digits).c_str());
+      table_line(name, field(row.forward, m), field(row.plain, m), digits);
     };
     ref_line("hands (mean xyz) [cm]", &TrialResult::ref_hands_cm, 2);
     ref_line("com x/y [cm]", &TrialResult::ref_com_cm, 2);
