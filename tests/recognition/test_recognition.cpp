@@ -6,7 +6,10 @@
 
 #include "../support/synthetic.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
 
 using namespace prescient;
 
@@ -31,6 +34,50 @@ TEST_CASE("the task set tabulates each prior exactly at the grid points", "[reco
   const auto dist = tasks.model(2).distribution();
   CHECK(mean.isApprox(dist.mean_at(0.3), 1e-9));
   CHECK(var.isApprox(dist.covariance_at(0.3).diagonal() + tasks.model(2).noise_variance(), 1e-9));
+}
+
+namespace recognition_test {
+/// 30 demos of 3 signals shaped sin(π t / T); each signal's amplitude is drawn per demo, shared
+/// by all three signals (`shared`) or independently per signal.
+inline std::vector<Demonstration> amplitude_demos(bool shared) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> amp(1.0, 0.3);
+  std::vector<Demonstration> out;
+  for (int d = 0; d < 30; ++d) {
+    Demonstration demo;
+    demo.names = {"a", "b", "c"};
+    demo.time_s = Eigen::VectorXd::LinSpaced(200, 0.0, 2.0);
+    demo.values.resize(200, 3);
+    const double a0 = amp(rng), a1 = shared ? a0 : amp(rng), a2 = shared ? a0 : amp(rng);
+    for (Eigen::Index k = 0; k < 200; ++k) {
+      const double shape = std::sin(M_PI * demo.time_s(k) / 2.0);
+      demo.values.row(k) << a0 * shape, 1.0 + 2.0 * a1 * shape, -a2 * shape;
+    }
+    out.push_back(demo);
+  }
+  return out;
+}
+}  // namespace recognition_test
+
+TEST_CASE("the effective number of signals is 1 for signals that move together, N for independent ones", "[recognition]") {
+  const TaskSet<double> tasks({learn_promp(amplitude_demos(true)), learn_promp(amplitude_demos(false))}, {"shared", "independent"});
+  CHECK(tasks.effective_signals(0) < 1.1);
+  CHECK(tasks.effective_signals(1) > 2.4);
+  CHECK(tasks.effective_signals(1) <= 3.0);
+  // Cross-check against the eigenvalues of the correlation of the covariance averaged over the
+  // table's phases: (Σ λ)² / Σ λ².
+  for (Eigen::Index k = 0; k < 2; ++k) {
+    const auto dist = tasks.model(k).distribution();
+    Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(3, 3);
+    for (int g = 0; g <= 1000; ++g) {
+      Eigen::MatrixXd c = dist.covariance_at(g / 1000.0);
+      c.diagonal() += tasks.model(k).noise_variance();
+      sum += c;
+    }
+    const Eigen::VectorXd inv = sum.diagonal().cwiseSqrt().cwiseInverse();
+    const Eigen::VectorXd l = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(inv.asDiagonal() * sum * inv.asDiagonal()).eigenvalues();
+    CHECK(tasks.effective_signals(k) == Approx(l.sum() * l.sum() / l.squaredNorm()).epsilon(1e-9));
+  }
 }
 
 TEST_CASE("held-out demos of separable tasks are recognised at several speeds", "[recognition]") {

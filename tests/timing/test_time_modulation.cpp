@@ -7,6 +7,7 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <cmath>
 
 using namespace prescient;
 
@@ -26,7 +27,15 @@ TEST_CASE("the continuous estimate recovers the duration of time-scaled motions"
   for (const double duration : {2.1, 2.5, 2.9}) {
     const auto demo = test::shape_demos(2, 1, 500, duration, duration)[0];
     REQUIRE(est.set_task(0) == Status::ok);
-    for (Eigen::Index i = 0; i < demo.samples() / 2; ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+    for (Eigen::Index i = 0; i < demo.samples(); ++i) {
+      REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+      if (i == demo.samples() / 2) {
+        // Half of the motion: the log-normal prior still pulls towards T̄ (both signals move
+        // together, so they count once), but the estimate is well on its way to the truth.
+        CAPTURE(duration, est.duration_s());
+        CHECK(std::abs(est.duration_s() - duration) < 0.6 * std::abs(mean - duration));
+      }
+    }
     CAPTURE(duration, est.duration_s());
     CHECK(est.duration_s() == Approx(duration).epsilon(0.05));
     CHECK(est.alpha() == Approx(mean / est.duration_s()));

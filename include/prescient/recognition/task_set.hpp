@@ -42,18 +42,29 @@ class TaskSet {
     logvar_.resize(n, table_size * Eigen::Index(models_.size()));
     invstd_.resize(n, table_size * Eigen::Index(models_.size()));
     inv_mean_var_.resize(n, Eigen::Index(models_.size()));
+    effective_signals_.resize(models_.size());
+    Matrix cov(n, n), sum(n, n);
     for (std::size_t k = 0; k < models_.size(); ++k) {
       const auto dist = models_[k].distribution();
+      sum.setZero();
       for (Eigen::Index g = 0; g < table_size; ++g) {
         const Scalar z = Scalar(g) / Scalar(table_size - 1);
         const Eigen::Index col = Eigen::Index(k) * table_size + g;
         mean_.col(col) = dist.mean_at(z);
-        var_.col(col) = dist.covariance_at(z).diagonal() + models_[k].noise_variance();
+        cov = dist.covariance_at(z);
+        cov.diagonal() += models_[k].noise_variance();
+        sum += cov;
+        var_.col(col) = cov.diagonal();
         logvar_.col(col) = var_.col(col).array().log().matrix();
         invstd_.col(col) = var_.col(col).array().rsqrt().matrix();
       }
       inv_mean_var_.col(Eigen::Index(k)) =
           var_.middleCols(Eigen::Index(k) * table_size, table_size).rowwise().mean().array().inverse().matrix();
+      // Participation ratio N² / ‖R‖²_F of the correlation matrix R of the phase-averaged
+      // covariance (tr R = N): the number of signals that vary independently.
+      const Vector scale = sum.diagonal().array().rsqrt().matrix();
+      const Scalar frobenius = (scale.asDiagonal() * sum * scale.asDiagonal()).squaredNorm();
+      effective_signals_[k] = std::clamp(Scalar(n) * Scalar(n) / frobenius, Scalar(1), Scalar(n));
     }
   }
 
@@ -62,6 +73,11 @@ class TaskSet {
   [[nodiscard]] const Model& model(Eigen::Index k) const noexcept { return models_[std::size_t(k)]; }
   [[nodiscard]] const std::string& name(Eigen::Index k) const noexcept { return names_[std::size_t(k)]; }
   [[nodiscard]] const std::vector<std::string>& names() const noexcept { return names_; }
+  /// How many of task k's signals vary independently, in [1, N]: the participation ratio
+  /// N² / ‖R‖²_F of the correlation matrix R of the signals' covariance (demonstrated
+  /// variability plus observation noise) averaged over the phase. 1 when every signal moves
+  /// with the others (R = 11ᵀ), N when they are uncorrelated (R = I).
+  [[nodiscard]] Scalar effective_signals(Eigen::Index k) const noexcept { return effective_signals_[std::size_t(k)]; }
 
   /// Prior mean and marginal variance of every signal of task k at phase z (clamped to [0, 1]).
   void prior_at(Eigen::Index k, Scalar z, Eigen::Ref<Vector> mean, Eigen::Ref<Vector> var) const noexcept {
@@ -111,6 +127,7 @@ class TaskSet {
   Eigen::Index grid_;
   Matrix mean_, var_, logvar_, invstd_;  // N × (K · grid)
   Matrix inv_mean_var_;                 // N × K: 1 / (variance averaged over the phase)
+  std::vector<Scalar> effective_signals_;  // K
 };
 
 /// Running scores of (task, duration) hypotheses over a stream of observations: for each

@@ -72,10 +72,12 @@ struct TimeModulationSettings {
   double min_factor = 0.6;   ///< Search T ∈ [min_factor, max_factor] · T̄ (bounded 1-D search).
   double max_factor = 1.6;
   int grid = 41;             ///< Log-spaced candidates, refined by a parabola through the best three.
-  /// Evidence weight: the observations count as `evidence` × m × (covered phase) independent
-  /// scalar samples in all, whatever the sampling rate and the number of signals (consecutive
-  /// samples and the signals of one motion are strongly correlated).
-  double evidence = 0.2;
+  /// Evidence weight: the observations count as `evidence` × m × (covered phase) × N_eff
+  /// independent scalar samples in all, whatever the sampling rate: consecutive samples are
+  /// strongly correlated (m basis functions span the motion), and so are the signals of one
+  /// motion (N_eff = TaskSet::effective_signals, from 1 when they all move together to N when
+  /// they are independent).
+  double evidence = 0.1;
   /// Log-normal prior on T around T̄: σ_log² = variance of log(T_i / T̄) over the demos +
   /// prior_floor².
   double prior_floor = 0.05;
@@ -162,11 +164,11 @@ class ContinuousAlphaEstimator {
   }
   [[nodiscard]] int best_index() const noexcept {
     const Scalar n = Scalar(std::max<long>(1, scores_.observations())) * Scalar(tasks_->signals());
-    const Scalar m = Scalar(tasks_->model(task_).bases());
+    const Scalar m = Scalar(tasks_->model(task_).bases()), independent = tasks_->effective_signals(task_);
     int best = 0;
     for (int g = 0; g < s_.grid; ++g) {
       const Scalar t = scores_.duration_s(std::size_t(g));
-      const Scalar effective = Scalar(s_.evidence) * m * std::min(Scalar(1), elapsed_ / t);
+      const Scalar effective = Scalar(s_.evidence) * m * independent * std::min(Scalar(1), elapsed_ / t);
       const Scalar lf = std::log(t / mean_) / prior_sigma_;
       const Scalar fit = -Scalar(0.5) * scores_.mean_variance_sq(std::size_t(g));
       objective_[std::size_t(g)] = effective / n * fit - Scalar(0.5) * lf * lf;
