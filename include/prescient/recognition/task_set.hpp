@@ -64,7 +64,8 @@ class TaskSet {
       // covariance (tr R = N): the number of signals that vary independently.
       const Vector scale = sum.diagonal().array().rsqrt().matrix();
       const Scalar frobenius = (scale.asDiagonal() * sum * scale.asDiagonal()).squaredNorm();
-      effective_signals_[k] = std::clamp(Scalar(n) * Scalar(n) / frobenius, Scalar(1), Scalar(n));
+      const Scalar ratio = Scalar(n) * Scalar(n) / frobenius;
+      effective_signals_[k] = std::isfinite(ratio) ? std::clamp(ratio, Scalar(1), Scalar(n)) : Scalar(1);
     }
   }
 
