@@ -8,6 +8,7 @@
 #include <prescient/status.hpp>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
