@@ -91,13 +91,12 @@ Demonstration record_training(const KinematicTree& model, int task, std::uint32_
 TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
                         const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
                         std::ofstream* trace) {
-  const bool compensate = mode != Compensation::none;
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
   rt.start(op.at(0), robot);
   PredictorSettings ps;
-  ps.compensation = compensate ? mode : Compensation::round_trip;
+  ps.compensation = mode;
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
   PrescientPredictor<double, 20> predictor(tasks, ps);
@@ -121,7 +120,7 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
       static_cast<void>(forward.send(now, y));
       const auto t0 = std::chrono::steady_clock::now();
       forward.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
-      if (compensate) {
+      if (mode != Compensation::none) {
         static_cast<void>(predictor.tick(now, reference));
       } else if (predictor.receiver().has_sample()) {
         reference = predictor.receiver().newest();
@@ -254,11 +253,15 @@ int main(int argc, char** argv) {
   long allocations = 0, qp_failures = 0;
   // The controller's own tracking error: the same trials without delay. It is in every error
   // of the operator's view, with compensation or without.
+  // Unseen trial `trial`: its operator and the seed of its channels.
+  const auto trial_operator = [&](int trial) {
+    return demo::SyntheticOperator(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
+  };
+  const auto channel_seed = [&](int trial) { return std::uint64_t(o.seed * 31u + unsigned(trial)); };
   std::vector<TrialResult> tracking;
   for (int trial = 0; trial < o.trials; ++trial) {
-    const demo::SyntheticOperator op(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
     Timing untimed;
-    tracking.push_back(teleoperate(model, tasks, op, DelayModel::with_jitter(0, 0), o.seed * 31u + unsigned(trial),
+    tracking.push_back(teleoperate(model, tasks, trial_operator(trial), DelayModel::with_jitter(0, 0), channel_seed(trial),
                                    Compensation::none, untimed, allocations, nullptr));
     qp_failures += tracking.back().qp_failures;
   }
@@ -267,7 +270,7 @@ int main(int argc, char** argv) {
     DelayModel dm = DelayModel::with_jitter(mean, jitter);
     Row row{mean, {}, {}, {}};
     for (int trial = 0; trial < o.trials; ++trial) {
-      const demo::SyntheticOperator op(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
+      const demo::SyntheticOperator op = trial_operator(trial);
       for (const Compensation mode : {Compensation::round_trip, Compensation::forward, Compensation::none}) {
         std::ofstream trace;
         if (mean == o.delay) {
@@ -278,7 +281,7 @@ int main(int argc, char** argv) {
             for (const char* n : names()) trace << ',' << what << '_' << n;
           trace << '\n';
         }
-        const auto r = teleoperate(model, tasks, op, dm, o.seed * 31u + unsigned(trial), mode, timing, allocations,
+        const auto r = teleoperate(model, tasks, op, dm, channel_seed(trial), mode, timing, allocations,
                                    trace.is_open() ? &trace : nullptr);
         qp_failures += r.qp_failures;
         (mode == Compensation::round_trip ? row.comp : mode == Compensation::forward ? row.forward : row.plain).push_back(r);
