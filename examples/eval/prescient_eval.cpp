@@ -6,6 +6,7 @@
 #include "table1.hpp"
 #include "table2.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -22,7 +23,10 @@ const char* usage =
     "  prescient-eval table2 --train DIR --test DIR --delay S --jitter S --seed N [--signals a,b,...]\n"
     "                        [--loss P] [--duplicates P]\n"
     "options for both:\n"
-    "  --train-demos A-B, --test-demos A-B   use only demos A..B (1-based, natural file order)\n"
+    "  --train-demos L, --test-demos L       use only the demos in L: A, A-B, or a comma list of\n"
+    "                                        them, e.g. 1,3-5 (1-based, natural file order)\n"
+    "  --phase-sigma S                       the ProMPs' phase variability (LearningSettings::\n"
+    "                                        phase_sigma, default 0.005; 0 for the plain ProMP)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
     "  --method prescient|paper              table1 only: this library's method (default) or the\n"
     "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
@@ -52,18 +56,44 @@ double number(const std::map<std::string, std::string>& a, const std::string& ke
   return v;
 }
 
-/// Keeps demos first..last (1-based) of every task.
-void select_demos(std::vector<Task>& tasks, const std::string& range, const char* flag) {
-  const auto dash = range.find('-');
-  char* end = nullptr;
-  const long a = std::strtol(range.c_str(), &end, 10);
-  const long b = dash == std::string::npos ? a : std::strtol(range.c_str() + dash + 1, &end, 10);
-  if (a < 1 || b < a || *end != '\0') throw Error(std::string(flag) + ": expected A-B with 1 <= A <= B, got '" + range + "'");
+/// Keeps the demos listed in `list` (1-based items A or A-B, comma-separated, no repeats) of
+/// every task, in file order.
+void select_demos(std::vector<Task>& tasks, const std::string& list, const char* flag) {
+  const auto bad = [&] {
+    return Error(std::string(flag) + ": expected A, A-B or a comma list of them with 1 <= A <= B, got '" + list + "'");
+  };
+  std::vector<long> keep;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = list.find(',', start);
+    const std::string item = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const auto dash = item.find('-');
+    char* end = nullptr;
+    const long a = std::strtol(item.c_str(), &end, 10);
+    if (end == item.c_str()) throw bad();
+    long b = a;
+    if (dash != std::string::npos) {
+      if (end != item.c_str() + dash) throw bad();
+      const char* second = item.c_str() + dash + 1;
+      b = std::strtol(second, &end, 10);
+      if (end == second) throw bad();
+    }
+    if (a < 1 || b < a || *end != '\0') throw bad();
+    for (long i = a; i <= b; ++i) {
+      if (std::find(keep.begin(), keep.end(), i) != keep.end()) throw Error(std::string(flag) + ": demo " + std::to_string(i) + " is listed twice in '" + list + "'");
+      keep.push_back(i);
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  std::sort(keep.begin(), keep.end());
   for (auto& t : tasks) {
-    if (long(t.demonstrations.size()) < b)
+    if (long(t.demonstrations.size()) < keep.back())
       throw Error(std::string(flag) + ": task '" + t.name + "' has only " + std::to_string(t.demonstrations.size()) +
                   " demonstrations");
-    t.demonstrations = std::vector<Demonstration>(t.demonstrations.begin() + (a - 1), t.demonstrations.begin() + b);
+    std::vector<Demonstration> chosen;
+    for (long i : keep) chosen.push_back(t.demonstrations[std::size_t(i - 1)]);
+    t.demonstrations = std::move(chosen);
   }
 }
 
@@ -105,7 +135,8 @@ int main(int argc, char** argv) {
       args[a] = argv[++i];
     }
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
-                                  "--loss", "--duplicates", "--train-demos", "--test-demos", "--method"};
+                                  "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
+                                  "--phase-sigma"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -121,7 +152,12 @@ int main(int argc, char** argv) {
     const std::string method = args.count("--method") ? args["--method"] : "prescient";
     if (method != "prescient" && method != "paper") throw Error("--method: expected prescient or paper, got '" + method + "'");
     if (method == "paper" && command == "table2") throw Error("--method paper is only available for table1");
-    const eval::Settings settings = method == "paper" ? eval::Settings::paper_method() : eval::Settings{};
+    eval::Settings settings = method == "paper" ? eval::Settings::paper_method() : eval::Settings{};
+    if (args.count("--phase-sigma")) {
+      const double sigma = number(args, "--phase-sigma");
+      if (sigma < 0) throw Error("--phase-sigma: expected a value >= 0");
+      settings.learning.phase_sigma = sigma;
+    }
     std::string json;
     if (command == "table1") {
       const auto r = eval::table1(train, test, settings);

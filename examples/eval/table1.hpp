@@ -26,13 +26,18 @@ struct Settings {
   /// averaged over the duration posterior. The paper's method: the posterior mean at T̂.
   bool anchor = true;
   bool duration_averaging = true;
+  /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
+  /// as PredictorSettings::sample_spacing); the paper's method: every sample at Σ*_y.
+  bool sample_spacing = true;
 
   [[nodiscard]] static Settings paper_method() {
     Settings s;
     s.paper = true;
     s.anchor = false;
     s.duration_averaging = false;
+    s.sample_spacing = false;
     s.learning.coupling = Coupling::per_signal;
+    s.learning.phase_sigma = 0.0;
     s.recognition.duration_steps = 1;
     return s;
   }
@@ -116,6 +121,10 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     log_sigma = e.log_sigma;
   }
   ProMPConditioner<double> rt(tasks.model(task));
+  if (s.sample_spacing) {  // the mean sample interval before the cut, in phase
+    const double interval = (d.time_s(cut - 1) - d.time_s(0)) / double(cut - 1);
+    static_cast<void>(rt.set_sample_spacing(interval / duration));
+  }
   for (Eigen::Index k = 0; k < cut; ++k) {
     y = d.values.row(k).transpose();
     if (rt.observe(ProMP<double>::phase(d.time_s(k) - d.time_s(0), duration), y) != Status::ok)

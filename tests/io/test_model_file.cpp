@@ -21,6 +21,8 @@ TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
     s.width = 0.0731;
     s.ridge = 3e-9;
     s.coupling = coupling;
+    s.phase_sigma = 0.0137;
+    s.phase_length = 0.61;
     const auto promp = learn_promp(demos, s);
     const auto path = std::filesystem::temp_directory_path() / "prescient_model_roundtrip.txt";
     save_promp(path, promp);
@@ -36,6 +38,9 @@ TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
     CHECK(b.durations_s == a.durations_s);
     CHECK(b.coupling == a.coupling);
     CHECK(b.ridge == a.ridge);
+    CHECK(b.phase_sigma == a.phase_sigma);
+    CHECK(b.phase_length == a.phase_length);
+    CHECK(back.deviations() == promp.deviations());
     CHECK(back.mean_at(0.37) == promp.mean_at(0.37));
     CHECK(format_promp(back) == format_promp(promp));
   }
@@ -54,8 +59,13 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
   CHECK_NOTHROW(parse_promp(good, "m.txt"));
   CHECK_THROWS_WITH(parse_promp("", "m.txt"), Contains("m.txt") && Contains("unexpected end of file"));
   CHECK_THROWS_WITH(parse_promp("hello 1\n", "m.txt"), Contains("m.txt:1") && Contains("not a prescient model file"));
-  CHECK_THROWS_WITH(parse_promp(replaced("prescient-promp 1", "prescient-promp 7"), "m.txt"),
+  const std::string header = "prescient-promp " + std::to_string(model_file_version);
+  CHECK_THROWS_WITH(parse_promp(replaced(header, "prescient-promp 7"), "m.txt"),
                     Contains("m.txt:1") && Contains("unsupported model file version 7"));
+  CHECK_THROWS_WITH(parse_promp(replaced("phase_variability ", "phase_variability -"), "m.txt"),
+                    Contains("m.txt") && Contains("phase_sigma must be >= 0"));
+  CHECK_THROWS_WITH(parse_promp(replaced("phase_variability", "phase_variety"), "m.txt"),
+                    Contains("m.txt:5") && Contains("phase_variability <sigma> <length>"));
   CHECK_THROWS_WITH(parse_promp(replaced("coupling full", "coupling weird"), "m.txt"), Contains("m.txt:2") && Contains("unknown coupling"));
   CHECK_THROWS_WITH(parse_promp(replaced("normalised_gaussian 4", "normalised_gaussian x"), "m.txt"),
                     Contains("m.txt:3") && Contains("'x' is not an integer"));
@@ -63,11 +73,32 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
   CHECK_THROWS_WITH(parse_promp(replaced("floor_variance", "floor_variance 1"), "m.txt"),
                     Contains("expected 'floor_variance' with 2 values"));
   CHECK_THROWS_WITH(parse_promp(replaced("demonstrations 2", "demonstrations 3"), "m.txt"),
-                    Contains("m.txt:13") && Contains("expected 'demo' with 9 values"));
+                    Contains("m.txt:14") && Contains("expected 'demo' with 9 values"));
   CHECK_THROWS_WITH(parse_promp(good.substr(0, good.size() - 4), "m.txt"), Contains("unexpected end of file"));
   std::string negative = good;
   const auto at = negative.find("noise_variance ") + std::string("noise_variance ").size();
   negative.insert(at, "-");
   CHECK_THROWS_WITH(parse_promp(negative, "m.txt"), Contains("m.txt") && Contains("noise variance"));
   CHECK_THROWS_WITH(load_promp("/nonexistent/model.txt"), Contains("cannot open model file"));
+}
+
+TEST_CASE("a version 1 model file loads as the plain ProMP, without phase variability", "[model_file]") {
+  LearningSettings s;
+  s.bases = 6;
+  s.phase_sigma = 0.02;
+  const auto with = learn_promp(test::correlated_demos(3, 2, 5), s);
+  s.phase_sigma = 0.0;
+  const auto plain = learn_promp(test::correlated_demos(3, 2, 5), s);
+  std::string text = format_promp(with);
+  const std::string header = "prescient-promp " + std::to_string(model_file_version);
+  REQUIRE(text.rfind(header, 0) == 0);
+  text.replace(0, header.size(), "prescient-promp 1");
+  const auto line = text.find("phase_variability ");
+  REQUIRE(line != std::string::npos);
+  text.erase(line, text.find('\n', line) + 1 - line);
+  const auto old = parse_promp(text, "v1.txt");
+  CHECK(old.parameters().phase_sigma == 0.0);
+  CHECK(old.latent_dimension() == 3);
+  CHECK(old.weight_covariance() == plain.weight_covariance());
+  CHECK(with.latent_dimension() > 3);
 }

@@ -67,6 +67,7 @@ TEST_CASE("mean and covariance follow Eq. (8) against an independent least-squar
   s.bases = 10;
   s.floor_relative = 0.0;
   s.floor_range = 0.0;  // leaves only the tiny ε floor: Σ_w ≈ Eq. (8)
+  s.phase_sigma = 0.0;  // and no phase variability
   const auto promp = learn_promp(demos, s);
   const NormalisedGaussianBasis<double> b(10);
   Eigen::MatrixXd w(30, 5);
@@ -120,7 +121,7 @@ TEST_CASE("one or two demonstrations give a positive-definite model with the doc
         lo = std::min(lo, d.values.col(n).minCoeff());
         hi = std::max(hi, d.values.col(n).maxCoeff());
       }
-      const double v = promp.deviations().middleRows(n * 15, 15).squaredNorm() / 15.0;
+      const double v = promp.deviations().leftCols(count).middleRows(n * 15, 15).squaredNorm() / 15.0;
       const double expected = std::max(s.floor_relative * v, std::pow(s.floor_range * (hi - lo), 2));
       CHECK(promp.floor_variance()(n) == Approx(expected).epsilon(1e-12));
       CHECK(promp.noise_variance()(n) >= std::pow(s.noise_range * (hi - lo), 2) * (1 - 1e-12));

@@ -16,8 +16,9 @@
 
 namespace prescient {
 
-/// Current model file format version.
-inline constexpr int model_file_version = 1;
+/// Current model file format version (2 adds the phase variability; version 1 files still load,
+/// without it).
+inline constexpr int model_file_version = 2;
 
 namespace detail {
 
@@ -92,6 +93,8 @@ std::string format_promp(const ProMP<Scalar, Bases>& model) {
   s += std::string("coupling ") + (p.coupling == Coupling::full ? "full" : "per_signal") + "\n";
   s += "basis normalised_gaussian " + std::to_string(p.basis.size()) + " " + detail::format_double(double(p.basis.width())) + "\n";
   s += "ridge " + detail::format_double(double(p.ridge)) + "\n";
+  s += "phase_variability " + detail::format_double(double(p.phase_sigma)) + " " +
+       detail::format_double(double(p.phase_length)) + "\n";
   s += "signals " + std::to_string(p.names.size()) + "\n";
   for (const auto& n : p.names) {
     if (n.empty() || n.find('\n') != std::string::npos) throw Error("format_promp: signal names must be non-empty single lines");
@@ -130,8 +133,10 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   detail::LineReader r(std::move(text), source);
   auto tok = r.next("'prescient-promp <version>'");
   if (tok.size() != 2 || tok[0] != "prescient-promp") throw r.error("not a prescient model file (expected 'prescient-promp <version>')");
-  if (r.integer(tok[1]) != model_file_version)
-    throw r.error("unsupported model file version " + tok[1] + " (this build reads " + std::to_string(model_file_version) + ")");
+  const long version = r.integer(tok[1]);
+  if (version != 1 && version != model_file_version)
+    throw r.error("unsupported model file version " + tok[1] + " (this build reads 1 and " +
+                  std::to_string(model_file_version) + ")");
   tok = r.expect("coupling", 2, "coupling full|per_signal");
   Coupling coupling;
   if (tok[1] == "full") coupling = Coupling::full;
@@ -151,6 +156,12 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   }();
   tok = r.expect("ridge", 2, "ridge <lambda>");
   const double ridge = r.number(tok[1]);
+  double phase_sigma = 0, phase_length = 1;  // version 1 files: no phase variability
+  if (version >= 2) {
+    tok = r.expect("phase_variability", 3, "phase_variability <sigma> <length>");
+    phase_sigma = r.number(tok[1]);
+    phase_length = r.number(tok[2]);
+  }
   tok = r.expect("signals", 2, "signals <N>");
   const long n = r.integer(tok[1]);
   if (n < 1) throw r.error("need at least one signal");
@@ -184,7 +195,8 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   if (tok[0] != "end") throw r.error("expected 'end' after " + std::to_string(d) + " demonstrations");
   try {
     return ProMP<Scalar, Bases>(
-        typename ProMP<Scalar, Bases>::Parameters{basis, names, w, floor, noise, durations, coupling, Scalar(ridge)});
+        typename ProMP<Scalar, Bases>::Parameters{basis, names, w, floor, noise, durations, coupling, Scalar(ridge),
+                                                  Scalar(phase_sigma), Scalar(phase_length)});
   } catch (const Error& e) {
     throw Error(source + ": " + e.what());
   }

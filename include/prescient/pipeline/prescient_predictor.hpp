@@ -60,6 +60,10 @@ struct PredictorSettings {
   /// log_duration_sigma(), i.e. the expected reference under the duration posterior instead of
   /// the reference at the most likely duration. false: T̂ only.
   bool duration_averaging = true;
+  /// Weigh the received samples as one per basis width (ProMPConditioner::set_sample_spacing()),
+  /// with the spacing the mean interval between the stored samples' send times, so that the
+  /// posterior does not depend on the operator's sending rate. false: every sample at Σ*_y.
+  bool sample_spacing = true;
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
@@ -326,7 +330,17 @@ class PrescientPredictor {
     if (stored_ >= history_time_.size()) return;  // full: later samples are still scored, not stored
     history_time_(stored_) = t;
     history_values_.col(stored_) = y;
+    history_first_ = stored_ == 0 ? t : std::min(history_first_, t);
+    history_last_ = stored_ == 0 ? t : std::max(history_last_, t);
     ++stored_;
+  }
+
+  /// Resets `c` for a posterior at `duration` with the sample spacing of the stored history.
+  void reset_posterior(ProMPConditioner<Scalar, Bases>& c, Scalar duration) noexcept {
+    c.reset();
+    if (!s_.sample_spacing) return;
+    const Scalar interval = stored_ >= 2 ? (history_last_ - history_first_) / Scalar(stored_ - 1) : Scalar(s_.period_s);
+    static_cast<void>(c.set_sample_spacing(interval / duration));
   }
 
   void track_speed(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
@@ -359,7 +373,7 @@ class PrescientPredictor {
     const auto e = timing_.estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
-    active().reset();
+    reset_posterior(active(), duration_);
     active_built_ = 0;
     last_retime_ = now_s;
     mode_ = PredictorMode::preparing;
@@ -451,7 +465,7 @@ class PrescientPredictor {
     log_sigma_ = e.log_sigma;
     if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
       shadow_duration_ = e.duration_s;
-      shadow().reset();
+      reset_posterior(shadow(), shadow_duration_);
       shadow_built_ = 0;
       rebuilding_ = true;
     }
@@ -542,6 +556,7 @@ class PrescientPredictor {
   bool soft_on_ = false;
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
   std::size_t active_index_ = 0;
+  Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
   Scalar log_sigma_ = 0;  // uncertainty of log T̂ (time modulation), refreshed with T̂
   Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;

@@ -78,6 +78,19 @@ class NormalisedGaussianBasis {
     out /= sum;
   }
 
+  /// Writes φ(z) into `out` and its derivative dφ/dz into `slope`, for z in [0, 1] (clamped as
+  /// evaluate() does). With b_j the Gaussians and φ_j = b_j / Σ b_k,
+  /// dφ_j/dz = φ_j (Σ_k φ_k (z − c_k) − (z − c_j)) / h². Allocation-free.
+  void evaluate_with_slope(Scalar z, Eigen::Ref<Vector> out, Eigen::Ref<Vector> slope) const noexcept {
+    PRESCIENT_ASSERT(slope.size() == size_, "basis slope output has the wrong size");
+    evaluate(z, out);
+    z = std::isnan(z) ? Scalar(0) : std::clamp(z, Scalar(0), Scalar(1));
+    Scalar mean_offset = Scalar(0);
+    for (Eigen::Index j = 0; j < size_; ++j) mean_offset += out(j) * (z - center(j));
+    const Scalar two = Scalar(2) * inv_two_h2_;  // 1 / h²
+    for (Eigen::Index j = 0; j < size_; ++j) slope(j) = out(j) * (mean_offset - (z - center(j))) * two;
+  }
+
   /// Returns φ(z) by value (allocates for dynamic sizes; for the setup path and tests).
   [[nodiscard]] Vector operator()(Scalar z) const {
     Vector v(size_);

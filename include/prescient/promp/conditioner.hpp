@@ -9,14 +9,16 @@
 #include <prescient/status.hpp>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 
 namespace prescient {
 
 /// Exact Bayesian conditioning of a ProMP, one observation at a time, without allocation.
 ///
-/// The learned prior is low-rank plus a floor, Σ_w = U Uᵀ + F (see ProMP). Write
-/// w = μ_w + U a + e with a ~ N(0, I_D) shared by the coupled signals and e_n ~ N(0, f_n I_m)
+/// The learned prior is low-rank plus a floor, Σ_w = U Uᵀ + F, where U (N·m × L) is
+/// ProMP::deviations(): the demonstrations' deviations and the phase variability. Write
+/// w = μ_w + U a + e with a ~ N(0, I_L) shared by the coupled signals and e_n ~ N(0, f_n I_m)
 /// independent per signal. Observations of signal n at phases z_k with noise r_k enter through
 ///
 ///     P_n = I / f_n + Σ_k φ_k φ_kᵀ / r_k,        g_n = Σ_k φ_k (y_k − φ_kᵀ μ_n) / r_k,
@@ -35,6 +37,13 @@ namespace prescient {
 /// arrive; Λ ⪰ I is factorised by Cholesky. No matrix is ever inverted.
 /// With Coupling::per_signal each signal has its own latent a_n: the paper's independent ProMPs.
 ///
+/// Samples of a motion are not independent evidence: a new performance departs from the model
+/// smoothly, over a basis width, not sample by sample. set_sample_spacing(Δz) tells the
+/// conditioner that samples arrive every Δz in phase; observe(z, y) then uses the noise
+/// Σ*_y · max(1, h / Δz), with h the basis width, so that a basis width of samples weighs as
+/// one sample and the posterior no longer depends on the sampling rate. The default, Δz = ∞,
+/// is Σ*_y itself (Eq. (11) as written).
+///
 /// Construct (allocates) → reset() → observe()… → mean_at()/covariance_at(). All methods after
 /// construction are noexcept and allocation-free. The model must outlive the conditioner.
 /// Prediction methods refresh a cached posterior mean, so they are not thread-safe.
@@ -51,7 +60,7 @@ class ProMPConditioner {
       : model_(&model),
         n_(model.signals()),
         m_(model.bases()),
-        d_(model.demonstrations()),
+        d_(model.latent_dimension()),
         groups_(model.coupling() == Coupling::full ? 1 : model.signals()),
         root_(m_, n_ * m_),
         k_(n_ * m_, d_),
@@ -67,9 +76,22 @@ class ProMPConditioner {
         w_(m_),
         us_(d_),
         us_scaled_(d_),
-        cov_scratch_(d_, n_) {
+        cov_scratch_(d_, n_),
+        noise_(model.noise_variance()) {
     reset();
   }
+
+  /// Samples arrive every `spacing` in phase (> 0; ∞ for no scaling): observe(z, y) uses the
+  /// noise Σ*_y · max(1, h / spacing) from now on. Returns invalid_input (unchanged) if spacing
+  /// is NaN or ≤ 0. Allocation-free; reset() keeps it.
+  Status set_sample_spacing(Scalar spacing) noexcept {
+    if (!(spacing > 0)) return Status::invalid_input;
+    const Scalar factor = std::max(Scalar(1), model_->basis().width() / spacing);
+    noise_ = model_->noise_variance() * factor;
+    return Status::ok;
+  }
+  /// The noise variances observe(z, y) uses (see set_sample_spacing()).
+  [[nodiscard]] const Vector& sample_noise() const noexcept { return noise_; }
 
   /// Back to the prior. Allocation-free.
   void reset() noexcept {
@@ -93,9 +115,10 @@ class ProMPConditioner {
   /// Number of scalar observations folded in since reset().
   [[nodiscard]] Eigen::Index observations() const noexcept { return count_; }
 
-  /// Folds in one sample of all N signals at phase z with the model's observation noise.
+  /// Folds in one sample of all N signals at phase z with the model's observation noise, scaled
+  /// for the sample spacing (set_sample_spacing()).
   [[nodiscard]] Status observe(Scalar z, const Eigen::Ref<const Vector>& y) noexcept {
-    return observe(z, y, model_->noise_variance());
+    return observe(z, y, noise_);
   }
 
   /// Folds in one sample of all N signals at phase z with per-signal noise variances Σ*_y.
@@ -270,15 +293,16 @@ class ProMPConditioner {
   const Model* model_;
   Eigen::Index n_, m_, d_, groups_;
   Eigen::Matrix<Scalar, Bases, Eigen::Dynamic> root_;  ///< m × N·m: square roots R_n, S_n = R_n R_nᵀ.
-  Matrix k_;                                          ///< N·m × D: K_n blocks.
+  Matrix k_;                                          ///< N·m × L: K_n blocks.
   Vector g_, t_;                                      ///< N·m: g_n and S_n g_n.
   mutable Vector wmean_;                              ///< N·m: cached posterior mean weights.
-  Matrix lambda_;                                     ///< D × D·groups: Λ per group.
+  Matrix lambda_;                                     ///< L × L·groups: Λ per group.
   mutable Matrix lambda_chol_;
   mutable Matrix latent_;                             ///< D × groups: latent posterior means.
   mutable BasisVector phi_, s_, x_, w_;
   mutable Vector us_, us_scaled_;
   mutable Matrix cov_scratch_;
+  Vector noise_;  ///< N: the noise of observe(z, y).
   mutable bool dirty_ = false;
   mutable bool valid_ = true;
   Eigen::Index count_ = 0;

@@ -34,6 +34,12 @@ struct LearningSettings {
   /// Default observation noise Σ*_y per signal: r_n = max(e_n, (noise_range · R_n)², ε_n),
   /// with e_n the mean squared residual of the regression (7) over all samples of signal n.
   double noise_range = 1e-3;
+  /// Phase variability σ_δ (ProMP::Parameters::phase_sigma), in phase units: 0.01 is a lead or
+  /// lag of 1 % of the motion's duration. 0 gives the plain ProMP of Eq. (8). How it was chosen,
+  /// with the scans behind it, is in docs/promp.md.
+  double phase_sigma = 0.01;
+  /// Its correlation length ℓ in phase units: 1 makes δ nearly a shift plus a change of pace.
+  double phase_length = 1.0;
 };
 
 namespace detail {
@@ -77,6 +83,10 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   if (!(settings.ridge >= 0) || !std::isfinite(settings.ridge)) throw Error("learn_promp: ridge must be >= 0");
   if (!(settings.floor_relative >= 0) || !(settings.floor_range >= 0) || !(settings.noise_range >= 0))
     throw Error("learn_promp: floor and noise settings must be >= 0");
+  if (!(settings.phase_sigma >= 0) || !std::isfinite(settings.phase_sigma))
+    throw Error("learn_promp: phase_sigma must be >= 0 and finite");
+  if (!(settings.phase_length > 0) || !std::isfinite(settings.phase_length))
+    throw Error("learn_promp: phase_length must be > 0 and finite");
   const std::vector<std::string>& names = demos.front().names;
   if (names.empty()) throw Error("learn_promp: the demonstrations have no signals");
   for (const auto& d : demos) detail::check_demonstration(d, names);
@@ -135,7 +145,8 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     noise(n) = std::max({sq_residual(n) / Scalar(total_samples), nr * nr, eps});
   }
 
-  typename Model::Parameters p{basis, names, weights, floor, noise, durations, settings.coupling, Scalar(settings.ridge)};
+  typename Model::Parameters p{basis,    names, weights, floor, noise, durations, settings.coupling, Scalar(settings.ridge),
+                               Scalar(settings.phase_sigma), Scalar(settings.phase_length)};
   return Model(std::move(p));
 }
 

@@ -9,6 +9,8 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -147,11 +149,21 @@ class TrajectoryDistribution {
 /// The weight distribution is p(w) = N(μ_w, Σ_w) with μ_w the mean of the D demonstration
 /// weights and (Eq. (8), maximum likelihood, divided by D)
 ///
-///     Σ_w = U Uᵀ + F,   U = [w₁ − μ_w, …, w_D − μ_w] / √D,   F = diag(f_n ⊗ 1_m),
+///     Σ_w = U Uᵀ + V Vᵀ + F,   U = [w₁ − μ_w, …, w_D − μ_w] / √D,   F = diag(f_n ⊗ 1_m),
 ///
 /// where f_n > 0 is the covariance floor of signal n that keeps Σ_w positive definite with one or
 /// two demonstrations (see LearningSettings). With Coupling::per_signal the cross-signal blocks
-/// of U Uᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs.
+/// of U Uᵀ and V Vᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs.
+///
+/// V (N·m × r) is the phase variability, zero columns unless Parameters::phase_sigma > 0: the
+/// covariance of the mean trajectory performed with a small smooth time warp, μ(z + δ(z)) ≈
+/// μ(z) + μ'(z) δ(z), where δ is a Gaussian process in phase with standard deviation σ_δ and
+/// squared-exponential correlation of length ℓ, shared by all signals. Its columns are the
+/// least-squares weights of μ'(z) times the leading eigenvectors of δ's covariance, tabulated
+/// on 10 m + 1 phases; eigenvalues below 10⁻⁶ of the largest are dropped. A handful of
+/// demonstrations spans only D − 1 directions of variation; this adds the one every human
+/// repetition has, doing the same thing a little earlier or later, so that conditioning can
+/// explain an observed lead or lag as timing instead of as a change of shape.
 ///
 /// The model is immutable; ProMPConditioner is the real-time workspace that conditions it.
 template <typename Scalar_ = double, int Bases = Eigen::Dynamic>
@@ -173,6 +185,8 @@ class ProMP {
     std::vector<Scalar> durations_s;  ///< D: demonstration durations in seconds.
     Coupling coupling = Coupling::full;
     Scalar ridge = Scalar(1e-12);     ///< λ of Eq. (7) used when learning (kept for provenance).
+    Scalar phase_sigma = Scalar(0);   ///< σ_δ ≥ 0 of the phase variability, in phase units (0: none).
+    Scalar phase_length = Scalar(1);  ///< ℓ > 0, its correlation length in phase units.
   };
 
   explicit ProMP(Parameters p) : p_(std::move(p)) {
@@ -202,8 +216,15 @@ class ProMP {
       mean_duration_ += t;
     }
     mean_duration_ /= Scalar(d);
-    mean_ = p_.demo_weights.rowwise().mean();                                              // Eq. (8)
-    deviations_ = (p_.demo_weights.colwise() - mean_) / std::sqrt(Scalar(d));              // Eq. (8)
+    if (!(p_.phase_sigma >= 0) || !std::isfinite(p_.phase_sigma))
+      throw Error("ProMP: phase_sigma must be >= 0 and finite");
+    if (!(p_.phase_length > 0) || !std::isfinite(p_.phase_length))
+      throw Error("ProMP: phase_length must be > 0 and finite");
+    mean_ = p_.demo_weights.rowwise().mean();  // Eq. (8)
+    const Matrix v = phase_factor();
+    deviations_.resize(n * m, d + v.cols());
+    deviations_.leftCols(d) = (p_.demo_weights.colwise() - mean_) / std::sqrt(Scalar(d));  // Eq. (8)
+    deviations_.rightCols(v.cols()) = v;
   }
 
   [[nodiscard]] const Parameters& parameters() const noexcept { return p_; }
@@ -218,8 +239,11 @@ class ProMP {
   [[nodiscard]] Scalar mean_duration_s() const noexcept { return mean_duration_; }
   /// μ_w (N·m).
   [[nodiscard]] const Vector& mean_weights() const noexcept { return mean_; }
-  /// U (N·m × D), Σ_w = U Uᵀ + F in full coupling.
+  /// [U V] (N·m × L): the demonstrations' deviations, then the phase variability;
+  /// Σ_w = [U V][U V]ᵀ + F in full coupling.
   [[nodiscard]] const Matrix& deviations() const noexcept { return deviations_; }
+  /// L = D + r, the number of latent directions (columns of deviations()).
+  [[nodiscard]] Eigen::Index latent_dimension() const noexcept { return deviations_.cols(); }
   [[nodiscard]] const Vector& floor_variance() const noexcept { return p_.floor_variance; }
   [[nodiscard]] const Vector& noise_variance() const noexcept { return p_.noise_variance; }
 
@@ -277,6 +301,46 @@ class ProMP {
   }
 
  private:
+  /// V of the class comment (N·m × r; r = 0 without phase variability).
+  [[nodiscard]] Matrix phase_factor() const {
+    const Eigen::Index m = bases();
+    const Eigen::Index n = signals();
+    if (!(p_.phase_sigma > 0)) return Matrix(n * m, 0);
+    const Eigen::Index g = 10 * m + 1;
+    Matrix phi(g, m), slope(g, m);
+    typename Basis::Vector b(m), db(m);
+    for (Eigen::Index i = 0; i < g; ++i) {
+      p_.basis.evaluate_with_slope(Scalar(i) / Scalar(g - 1), b, db);
+      phi.row(i) = b.transpose();
+      slope.row(i) = db.transpose();
+    }
+    // Least-squares weights of a function tabulated on the grid, as Eq. (7) fits a demonstration.
+    Matrix gram = phi.transpose() * phi;
+    gram.diagonal().array() += Scalar(1e-12) * gram.trace();
+    const Matrix to_weights = gram.ldlt().solve(phi.transpose());  // m × g
+    Matrix k(g, g);
+    const Scalar inv_two_l2 = Scalar(1) / (Scalar(2) * p_.phase_length * p_.phase_length);
+    for (Eigen::Index i = 0; i < g; ++i)
+      for (Eigen::Index j = 0; j < g; ++j) {
+        const Scalar dz = Scalar(i - j) / Scalar(g - 1);
+        k(i, j) = p_.phase_sigma * p_.phase_sigma * std::exp(-dz * dz * inv_two_l2);
+      }
+    const Eigen::SelfAdjointEigenSolver<Matrix> eig(k);
+    if (eig.info() != Eigen::Success) throw Error("ProMP: the phase variability's eigen-decomposition failed");
+    const Vector& lambda = eig.eigenvalues();  // ascending
+    Eigen::Index r = 0;
+    while (r < std::min(g, m) && lambda(g - 1 - r) > Scalar(1e-6) * lambda(g - 1)) ++r;
+    Matrix root(g, r);  // δ = root · ξ, ξ ~ N(0, I_r)
+    for (Eigen::Index c = 0; c < r; ++c) root.col(c) = eig.eigenvectors().col(g - 1 - c) * std::sqrt(lambda(g - 1 - c));
+    Matrix v(n * m, r);
+    Vector rate(g);
+    for (Eigen::Index s = 0; s < n; ++s) {
+      rate = slope * mean_.segment(s * m, m);  // μ_s'(z) on the grid
+      v.middleRows(s * m, m) = to_weights * (rate.asDiagonal() * root);
+    }
+    return v;
+  }
+
   Parameters p_;
   Vector mean_;
   Matrix deviations_;
