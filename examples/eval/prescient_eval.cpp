@@ -26,7 +26,8 @@ const char* usage =
     "  --train-demos L, --test-demos L       use only the demos in L: A, A-B, or a comma list of\n"
     "                                        them, e.g. 1,3-5 (1-based, natural file order)\n"
     "  --phase-sigma S                       the ProMPs' phase variability (LearningSettings::\n"
-    "                                        phase_sigma, default 0.005; 0 for the plain ProMP)\n"
+    "                                        phase_sigma, default 0.01; 0 for the plain ProMP)\n"
+    "  --sample-spacing on|off               weigh samples as one per basis width (default off)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
     "  --method prescient|paper              table1 only: this library's method (default) or the\n"
     "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
@@ -136,7 +137,7 @@ int main(int argc, char** argv) {
     }
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
-                                  "--phase-sigma"};
+                                  "--phase-sigma", "--sample-spacing"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -157,6 +158,11 @@ int main(int argc, char** argv) {
       const double sigma = number(args, "--phase-sigma");
       if (sigma < 0) throw Error("--phase-sigma: expected a value >= 0");
       settings.learning.phase_sigma = sigma;
+    }
+    if (args.count("--sample-spacing")) {
+      const std::string v = args["--sample-spacing"];
+      if (v != "on" && v != "off") throw Error("--sample-spacing: expected on or off, got '" + v + "'");
+      settings.sample_spacing = v == "on";
     }
     std::string json;
     if (command == "table1") {

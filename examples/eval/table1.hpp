@@ -27,15 +27,14 @@ struct Settings {
   bool anchor = true;
   bool duration_averaging = true;
   /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
-  /// as PredictorSettings::sample_spacing); the paper's method: every sample at Σ*_y.
-  bool sample_spacing = true;
+  /// as PredictorSettings::sample_spacing, and off by default like it).
+  bool sample_spacing = false;
 
   [[nodiscard]] static Settings paper_method() {
     Settings s;
     s.paper = true;
     s.anchor = false;
     s.duration_averaging = false;
-    s.sample_spacing = false;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
     s.recognition.duration_steps = 1;

@@ -69,6 +69,7 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   ps.timing = s.timing;
   ps.compensation = Compensation::forward;  // Table 2: forward delay only
   ps.period_s = period;
+  ps.sample_spacing = s.sample_spacing;
   PrescientPredictor<double> predictor(tasks, ps);
   Eigen::VectorXd y(d.signals()), truth(d.signals()), reference(d.signals());
   Eigen::ArrayXd comp = Eigen::ArrayXd::Zero(d.signals()), delayed = comp;

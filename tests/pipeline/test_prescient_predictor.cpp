@@ -308,3 +308,36 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
     CHECK(worst < 1e-9);               // and the predictor computes exactly the chosen rule
   }
 }
+
+TEST_CASE("with sample spacing on, the posterior weighs the samples by the measured packet interval", "[pipeline]") {
+  // The operator sends every 20 ms while the robot ticks every 10 ms: the posterior's noise must
+  // be Σ*_y · h T̂ / 0.02 s, from the measured interval, not from the control period; with the
+  // setting off it is Σ*_y.
+  const auto tasks = TaskSet<double>({learn_promp(test::shape_demos(2, 6, 21, 2.5, 3.5))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 778, 3.0, 3.0)[0];
+  for (const bool spaced : {false, true}) {
+    PredictorSettings s;
+    s.sample_spacing = spaced;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.3, 0.0}, 5, 1024, 2);
+    Eigen::VectorXd y(2), ref(2);
+    long checked = 0;
+    double worst = 0;
+    for (long k = 0; k <= 400; ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
+      if (k % 2 == 0) REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      static_cast<void>(p.tick(now, ref));
+      if (p.state().mode != PredictorMode::predicting) continue;
+      const double h = p.posterior().model().basis().width();
+      const double factor = spaced ? std::max(1.0, h * p.state().duration_s / 0.02) : 1.0;
+      const Eigen::VectorXd expected = p.posterior().model().noise_variance() * factor;
+      worst = std::max(worst, ((p.posterior().sample_noise() - expected).array() / expected.array()).abs().maxCoeff());
+      ++checked;
+    }
+    CAPTURE(spaced, checked, worst);
+    REQUIRE(checked > 50);
+    CHECK(worst < 1e-9);
+  }
+}

@@ -61,6 +61,7 @@ TEMPLATE_TEST_CASE_SIG("folding observations in and predicting allocates nothing
         all_ok &= rt.mean_at(z + 0.01, mean) == Status::ok;
         all_ok &= rt.variance_at(z + 0.01, var) == Status::ok;
         all_ok &= rt.covariance_at(z + 0.01, cov) == Status::ok;
+        all_ok &= rt.set_sample_spacing(tick % 2 ? 0.004 : 1.0) == Status::ok;
       }
     });
     CAPTURE(M, int(coupling));
@@ -79,7 +80,10 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
     names.push_back("shape" + std::to_string(k));
   }
   const TaskSet<double> tasks(std::move(models), names);
-  PrescientPredictor<double> predictor(tasks);
+  const bool spaced = GENERATE(false, true);
+  PredictorSettings ps;
+  ps.sample_spacing = spaced;
+  PrescientPredictor<double> predictor(tasks, ps);
   DelayModel m = DelayModel::paper(0.5);
   m.loss_probability = 0.1;
   m.duplicate_probability = 0.1;
@@ -96,6 +100,7 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
       predicting += predictor.tick(now, reference) == Status::ok;
     }
   });
+  CAPTURE(spaced);
   CHECK(predicting > 50);  // the loop really recognised and predicted
   CHECK(count == 0);
 }

@@ -60,10 +60,12 @@ struct PredictorSettings {
   /// log_duration_sigma(), i.e. the expected reference under the duration posterior instead of
   /// the reference at the most likely duration. false: T̂ only.
   bool duration_averaging = true;
-  /// Weigh the received samples as one per basis width (ProMPConditioner::set_sample_spacing()),
-  /// with the spacing the mean interval between the stored samples' send times, so that the
-  /// posterior does not depend on the operator's sending rate. false: every sample at Σ*_y.
-  bool sample_spacing = true;
+  /// true: weigh the received samples as one per basis width (ProMPConditioner::
+  /// set_sample_spacing()), with the spacing the mean interval between the stored samples' send
+  /// times, so that the posterior does not depend on the operator's sending rate. Off by
+  /// default: on the iCub demo it raised the Table 2 ratio at 0.1 s from 0.21 to 0.30, while on
+  /// LASA it helped only the long horizons (docs/evaluation.md). false: every sample at Σ*_y.
+  bool sample_spacing = false;
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
