@@ -107,12 +107,15 @@ int main(int argc, char** argv) {
     LearningSettings s;  // 20 basis functions
     const auto dyn = learn_promp<double>(train, s);
     const auto fixed = learn_promp<double, 20>(train, s);
-    const std::string shape = "66 sig x 20 bf, D=" + std::to_string(d);
+    // D demonstrations plus the phase variability's r columns: L latent directions.
+    const std::string shape = "66 sig x 20 bf, D=" + std::to_string(d) + " (L=" + std::to_string(fixed.latent_dimension()) + ")";
     bench::print_row("update, full coupling, " + shape + " (fixed m)", realtime_update<20>(fixed, stream, 20000));
     bench::print_row("update, full coupling, " + shape + " (dynamic m)", realtime_update<Eigen::Dynamic>(dyn, stream, 20000));
     s.coupling = Coupling::per_signal;
+    s.phase_sigma = 0.0;  // the paper's ProMPs: no phase variability, L = D
     const auto per = learn_promp<double, 20>(train, s);
-    bench::print_row("update, per-signal (paper), " + shape + " (fixed m)", realtime_update<20>(per, stream, 20000));
+    bench::print_row("update, per-signal (paper), 66 sig x 20 bf, D=" + std::to_string(d) + " (fixed m)",
+                     realtime_update<20>(per, stream, 20000));
     if (d == 6) bench::print_row("dense Eq. (12)-(14) update, " + shape, dense_update(dyn, stream, 200));
   }
   // Learning from 54 demonstrations (the size of the paper's training set): the recorded demos
