@@ -160,7 +160,7 @@ class TrajectoryDistribution {
 /// μ(z) + μ'(z) δ(z), where δ is a Gaussian process in phase with standard deviation σ_δ and
 /// squared-exponential correlation of length ℓ, shared by all signals. Its columns are the
 /// least-squares weights of μ'(z) times the leading eigenvectors of δ's covariance, tabulated
-/// on 10 m + 1 phases; eigenvalues below 10⁻⁶ of the largest are dropped. A handful of
+/// on max(201, 4 m + 1) phases; eigenvalues below 10⁻⁶ of the largest are dropped. A handful of
 /// demonstrations spans only D − 1 directions of variation; this adds the one every human
 /// repetition has, doing the same thing a little earlier or later, so that conditioning can
 /// explain an observed lead or lag as timing instead of as a change of shape.
@@ -306,7 +306,7 @@ class ProMP {
     const Eigen::Index m = bases();
     const Eigen::Index n = signals();
     if (!(p_.phase_sigma > 0)) return Matrix(n * m, 0);
-    const Eigen::Index g = 10 * m + 1;
+    const Eigen::Index g = std::max<Eigen::Index>(201, 4 * m + 1);  // ≥ 4 phases per basis spacing
     Matrix phi(g, m), slope(g, m);
     typename Basis::Vector b(m), db(m);
     for (Eigen::Index i = 0; i < g; ++i) {
