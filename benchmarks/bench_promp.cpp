@@ -108,7 +108,8 @@ int main(int argc, char** argv) {
     const auto dyn = learn_promp<double>(train, s);
     const auto fixed = learn_promp<double, 20>(train, s);
     // D demonstrations plus the phase variability's r columns: L latent directions.
-    const std::string shape = "66 sig x 20 bf, D=" + std::to_string(d) + " (L=" + std::to_string(fixed.latent_dimension()) + ")";
+    const std::string shape =
+        "66 sig x 20 bf, D=" + std::to_string(d) + " (L=" + std::to_string(fixed.latent_dimension()) + ")";
     bench::print_row("update, full coupling, " + shape + " (fixed m)", realtime_update<20>(fixed, stream, 20000));
     bench::print_row("update, full coupling, " + shape + " (dynamic m)", realtime_update<Eigen::Dynamic>(dyn, stream, 20000));
     s.coupling = Coupling::per_signal;

@@ -81,7 +81,8 @@ void select_demos(std::vector<Task>& tasks, const std::string& list, const char*
     }
     if (a < 1 || b < a || *end != '\0') throw bad();
     for (long i = a; i <= b; ++i) {
-      if (std::find(keep.begin(), keep.end(), i) != keep.end()) throw Error(std::string(flag) + ": demo " + std::to_string(i) + " is listed twice in '" + list + "'");
+      if (std::find(keep.begin(), keep.end(), i) != keep.end())
+        throw Error(std::string(flag) + ": demo " + std::to_string(i) + " is listed twice in '" + list + "'");
       keep.push_back(i);
     }
     if (comma == std::string::npos) break;

@@ -298,7 +298,7 @@ class ProMPConditioner {
   mutable Vector wmean_;                              ///< N·m: cached posterior mean weights.
   Matrix lambda_;                                     ///< L × L·groups: Λ per group.
   mutable Matrix lambda_chol_;
-  mutable Matrix latent_;                             ///< D × groups: latent posterior means.
+  mutable Matrix latent_;                             ///< L × groups: latent posterior means.
   mutable BasisVector phi_, s_, x_, w_;
   mutable Vector us_, us_scaled_;
   mutable Matrix cov_scratch_;

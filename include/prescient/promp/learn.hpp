@@ -145,8 +145,16 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     noise(n) = std::max({sq_residual(n) / Scalar(total_samples), nr * nr, eps});
   }
 
-  typename Model::Parameters p{basis,    names, weights, floor, noise, durations, settings.coupling, Scalar(settings.ridge),
-                               Scalar(settings.phase_sigma), Scalar(settings.phase_length)};
+  typename Model::Parameters p{basis,
+                               names,
+                               weights,
+                               floor,
+                               noise,
+                               durations,
+                               settings.coupling,
+                               Scalar(settings.ridge),
+                               Scalar(settings.phase_sigma),
+                               Scalar(settings.phase_length)};
   return Model(std::move(p));
 }
 
