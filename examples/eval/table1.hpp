@@ -37,6 +37,11 @@ struct Settings {
     s.duration_averaging = false;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
+    // The paper's Eq. (8) has no floor; this one only keeps Σ_w invertible, at the values the
+    // method's reference figures (docs/evaluation.md) were measured with.
+    s.learning.floor_relative = 1e-2;
+    s.learning.floor_range = 1e-2;
+    s.learning.noise_range = 1e-3;
     s.recognition.duration_steps = 1;
     return s;
   }

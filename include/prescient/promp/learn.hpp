@@ -28,12 +28,14 @@ struct LearningSettings {
   /// with v_n = ‖U_n‖²_F / m the mean demonstrated weight variance of the signal, R_n its range
   /// (max − min over all demonstrations) and ε_n = 1e-12 · max(1, max |y_n|²). It keeps Σ_w
   /// positive definite with one or two demonstrations and lets conditioning follow an operator
-  /// slightly outside the span of the demonstrations.
-  double floor_relative = 1e-2;
-  double floor_range = 1e-2;
+  /// slightly outside the span of the demonstrations. The defaults give f_n = max(0.03 v_n,
+  /// 3 (0.01 R_n)², ε_n) and, below, a noise floor of 3 (0.001 R_n)²; the leave-one-out scan
+  /// behind the factor 3 is in docs/promp.md.
+  double floor_relative = 3e-2;
+  double floor_range = 1.732e-2;
   /// Default observation noise Σ*_y per signal: r_n = max(e_n, (noise_range · R_n)², ε_n),
   /// with e_n the mean squared residual of the regression (7) over all samples of signal n.
-  double noise_range = 1e-3;
+  double noise_range = 1.732e-3;
   /// Phase variability σ_δ (ProMP::Parameters::phase_sigma), in phase units: 0.01 is a lead or
   /// lag of 1 % of the motion's duration. 0 gives the plain ProMP of Eq. (8). How it was chosen,
   /// with the scans behind it, is in docs/promp.md.
