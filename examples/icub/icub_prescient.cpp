@@ -6,8 +6,10 @@
 /// predictor, the controller tracking its references and the robot's state sent back delayed.
 ///
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
+///                       [--coupling per-signal|full]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
-///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out).
+///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
+///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs.
 #include "operator.hpp"
 
 #include "../../tests/support/allocation_counter.hpp"
@@ -39,6 +41,7 @@ struct Options {
   int trials = 10;
   double delay = 0.75, jitter = -1;
   unsigned seed = 1;
+  Coupling coupling = Coupling::per_signal;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -217,9 +220,14 @@ int main(int argc, char** argv) {
       else if (a == "--delay") o.delay = std::stod(value());
       else if (a == "--jitter") o.jitter = std::stod(value());
       else if (a == "--seed") o.seed = unsigned(std::stoul(value()));
-      else throw Error("unknown option " + a);
+      else if (a == "--coupling") {
+        const std::string c = value();
+        if (c == "per-signal") o.coupling = Coupling::per_signal;
+        else if (c == "full") o.coupling = Coupling::full;
+        else throw Error("--coupling: expected per-signal or full, got '" + c + "'");
+      } else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]\n", e.what());
+      std::fprintf(stderr, "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N] [--coupling per-signal|full]\n", e.what());
       return 2;
     }
   }
@@ -232,12 +240,17 @@ int main(int argc, char** argv) {
   const auto& tasks_list = demo::task_names();
   const int task_count = int(tasks_list.size());
   // 1. Training: 5 demonstrations of each task without delay, executed by the controller.
+  // The operator varies each degree of freedom on its own (target shifts per axis, motor noise
+  // per joint), so the cross-signal covariance of 5 demonstrations is mostly chance: by
+  // default each signal gets its own ProMP (docs/icub.md has the comparison).
+  LearningSettings learning;
+  learning.coupling = o.coupling;
   long training_failures = 0;
   std::vector<ProMP<double, 20>> promps;
   for (int k = 0; k < task_count; ++k) {
     std::vector<Demonstration> demos;
     for (int d = 0; d < 5; ++d) demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures));
-    promps.push_back(learn_promp<double, 20>(demos));
+    promps.push_back(learn_promp<double, 20>(demos, learning));
   }
   const TaskSet<double, 20> tasks(std::move(promps), tasks_list);
   // 2. Teleoperation of unseen trials.
@@ -321,8 +334,9 @@ int main(int argc, char** argv) {
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
-  std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions\n",
-              task_count);
+  std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions,\n"
+              "%s\n",
+              task_count, o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)" : "coupled across signals (--coupling full)");
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
               "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);
   std::printf("the controller's own tracking error (the same trials without delay), part of every such error:\n"
