@@ -241,7 +241,7 @@ int main(int argc, char** argv) {
   const int task_count = int(tasks_list.size());
   // 1. Training: 5 demonstrations of each task without delay, executed by the controller.
   // The operator varies each degree of freedom on its own (target shifts per axis, motor noise
-  // per joint), so the cross-signal covariance of 5 demonstrations is mostly chance: by
+  // per joint), so the cross-signal covariance of 5 demonstrations is largely chance: by
   // default each signal gets its own ProMP (docs/icub.md has the comparison).
   LearningSettings learning;
   learning.coupling = o.coupling;
@@ -336,7 +336,7 @@ int main(int argc, char** argv) {
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
   std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions,\n"
               "%s\n",
-              task_count, o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)" : "coupled across signals (--coupling full)");
+              task_count, o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)" : "coupled across signals (--coupling full; per-signal is the default)");
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
               "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);
   std::printf("the controller's own tracking error (the same trials without delay), part of every such error:\n"
