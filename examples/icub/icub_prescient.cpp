@@ -227,7 +227,10 @@ int main(int argc, char** argv) {
         else throw Error("--coupling: expected per-signal or full, got '" + c + "'");
       } else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N] [--coupling per-signal|full]\n", e.what());
+      std::fprintf(stderr,
+                   "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
+                   "                      [--seed N] [--coupling per-signal|full]\n",
+                   e.what());
       return 2;
     }
   }
@@ -336,7 +339,9 @@ int main(int argc, char** argv) {
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
   std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions,\n"
               "%s\n",
-              task_count, o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)" : "coupled across signals (--coupling full; per-signal is the default)");
+              task_count,
+              o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)"
+                                                 : "coupled across signals (--coupling full; per-signal is the default)");
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
               "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);
   std::printf("the controller's own tracking error (the same trials without delay), part of every such error:\n"
