@@ -44,4 +44,8 @@ if(PRESCIENT_BUILD_TESTS)
     add_test(NAME eval.error.${name}
              COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
   endforeach()
+  # The demo's bad options: a clear error, a non-zero exit, before any work.
+  add_test(NAME demo.error.unknown_coupling
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling!banana"
+                   "-DEXPECT=--coupling: expected per-signal or full, got 'banana'" -P ${fail})
 endif()
