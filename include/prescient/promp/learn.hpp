@@ -28,9 +28,9 @@ struct LearningSettings {
   /// with v_n = ‖U_n‖²_F / m the mean demonstrated weight variance of the signal, R_n its range
   /// (max − min over all demonstrations) and ε_n = 1e-12 · max(1, max |y_n|²). It keeps Σ_w
   /// positive definite with one or two demonstrations and lets conditioning follow an operator
-  /// slightly outside the span of the demonstrations. The defaults give f_n = max(0.03 v_n,
-  /// 3 (0.01 R_n)², ε_n) and, below, a noise floor of 3 (0.001 R_n)²; the leave-one-out scan
-  /// behind the factor 3 is in docs/promp.md.
+  /// slightly outside the span of the demonstrations. The defaults (1.732 is √3 to four digits)
+  /// give f_n ≈ max(0.03 v_n, 3 (0.01 R_n)², ε_n) and, below, a noise floor of ≈ 3 (0.001 R_n)²;
+  /// the leave-one-out scan behind the factor 3 is in docs/promp.md.
   double floor_relative = 3e-2;
   double floor_range = 1.732e-2;
   /// Default observation noise Σ*_y per signal: r_n = max(e_n, (noise_range · R_n)², ε_n),
