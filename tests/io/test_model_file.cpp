@@ -8,6 +8,7 @@
 
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <utility>
 
 using namespace prescient;
 
@@ -15,12 +16,14 @@ TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
   auto demos = test::correlated_demos(4, 3, 71);
   demos[0].names = {"r hand x", "r_hand_y", "com.z"};  // names with spaces and punctuation
   for (auto& d : demos) d.names = demos[0].names;
-  for (const Coupling coupling : {Coupling::full, Coupling::per_signal}) {
+  const std::pair<Coupling, double> cases[] = {{Coupling::full, 0.0}, {Coupling::per_signal, 0.0}, {Coupling::full, 0.35}};
+  for (const auto& [coupling, shrinkage] : cases) {
     LearningSettings s;
     s.bases = 13;
     s.width = 0.0731;
     s.ridge = 3e-9;
     s.coupling = coupling;
+    s.coupling_shrinkage = shrinkage;
     s.phase_sigma = 0.0137;
     s.phase_length = 0.61;
     const auto promp = learn_promp(demos, s);
@@ -40,7 +43,9 @@ TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
     CHECK(b.ridge == a.ridge);
     CHECK(b.phase_sigma == a.phase_sigma);
     CHECK(b.phase_length == a.phase_length);
+    CHECK(b.shrinkage == a.shrinkage);
     CHECK(back.deviations() == promp.deviations());
+    CHECK(back.weight_covariance() == promp.weight_covariance());
     CHECK(back.mean_at(0.37) == promp.mean_at(0.37));
     CHECK(format_promp(back) == format_promp(promp));
   }
@@ -65,15 +70,19 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
   CHECK_THROWS_WITH(parse_promp(replaced("phase_variability ", "phase_variability -"), "m.txt"),
                     Contains("m.txt") && Contains("phase_sigma must be >= 0"));
   CHECK_THROWS_WITH(parse_promp(replaced("phase_variability", "phase_variety"), "m.txt"),
-                    Contains("m.txt:5") && Contains("phase_variability <sigma> <length>"));
+                    Contains("m.txt:6") && Contains("phase_variability <sigma> <length>"));
   CHECK_THROWS_WITH(parse_promp(replaced("coupling full", "coupling weird"), "m.txt"), Contains("m.txt:2") && Contains("unknown coupling"));
+  CHECK_THROWS_WITH(parse_promp(replaced("coupling_shrinkage 0", "coupling_shrinkage 1.5"), "m.txt"),
+                    Contains("m.txt") && Contains("shrinkage must be in [0, 1]"));
+  CHECK_THROWS_WITH(parse_promp(replaced("coupling_shrinkage 0", "coupling_strength 0"), "m.txt"),
+                    Contains("m.txt:3") && Contains("coupling_shrinkage <lambda>"));
   CHECK_THROWS_WITH(parse_promp(replaced("normalised_gaussian 4", "normalised_gaussian x"), "m.txt"),
-                    Contains("m.txt:3") && Contains("'x' is not an integer"));
+                    Contains("m.txt:4") && Contains("'x' is not an integer"));
   CHECK_THROWS_WITH(parse_promp(replaced("signals 2", "signals 3"), "m.txt"), Contains("expected 'signal <name>'"));
   CHECK_THROWS_WITH(parse_promp(replaced("floor_variance", "floor_variance 1"), "m.txt"),
                     Contains("expected 'floor_variance' with 2 values"));
   CHECK_THROWS_WITH(parse_promp(replaced("demonstrations 2", "demonstrations 3"), "m.txt"),
-                    Contains("m.txt:14") && Contains("expected 'demo' with 9 values"));
+                    Contains("m.txt:15") && Contains("expected 'demo' with 9 values"));
   CHECK_THROWS_WITH(parse_promp(good.substr(0, good.size() - 4), "m.txt"), Contains("unexpected end of file"));
   std::string negative = good;
   const auto at = negative.find("noise_variance ") + std::string("noise_variance ").size();
@@ -93,6 +102,9 @@ TEST_CASE("a version 1 model file loads as the plain ProMP, without phase variab
   const std::string header = "prescient-promp " + std::to_string(model_file_version);
   REQUIRE(text.rfind(header, 0) == 0);
   text.replace(0, header.size(), "prescient-promp 1");
+  const auto shrink = text.find("coupling_shrinkage ");
+  REQUIRE(shrink != std::string::npos);
+  text.erase(shrink, text.find('\n', shrink) + 1 - shrink);
   const auto line = text.find("phase_variability ");
   REQUIRE(line != std::string::npos);
   text.erase(line, text.find('\n', line) + 1 - line);
@@ -101,4 +113,23 @@ TEST_CASE("a version 1 model file loads as the plain ProMP, without phase variab
   CHECK(old.latent_dimension() == 3);
   CHECK(old.weight_covariance() == plain.weight_covariance());
   CHECK(with.latent_dimension() > 3);
+}
+
+TEST_CASE("a version 2 model file loads with full coupling and no shrinkage", "[model_file]") {
+  LearningSettings s;
+  s.bases = 6;
+  const auto plain = learn_promp(test::correlated_demos(3, 2, 8), s);
+  std::string text = format_promp(plain);
+  const std::string header = "prescient-promp " + std::to_string(model_file_version);
+  REQUIRE(text.rfind(header, 0) == 0);
+  text.replace(0, header.size(), "prescient-promp 2");
+  const auto shrink = text.find("coupling_shrinkage 0\n");
+  REQUIRE(shrink != std::string::npos);
+  text.erase(shrink, std::string("coupling_shrinkage 0\n").size());
+  const auto old = parse_promp(text, "v2.txt");
+  CHECK(old.parameters().shrinkage == 0.0);
+  CHECK(old.weight_covariance() == plain.weight_covariance());
+  // A version 2 reader's file has no shrinkage line; a version 3 file without one is an error.
+  text.replace(0, std::string("prescient-promp 2").size(), header);
+  CHECK_THROWS_WITH(parse_promp(text, "v3.txt"), Catch::Contains("coupling_shrinkage <lambda>"));
 }

@@ -11,6 +11,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <catch2/catch.hpp>
+#include <limits>
 #include <random>
 
 using namespace prescient;
@@ -97,10 +98,13 @@ using namespace conditioning_test;
 
 TEST_CASE("dense batch, brute force and the real-time update agree on the posterior", "[condition]") {
   const auto demos = test::correlated_demos(7, 3, 21);
-  for (const Coupling coupling : {Coupling::full, Coupling::per_signal}) {
+  const std::pair<Coupling, double> cases[] = {
+      {Coupling::full, 0.0}, {Coupling::full, 0.4}, {Coupling::full, 1.0}, {Coupling::per_signal, 0.0}};
+  for (const auto& [coupling, shrinkage] : cases) {
     LearningSettings s;
     s.bases = 7;
     s.coupling = coupling;
+    s.coupling_shrinkage = shrinkage;
     const std::vector<Demonstration> train(demos.begin(), demos.begin() + 6);
     const auto promp = learn_promp(train, s);
     const auto obs = samples_from(demos[6], 25, 9, 1e-3);
@@ -109,7 +113,7 @@ TEST_CASE("dense batch, brute force and the real-time update agree on the poster
     ProMPConditioner<double> rt(promp);
     fold(rt, obs);
     const auto post = rt.posterior();
-    CAPTURE(int(coupling));
+    CAPTURE(int(coupling), shrinkage);
     CHECK(max_rel(dense.mean_weights(), bf_mean) < 1e-7);
     CHECK(max_rel(dense.weight_covariance(), bf_cov) < 1e-6);
     CHECK(max_rel(post.mean_weights(), bf_mean) < 1e-7);
@@ -126,6 +130,63 @@ TEST_CASE("dense batch, brute force and the real-time update agree on the poster
       CHECK(max_rel(var, dense.covariance_at(z).diagonal()) < 1e-6);
     }
   }
+}
+
+TEST_CASE("coupling shrinkage scales the cross-signal covariance and spans full to per-signal", "[condition]") {
+  const auto demos = test::correlated_demos(6, 3, 33);
+  const std::vector<Demonstration> train(demos.begin(), demos.begin() + 5);
+  LearningSettings s;
+  s.bases = 8;
+  const auto full = learn_promp(train, s);
+  s.coupling_shrinkage = 0.3;
+  const auto shrunk = learn_promp(train, s);
+  s.coupling_shrinkage = 1.0;
+  const auto shrunk_all = learn_promp(train, s);
+  s.coupling_shrinkage = 0.0;
+  s.coupling = Coupling::per_signal;
+  const auto independent = learn_promp(train, s);
+
+  // Σ_w(λ): diagonal blocks as in full coupling, cross-signal blocks × (1 − λ).
+  const Eigen::MatrixXd c0 = full.weight_covariance(), c = shrunk.weight_covariance();
+  const Eigen::Index m = full.bases();
+  for (Eigen::Index a = 0; a < 3; ++a)
+    for (Eigen::Index b = 0; b < 3; ++b) {
+      const double factor = a == b ? 1.0 : 0.7;
+      CAPTURE(a, b);
+      CHECK(max_rel(c.block(a * m, b * m, m, m), factor * c0.block(a * m, b * m, m, m)) < 1e-12);
+    }
+  CHECK(c0.block(0, m, m, m).cwiseAbs().maxCoeff() > 1e-3 * c0.block(0, 0, m, m).cwiseAbs().maxCoeff());
+  // λ = 1 is the per-signal prior, and its posterior matches the per-signal conditioner's.
+  CHECK(max_rel(shrunk_all.weight_covariance(), independent.weight_covariance()) < 1e-12);
+  const auto obs = samples_from(demos[5], 30, 4, 1e-3);
+  ProMPConditioner<double> a(shrunk_all), b(independent);
+  fold(a, obs);
+  fold(b, obs);
+  CHECK(max_rel(a.mean_weights(), b.mean_weights()) < 1e-9);
+  CHECK(max_rel(a.posterior().weight_covariance(), b.posterior().weight_covariance()) < 1e-8);
+  // Shrinkage moves the prediction between the two ends: it differs from both.
+  ProMPConditioner<double> mid(shrunk), lo(full);
+  fold(mid, obs);
+  fold(lo, obs);
+  CHECK(max_rel(mid.mean_weights(), lo.mean_weights()) > 1e-6);
+  CHECK(max_rel(mid.mean_weights(), b.mean_weights()) > 1e-6);
+}
+
+TEST_CASE("coupling shrinkage out of range or with per-signal coupling is rejected", "[condition]") {
+  const auto demos = test::correlated_demos(4, 2, 5);
+  LearningSettings s;
+  s.bases = 6;
+  for (const double bad : {-0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    s.coupling_shrinkage = bad;
+    CHECK_THROWS_WITH(learn_promp(demos, s), Catch::Contains("coupling_shrinkage must be in [0, 1]"));
+  }
+  s.coupling_shrinkage = 0.5;
+  s.coupling = Coupling::per_signal;
+  CHECK_THROWS_WITH(learn_promp(demos, s), Catch::Contains("Coupling::full only"));
+  s.coupling = Coupling::full;
+  auto p = learn_promp(demos, s).parameters();
+  p.shrinkage = 2;
+  CHECK_THROWS_WITH(ProMP<double>(p), Catch::Contains("shrinkage must be in [0, 1]"));
 }
 
 TEST_CASE("sequential order and batch grouping do not change the posterior", "[condition]") {

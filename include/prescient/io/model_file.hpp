@@ -16,9 +16,9 @@
 
 namespace prescient {
 
-/// Current model file format version (2 adds the phase variability; version 1 files still load,
-/// without it).
-inline constexpr int model_file_version = 2;
+/// Current model file format version (2 adds the phase variability, 3 the coupling shrinkage;
+/// version 1 and 2 files still load, without them).
+inline constexpr int model_file_version = 3;
 
 namespace detail {
 
@@ -91,6 +91,7 @@ std::string format_promp(const ProMP<Scalar, Bases>& model) {
   std::string s;
   s += "prescient-promp " + std::to_string(model_file_version) + "\n";
   s += std::string("coupling ") + (p.coupling == Coupling::full ? "full" : "per_signal") + "\n";
+  s += "coupling_shrinkage " + detail::format_double(double(p.shrinkage)) + "\n";
   s += "basis normalised_gaussian " + std::to_string(p.basis.size()) + " " + detail::format_double(double(p.basis.width())) + "\n";
   s += "ridge " + detail::format_double(double(p.ridge)) + "\n";
   s += "phase_variability " + detail::format_double(double(p.phase_sigma)) + " " +
@@ -134,14 +135,19 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   auto tok = r.next("'prescient-promp <version>'");
   if (tok.size() != 2 || tok[0] != "prescient-promp") throw r.error("not a prescient model file (expected 'prescient-promp <version>')");
   const long version = r.integer(tok[1]);
-  if (version != 1 && version != model_file_version)
-    throw r.error("unsupported model file version " + tok[1] + " (this build reads 1 and " +
+  if (version < 1 || version > model_file_version)
+    throw r.error("unsupported model file version " + tok[1] + " (this build reads 1 to " +
                   std::to_string(model_file_version) + ")");
   tok = r.expect("coupling", 2, "coupling full|per_signal");
   Coupling coupling;
   if (tok[1] == "full") coupling = Coupling::full;
   else if (tok[1] == "per_signal") coupling = Coupling::per_signal;
   else throw r.error("unknown coupling '" + tok[1] + "'");
+  double shrinkage = 0;  // versions 1 and 2: no coupling shrinkage
+  if (version >= 3) {
+    tok = r.expect("coupling_shrinkage", 2, "coupling_shrinkage <lambda>");
+    shrinkage = r.number(tok[1]);
+  }
   tok = r.expect("basis", 4, "basis normalised_gaussian <m> <width>");
   if (tok[1] != "normalised_gaussian") throw r.error("unknown basis '" + tok[1] + "'");
   const long m = r.integer(tok[2]);
@@ -196,7 +202,7 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   try {
     return ProMP<Scalar, Bases>(
         typename ProMP<Scalar, Bases>::Parameters{basis, names, w, floor, noise, durations, coupling, Scalar(ridge),
-                                                  Scalar(phase_sigma), Scalar(phase_length)});
+                                                  Scalar(phase_sigma), Scalar(phase_length), Scalar(shrinkage)});
   } catch (const Error& e) {
     throw Error(source + ": " + e.what());
   }

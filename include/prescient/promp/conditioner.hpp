@@ -16,20 +16,25 @@ namespace prescient {
 
 /// Exact Bayesian conditioning of a ProMP, one observation at a time, without allocation.
 ///
-/// The learned prior is low-rank plus a floor, Σ_w = U Uᵀ + F, where U (N·m × L) is
-/// ProMP::deviations(): the demonstrations' deviations and the phase variability. Write
-/// w = μ_w + U a + e with a ~ N(0, I_L) shared by the coupled signals and e_n ~ N(0, f_n I_m)
-/// independent per signal. Observations of signal n at phases z_k with noise r_k enter through
+/// The learned prior is low-rank plus per-signal blocks, Σ_w = U Uᵀ + blockdiag(E_n), where
+/// U (N·m × L) is ProMP::shared_deviations(), the demonstrations' deviations and the phase
+/// variability scaled by √(1 − λ), and E_n = λ U⁰_n U⁰_nᵀ + f_n I is signal n's own covariance
+/// (ProMP::own_root(); E_n = f_n I without coupling shrinkage λ). Write w = μ_w + U a + e with
+/// a ~ N(0, I_L) shared by the coupled signals and e_n ~ N(0, E_n) independent per signal.
+/// Observations of signal n at phases z_k with noise r_k enter through
 ///
-///     P_n = I / f_n + Σ_k φ_k φ_kᵀ / r_k,        g_n = Σ_k φ_k (y_k − φ_kᵀ μ_n) / r_k,
+///     P_n = E_n⁻¹ + Σ_k φ_k φ_kᵀ / r_k,        g_n = Σ_k φ_k (y_k − φ_kᵀ μ_n) / r_k,
 ///
-/// and with S_n = P_n⁻¹, K_n = S_n U_n / f_n, the exact posterior (identical to Eq. (12)–(14)
+/// and with S_n = P_n⁻¹, K_n = S_n E_n⁻¹ U_n, the exact posterior (identical to Eq. (12)–(14)
 /// with the dense Σ_w) is
 ///
-///     Λ = I + Σ_n U_nᵀ (I/f_n − S_n/f_n²) U_n,     m = Λ⁻¹ Σ_n K_nᵀ g_n,
+///     Λ = I + Σ_n U_nᵀ (E_n⁻¹ − E_n⁻¹ S_n E_n⁻¹) U_n,     m = Λ⁻¹ Σ_n K_nᵀ g_n,
 ///     E[w_n]     = μ_n + S_n g_n + K_n m,
 ///     Cov(w_n, w_l) = K_n Λ⁻¹ K_lᵀ + δ_nl S_n.
 ///
+/// S_n starts at E_n and K_n at U_n. An observation with basis values φ and noise r, with
+/// s = S_n φ, c = φᵀ S_n φ + r and q = K_nᵀ φ, updates S_n ← S_n − s sᵀ / c,
+/// K_n ← K_n − s qᵀ / c and Λ ← Λ + q qᵀ / c.
 /// One observation of one signal is a rank-one change of S_n, K_n and Λ, so folding in a sample
 /// of all N signals costs O(N (m² + m D)) instead of the O((N m)² N) of the dense update.
 /// S_n is kept in Potter's square-root form S_n = R_n R_nᵀ (R_n ← R_n − β (R_n v) vᵀ with
@@ -95,10 +100,8 @@ class ProMPConditioner {
 
   /// Back to the prior. Allocation-free.
   void reset() noexcept {
-    root_.setZero();
-    for (Eigen::Index n = 0; n < n_; ++n)
-      root_.diagonal(n * m_).head(m_).setConstant(std::sqrt(model_->floor_variance()(n)));
-    k_ = model_->deviations();
+    root_ = model_->own_root();
+    k_ = model_->shared_deviations();
     g_.setZero();
     t_.setZero();
     lambda_.setZero();
@@ -225,15 +228,13 @@ class ProMPConditioner {
 
   /// One scalar observation y of signal n at the phase whose basis values are in phi_.
   void fold(Eigen::Index n, Scalar y, Scalar r) noexcept {
-    const Scalar f = model_->floor_variance()(n);
     auto root = root_block(n);
     x_.noalias() = root.transpose() * phi_;  // v = Rᵀ φ
     s_.noalias() = root * x_;                // s = S_n φ = R v
     const Scalar c = r + x_.squaredNorm();   // innovation variance of the e-part, φᵀ S φ + r
-    const auto un = model_->deviations().template middleRows<Bases>(n * m_, m_);
-    us_.noalias() = un.transpose() * s_;
-    // Λ ← Λ + (Uᵀ s)(Uᵀ s)ᵀ / (c f²)
-    us_scaled_ = us_ * (Scalar(1) / (c * f * f));
+    us_.noalias() = k_block(n).transpose() * phi_;  // q = K_nᵀ φ
+    // Λ ← Λ + q qᵀ / c
+    us_scaled_ = us_ * (Scalar(1) / c);
     lambda_.block(0, group(n) * d_, d_, d_).noalias() += us_scaled_ * us_.transpose();
     // g_n and t_n = S_n g_n (with the updated S_n)
     auto gn = segment(g_, n);
@@ -243,9 +244,8 @@ class ProMPConditioner {
     // Potter: S_n ← S_n − s sᵀ / c  as  R ← R − β s vᵀ,  β = 1 / (c + √(r c))
     w_ = s_ * (Scalar(1) / (c + std::sqrt(r * c)));
     root.noalias() -= w_ * x_.transpose();
-    // K_n ← K_n − s (Uᵀ s)ᵀ / (c f)
-    x_ = s_ * (Scalar(1) / (c * f));
-    k_block(n).noalias() -= x_ * us_.transpose();
+    // K_n ← K_n − s qᵀ / c
+    k_block(n).noalias() -= s_ * us_scaled_.transpose();
     dirty_ = true;
     ++count_;
   }

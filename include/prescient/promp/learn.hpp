@@ -23,6 +23,9 @@ struct LearningSettings {
   double width = 0.0;                   ///< Basis width h in phase units; ≤ 0: 1 / (m − 1).
   double ridge = 1e-12;                 ///< λ of Eq. (7), as in the paper.
   Coupling coupling = Coupling::full;   ///< Full cross-signal covariance or per-signal ProMPs.
+  /// Coupling shrinkage λ ∈ [0, 1] of ProMP::Parameters::shrinkage (Coupling::full only): the
+  /// cross-signal covariances are scaled by 1 − λ. 0 is full coupling.
+  double coupling_shrinkage = 0.0;
   /// Covariance floor, per signal n (a variance in the signal's squared unit):
   ///     f_n = max(floor_relative · v_n, (floor_range · R_n)², ε_n),
   /// with v_n = ‖U_n‖²_F / m the mean demonstrated weight variance of the signal, R_n its range
@@ -85,6 +88,10 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   if (!(settings.ridge >= 0) || !std::isfinite(settings.ridge)) throw Error("learn_promp: ridge must be >= 0");
   if (!(settings.floor_relative >= 0) || !(settings.floor_range >= 0) || !(settings.noise_range >= 0))
     throw Error("learn_promp: floor and noise settings must be >= 0");
+  if (!(settings.coupling_shrinkage >= 0 && settings.coupling_shrinkage <= 1))
+    throw Error("learn_promp: coupling_shrinkage must be in [0, 1]");
+  if (settings.coupling == Coupling::per_signal && settings.coupling_shrinkage != 0)
+    throw Error("learn_promp: coupling_shrinkage applies to Coupling::full only");
   if (!(settings.phase_sigma >= 0) || !std::isfinite(settings.phase_sigma))
     throw Error("learn_promp: phase_sigma must be >= 0 and finite");
   if (!(settings.phase_length > 0) || !std::isfinite(settings.phase_length))
@@ -156,7 +163,8 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
                                settings.coupling,
                                Scalar(settings.ridge),
                                Scalar(settings.phase_sigma),
-                               Scalar(settings.phase_length)};
+                               Scalar(settings.phase_length),
+                               Scalar(settings.coupling_shrinkage)};
   return Model(std::move(p));
 }
 

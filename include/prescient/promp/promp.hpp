@@ -187,6 +187,10 @@ class ProMP {
     Scalar ridge = Scalar(1e-12);     ///< λ of Eq. (7) used when learning (kept for provenance).
     Scalar phase_sigma = Scalar(0);   ///< σ_δ ≥ 0 of the phase variability, in phase units (0: none).
     Scalar phase_length = Scalar(1);  ///< ℓ > 0, its correlation length in phase units.
+    /// Coupling shrinkage λ ∈ [0, 1] (Coupling::full only; 0 with Coupling::per_signal): the
+    /// cross-signal blocks of [U V][U V]ᵀ are scaled by 1 − λ, the diagonal blocks kept. 0 is
+    /// full coupling, 1 the covariance of independent ProMPs.
+    Scalar shrinkage = Scalar(0);
   };
 
   explicit ProMP(Parameters p) : p_(std::move(p)) {
@@ -220,11 +224,27 @@ class ProMP {
       throw Error("ProMP: phase_sigma must be >= 0 and finite");
     if (!(p_.phase_length > 0) || !std::isfinite(p_.phase_length))
       throw Error("ProMP: phase_length must be > 0 and finite");
+    if (!(p_.shrinkage >= 0 && p_.shrinkage <= 1))
+      throw Error("ProMP: coupling shrinkage must be in [0, 1]");
+    if (p_.coupling == Coupling::per_signal && p_.shrinkage != 0)
+      throw Error("ProMP: coupling shrinkage applies to full coupling only (per_signal needs 0)");
     mean_ = p_.demo_weights.rowwise().mean();  // Eq. (8)
     const Matrix v = phase_factor();
     deviations_.resize(n * m, d + v.cols());
     deviations_.leftCols(d) = (p_.demo_weights.colwise() - mean_) / std::sqrt(Scalar(d));  // Eq. (8)
     deviations_.rightCols(v.cols()) = v;
+    // Σ_w = (1 − λ) [U V][U V]ᵀ + blockdiag(λ [U V]_n [U V]_nᵀ + f_n I): a shared factor and,
+    // per signal, the lower Cholesky factor of the own block.
+    shared_ = std::sqrt(Scalar(1) - p_.shrinkage) * deviations_;
+    own_root_.resize(m, n * m);
+    for (Eigen::Index s = 0; s < n; ++s) {
+      const auto un = deviations_.middleRows(s * m, m);
+      Matrix own = p_.shrinkage * (un * un.transpose());
+      own.diagonal().array() += p_.floor_variance(s);
+      const Eigen::LLT<Matrix> llt(own);
+      if (llt.info() != Eigen::Success) throw Error("ProMP: a signal's covariance block is not positive definite");
+      own_root_.middleCols(s * m, m) = llt.matrixL();
+    }
   }
 
   [[nodiscard]] const Parameters& parameters() const noexcept { return p_; }
@@ -242,6 +262,14 @@ class ProMP {
   /// [U V] (N·m × L): the demonstrations' deviations, then the phase variability;
   /// Σ_w = [U V][U V]ᵀ + F in full coupling.
   [[nodiscard]] const Matrix& deviations() const noexcept { return deviations_; }
+  /// √(1 − λ) [U V] (N·m × L): the part of the deviations shared by coupled signals (all of
+  /// them with Coupling::per_signal, where each signal has its own latent).
+  [[nodiscard]] const Matrix& shared_deviations() const noexcept { return shared_; }
+  /// m × N·m: block n is the lower Cholesky factor of signal n's own covariance,
+  /// λ [U V]_n [U V]_nᵀ + f_n I (√f_n I without shrinkage).
+  [[nodiscard]] const Matrix& own_root() const noexcept { return own_root_; }
+  /// Coupling shrinkage λ (Parameters::shrinkage).
+  [[nodiscard]] Scalar shrinkage() const noexcept { return p_.shrinkage; }
   /// L = D + r, the number of latent directions (columns of deviations()).
   [[nodiscard]] Eigen::Index latent_dimension() const noexcept { return deviations_.cols(); }
   [[nodiscard]] const Vector& floor_variance() const noexcept { return p_.floor_variance; }
@@ -259,14 +287,17 @@ class ProMP {
     const Eigen::Index m = bases();
     Matrix s = Matrix::Zero(mean_.size(), mean_.size());
     if (p_.coupling == Coupling::full) {
-      s = deviations_ * deviations_.transpose();
+      s = shared_ * shared_.transpose();
     } else {
       for (Eigen::Index n = 0; n < signals(); ++n) {
-        const auto un = deviations_.middleRows(n * m, m);
+        const auto un = shared_.middleRows(n * m, m);
         s.block(n * m, n * m, m, m) = un * un.transpose();
       }
     }
-    for (Eigen::Index n = 0; n < signals(); ++n) s.diagonal().segment(n * m, m).array() += p_.floor_variance(n);
+    for (Eigen::Index n = 0; n < signals(); ++n) {
+      const auto r = own_root_.middleCols(n * m, m);
+      s.block(n * m, n * m, m, m) += r * r.transpose();
+    }
     return s;
   }
 
@@ -343,7 +374,7 @@ class ProMP {
 
   Parameters p_;
   Vector mean_;
-  Matrix deviations_;
+  Matrix deviations_, shared_, own_root_;
   Scalar mean_duration_{};
 };
 
