@@ -25,9 +25,9 @@ if(PRESCIENT_BUILD_TESTS)
     "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
-  add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
+  add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
   set_tests_properties(demo.icub_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2}\n$")
+    "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2, \"train_demos\": 3}\n$")
   set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
   # Each case: name, expected stderr, then the arguments separated by '!'.
   foreach(case
@@ -48,4 +48,10 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME demo.error.unknown_coupling
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling!banana"
                    "-DEXPECT=--coupling: expected per-signal or full, got 'banana'" -P ${fail})
+  add_test(NAME demo.error.train_demos
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--train-demos!0"
+                   "-DEXPECT=need 1 <= --train-demos <= 100, got 0" -P ${fail})
+  add_test(NAME demo.error.shrinkage_per_signal
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling-shrinkage!0.5"
+                   "-DEXPECT=--coupling-shrinkage needs a value in .0, 1. and --coupling full" -P ${fail})
 endif()

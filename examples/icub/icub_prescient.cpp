@@ -6,10 +6,12 @@
 /// predictor, the controller tracking its references and the robot's state sent back delayed.
 ///
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
-///                       [--coupling per-signal|full]
+///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
-///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs.
+///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
+///   cross-signal covariances --coupling-shrinkage scales by 1 − L; 6 training demonstrations of
+///   each task, as in the paper's training set.
 #include "operator.hpp"
 
 #include "../../tests/support/allocation_counter.hpp"
@@ -42,6 +44,8 @@ struct Options {
   double delay = 0.75, jitter = -1;
   unsigned seed = 1;
   Coupling coupling = Coupling::per_signal;
+  double shrinkage = 0;
+  int train_demos = 6;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -225,11 +229,14 @@ int main(int argc, char** argv) {
         if (c == "per-signal") o.coupling = Coupling::per_signal;
         else if (c == "full") o.coupling = Coupling::full;
         else throw Error("--coupling: expected per-signal or full, got '" + c + "'");
-      } else throw Error("unknown option " + a);
+      } else if (a == "--coupling-shrinkage") o.shrinkage = std::stod(value());
+      else if (a == "--train-demos") o.train_demos = std::stoi(value());
+      else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
-                   "                      [--seed N] [--coupling per-signal|full]\n",
+                   "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
+                   "                      [--train-demos N]\n",
                    e.what());
       return 2;
     }
@@ -238,21 +245,31 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "icub_prescient: need --trials >= 1 and 0 <= --delay <= 10 s\n");
     return 2;
   }
+  if (o.train_demos < 1 || o.train_demos > 100) {
+    std::fprintf(stderr, "icub_prescient: need 1 <= --train-demos <= 100, got %d\n", o.train_demos);
+    return 2;
+  }
+  if (!(o.shrinkage >= 0 && o.shrinkage <= 1) || (o.shrinkage != 0 && o.coupling != Coupling::full)) {
+    std::fprintf(stderr, "icub_prescient: --coupling-shrinkage needs a value in [0, 1] and --coupling full\n");
+    return 2;
+  }
   const auto wall0 = std::chrono::steady_clock::now();
   const KinematicTree model = icub::model();
   const auto& tasks_list = demo::task_names();
   const int task_count = int(tasks_list.size());
-  // 1. Training: 5 demonstrations of each task without delay, executed by the controller.
-  // The operator varies each degree of freedom on its own (target shifts per axis, motor noise
-  // per joint), so the cross-signal covariance of 5 demonstrations is largely chance: by
-  // default each signal gets its own ProMP (docs/icub.md has the comparison).
+  // 1. Training: 6 demonstrations of each task (the paper's training set has 6 repetitions of
+  // each motion) without delay, executed by the controller. The operator varies each degree of
+  // freedom on its own (target shifts per axis, motor noise per joint), so the cross-signal
+  // covariance of a few demonstrations is largely chance: by default each signal gets its own
+  // ProMP (docs/icub.md has the comparison).
   LearningSettings learning;
   learning.coupling = o.coupling;
+  learning.coupling_shrinkage = o.shrinkage;
   long training_failures = 0;
   std::vector<ProMP<double, 20>> promps;
   for (int k = 0; k < task_count; ++k) {
     std::vector<Demonstration> demos;
-    for (int d = 0; d < 5; ++d) demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures));
+    for (int d = 0; d < o.train_demos; ++d) demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures));
     promps.push_back(learn_promp<double, 20>(demos, learning));
   }
   const TaskSet<double, 20> tasks(std::move(promps), tasks_list);
@@ -330,18 +347,19 @@ int main(int argc, char** argv) {
                                ref_pair(&TrialResult::ref_com_cm) + ", \"waist_cm\": " + ref_pair(&TrialResult::ref_waist_cm) +
                                ", \"joints_rad\": " + ref_pair(&TrialResult::ref_joints_rad) + "}";
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
-                "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d}\n",
+                "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d, \"train_demos\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
                 pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
-                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials);
+                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials, o.train_demos);
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
-  std::printf("%d tasks x 5 training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions,\n"
+  std::printf("%d tasks x %d training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions,\n"
               "%s\n",
-              task_count,
+              task_count, o.train_demos,
               o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)"
-                                                 : "coupled across signals (--coupling full; per-signal is the default)");
+              : o.shrinkage > 0 ? "coupled across signals, cross-signal covariances x (1 - --coupling-shrinkage)"
+                                : "coupled across signals (--coupling full; per-signal is the default)");
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
               "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);
   std::printf("the controller's own tracking error (the same trials without delay), part of every such error:\n"
