@@ -21,7 +21,9 @@
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -68,9 +70,22 @@ struct Timing {
   std::vector<double> us;  // per control tick: predictor + controller
 };
 
+/// The controller's tracking error per task over one demonstration (the paper's supplementary
+/// figure of the teleoperation controller's tracking error): RMS over the ticks of each task's
+/// error norm (WholeBodyController::tracking_error()), the largest sole displacement and the
+/// smallest CoM margin to the support polygon.
+struct TaskTracking {
+  std::string task;
+  int demo = 0;
+  double right_hand_cm = 0, left_hand_cm = 0, com_cm = 0, waist_cm = 0, head_rad = 0, torso_rad = 0, arms_rad = 0;
+  double feet_max_mm = 0, polygon_margin_min_cm = 1e30;
+};
+
 /// Executes a demonstration without delay through the controller and records the references it
-/// executed (the retargeted commands: the same signals teleoperation streams later).
-Demonstration record_training(const KinematicTree& model, int task, std::uint32_t seed, long& qp_failures) {
+/// executed (the retargeted commands: the same signals teleoperation streams later) and the
+/// controller's tracking error per task.
+Demonstration record_training(const KinematicTree& model, int task, std::uint32_t seed, long& qp_failures,
+                              TaskTracking& tracking) {
   demo::SyntheticOperator op(task, seed);
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
@@ -82,14 +97,43 @@ Demonstration record_training(const KinematicTree& model, int task, std::uint32_
   const int ticks = int(op.duration_s() * 100) + 1;
   d.time_s.resize(ticks);
   d.values.resize(ticks, count);
+  tracking.task = demo::task_names()[std::size_t(task)];
+  double sq[7] = {0, 0, 0, 0, 0, 0, 0};
   for (int k = 0; k < ticks; ++k) {
     const double t = 0.01 * k;
     const Signals command = rt.map(op.at(t));
     qp_failures += is_error(robot.step(command));
     d.time_s(k) = t;
     d.values.row(k) = command.transpose();
+    const TrackingError e = robot.tracking_error();
+    const double v[7] = {e.right_hand_m, e.left_hand_m, e.com_m, e.waist_m, e.head_rad, e.torso_rad, e.arms_rad};
+    for (int i = 0; i < 7; ++i) sq[i] += v[i] * v[i];
+    tracking.feet_max_mm = std::max(tracking.feet_max_mm, 1000 * e.feet_m);
+    tracking.polygon_margin_min_cm = std::min(tracking.polygon_margin_min_cm, 100 * e.polygon_margin_m);
   }
+  const auto rms = [&](int i) { return std::sqrt(sq[i] / double(ticks)); };
+  tracking.right_hand_cm = 100 * rms(0);
+  tracking.left_hand_cm = 100 * rms(1);
+  tracking.com_cm = 100 * rms(2);
+  tracking.waist_cm = 100 * rms(3);
+  tracking.head_rad = rms(4);
+  tracking.torso_rad = rms(5);
+  tracking.arms_rad = rms(6);
   return d;
+}
+
+/// Median and quartiles (linear interpolation between order statistics) and the maximum.
+struct Spread {
+  double q1 = 0, median = 0, q3 = 0, max = 0;
+};
+Spread spread(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const auto at = [&](double f) {
+    const double x = f * double(v.size() - 1);
+    const std::size_t i = std::size_t(x);
+    return i + 1 < v.size() ? v[i] + (x - double(i)) * (v[i + 1] - v[i]) : v[i];
+  };
+  return {at(0.25), at(0.5), at(0.75), v.back()};
 }
 
 /// Teleoperates one trial through the delayed network. With `mode` round_trip (Eq. (18)) or
@@ -267,16 +311,34 @@ int main(int argc, char** argv) {
   learning.coupling_shrinkage = o.shrinkage;
   long training_failures = 0;
   std::vector<ProMP<double, 20>> promps;
+  std::vector<TaskTracking> training_tracking;
   for (int k = 0; k < task_count; ++k) {
     std::vector<Demonstration> demos;
-    for (int d = 0; d < o.train_demos; ++d) demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures));
+    for (int d = 0; d < o.train_demos; ++d) {
+      TaskTracking& tt = training_tracking.emplace_back();
+      tt.demo = d + 1;
+      demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures, tt));
+    }
     promps.push_back(learn_promp<double, 20>(demos, learning));
+  }
+  fs::create_directories(o.out);
+  {
+    std::ofstream csv(fs::path(o.out) / "tracking_error.csv");
+    csv << "task,demo,right_hand_cm,left_hand_cm,com_cm,waist_cm,head_rad,torso_rad,arms_rad,feet_max_mm,"
+           "polygon_margin_min_cm\n";
+    for (const auto& t : training_tracking)
+      csv << t.task << ',' << t.demo << ',' << t.right_hand_cm << ',' << t.left_hand_cm << ',' << t.com_cm << ','
+          << t.waist_cm << ',' << t.head_rad << ',' << t.torso_rad << ',' << t.arms_rad << ',' << t.feet_max_mm << ','
+          << t.polygon_margin_min_cm << '\n';
+    if (!csv) {
+      std::fprintf(stderr, "icub_prescient: cannot write %s/tracking_error.csv\n", o.out.c_str());
+      return 1;
+    }
   }
   const TaskSet<double, 20> tasks(std::move(promps), tasks_list);
   // 2. Teleoperation of unseen trials.
   std::vector<double> delays = {o.delay};
   if (o.delay == 0.75) delays = {0.75, 0.1, 0.25, 0.5, 1.0};
-  fs::create_directories(o.out);
   struct Row {
     double delay;
     std::vector<TrialResult> comp, forward, plain;  // round trip (Eq. (18)), forward only (Eq. (17)), none
@@ -403,6 +465,33 @@ int main(int argc, char** argv) {
                 "of %.2f on this ratio)\n\n",
                 field(row.forward, &TrialResult::ref_hands_cm).mean / plain_ref,
                 field(row.plain, &TrialResult::ref_hands_first_delay_cm).mean / plain_ref);
+  }
+  std::printf("the controller's tracking error per task while executing the %zu training demonstrations (RMS over\n"
+              "each demonstration; median [quartiles], max over the demonstrations; %s/tracking_error.csv,\n"
+              "boxplots: scripts/plot_tracking.py)\n",
+              training_tracking.size(), o.out.c_str());
+  std::printf("| %-30s | %-27s | %-9s |\n", "task (priority level, weight)", "median [q1, q3]", "max");
+  std::printf("|--------------------------------|-----------------------------|-----------|\n");
+  const auto tracking_line = [&](const char* name, double TaskTracking::*m, int digits) {
+    std::vector<double> v;
+    for (const auto& t : training_tracking) v.push_back(t.*m);
+    const Spread sp = spread(v);
+    const std::string mid = fmt(sp.median, digits) + " [" + fmt(sp.q1, digits) + ", " + fmt(sp.q3, digits) + "]";
+    std::printf("| %-30s | %-27s | %9s |\n", name, mid.c_str(), fmt(sp.max, digits).c_str());
+  };
+  tracking_line("feet, max [mm] (1)", &TaskTracking::feet_max_mm, 3);
+  tracking_line("CoM x/y [cm] (1)", &TaskTracking::com_cm, 3);
+  tracking_line("right hand [cm] (2, 1)", &TaskTracking::right_hand_cm, 2);
+  tracking_line("left hand [cm] (2, 1)", &TaskTracking::left_hand_cm, 2);
+  tracking_line("waist z [cm] (2, 0.65)", &TaskTracking::waist_cm, 2);
+  tracking_line("head [rad] (3, 1)", &TaskTracking::head_rad, 3);
+  tracking_line("torso [rad] (3, 0.72)", &TaskTracking::torso_rad, 3);
+  tracking_line("elbows, wrists [rad] (3, 0.11)", &TaskTracking::arms_rad, 3);
+  {
+    std::vector<double> v;
+    for (const auto& t : training_tracking) v.push_back(t.polygon_margin_min_cm);
+    std::printf("CoM ground projection: smallest margin to the support polygon %.2f cm (> 0 inside)\n\n",
+                *std::min_element(v.begin(), v.end()));
   }
   std::printf("control tick (prediction + whole-body QP): mean %.1f us, p99 %.1f us, worst %.1f us over %zu ticks\n",
               tick_mean, tick_p99, tick_max, tick.size());

@@ -59,7 +59,14 @@ struct WholeBodySettings {
   double limit_margin_rad = 0.02;      ///< Joint position limits shrunk by this margin.
   double hand_weight = 1.0, waist_weight = 0.65;                      ///< Level 2 (Eq. (1), paper's values)
   double head_weight = 1.0, torso_weight = 0.72, arm_weight = 0.11;   ///< Level 3
-  HierarchicalQPSettings qp;
+  /// The QP's settings. Its regularisation is raised from the solver's 1e-12 to 1e-3 (relative
+  /// to each level's Hessian scale): a damped least squares. When a hand target is out of reach
+  /// (the arms at their limits), an undamped level 2 drives joints that gain it almost nothing,
+  /// the neck and torso through the CoM coupling, to their bounds, and the postures below are
+  /// lost. On the demo's training demonstrations 1e-3 lowers the median head error from 0.33 to
+  /// 0.06 rad and the elbows' and wrists' from 1.07 to 0.47 rad, for 0.02 cm more hand error
+  /// (docs/icub.md).
+  HierarchicalQPSettings qp{.regularisation = 1e-3};
 };
 
 /// Per-task tracking error after a step (the paper's Fig. S12 kind of figure).

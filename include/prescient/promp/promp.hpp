@@ -153,7 +153,8 @@ class TrajectoryDistribution {
 ///
 /// where f_n > 0 is the covariance floor of signal n that keeps Σ_w positive definite with one or
 /// two demonstrations (see LearningSettings). With Coupling::per_signal the cross-signal blocks
-/// of U Uᵀ and V Vᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs.
+/// of U Uᵀ and V Vᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs. In
+/// between, a coupling shrinkage λ (Parameters::shrinkage) scales those blocks by 1 − λ.
 ///
 /// V (N·m × r) is the phase variability, zero columns unless Parameters::phase_sigma > 0: the
 /// covariance of the mean trajectory performed with a small smooth time warp, μ(z + δ(z)) ≈
