@@ -81,3 +81,36 @@ TEST_CASE("joint limits and velocity bounds hold under an unreachable reference"
   CHECK(c.step(bad) == Status::invalid_input);
   CHECK(c.step(Eigen::VectorXd::Zero(5)) == Status::invalid_input);
 }
+
+TEST_CASE("out-of-reach hand targets do not drive the elbows and wrists to their bounds", "[control]") {
+  // Both hands 15 cm further forward than they start, a few centimetres beyond the arms' reach;
+  // the postures' references stay at the standing posture. The damped levels
+  // (WholeBodySettings::qp) reach as far as the undamped ones without spending the elbows and
+  // wrists on the last millimetres. (The neck still goes to its limit here: with the arms
+  // stretched it is what is left to keep the CoM, at a higher level, in place.)
+  const auto model = icub::model();
+  const auto run = [&](double regularisation) {
+    WholeBodySettings s;
+    s.qp.regularisation = regularisation;
+    WholeBodyController c(model, s);
+    c.reset(icub::standing_posture());
+    const Eigen::VectorXd start = c.current_signals();
+    Eigen::VectorXd ref = start;
+    for (int k = 0; k < 300; ++k) {
+      const double e = std::min(1.0, k / 150.0);
+      ref(r_hand_x) = start(r_hand_x) - 0.15 * e;
+      ref(l_hand_x) = start(l_hand_x) - 0.15 * e;
+      REQUIRE(is_success(c.step(ref)));
+    }
+    return c.tracking_error();
+  };
+  const auto damped = run(WholeBodySettings{}.qp.regularisation);
+  const auto undamped = run(1e-12);
+  CAPTURE(damped.head_rad, damped.arms_rad, damped.right_hand_m, undamped.head_rad, undamped.arms_rad,
+          undamped.right_hand_m);
+  CHECK(damped.right_hand_m > 0.02);                          // out of reach indeed
+  CHECK(damped.right_hand_m < undamped.right_hand_m + 0.005);  // reaches as far
+  CHECK(damped.arms_rad < 0.5 * undamped.arms_rad);           // what the damping prevents
+  CHECK(damped.head_rad <= undamped.head_rad);
+  CHECK(damped.feet_m < 1e-3);
+}

@@ -65,7 +65,8 @@ struct WholeBodySettings {
   /// the neck and torso through the CoM coupling, to their bounds, and the postures below are
   /// lost. On the demo's training demonstrations 1e-3 lowers the median head error from 0.33 to
   /// 0.06 rad and the elbows' and wrists' from 1.07 to 0.47 rad, for 0.02 cm more hand error
-  /// (docs/icub.md).
+  /// (docs/icub.md). Reaching forward beyond the arms, the neck still goes to its limit: with the
+  /// arms stretched it is what is left to hold the CoM, one level higher.
   HierarchicalQPSettings qp{.regularisation = 1e-3};
 };
 
