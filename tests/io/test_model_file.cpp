@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <utility>
+#include <vector>
 
 using namespace prescient;
 
@@ -91,6 +92,24 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
   CHECK_THROWS_WITH(load_promp("/nonexistent/model.txt"), Contains("cannot open model file"));
 }
 
+namespace model_file_test {
+
+/// A current model file rewritten as an older version: the header's version replaced, and the
+/// lines that start with each of `keys` removed.
+std::string as_version(std::string text, int version, const std::vector<std::string>& keys) {
+  const std::string header = "prescient-promp " + std::to_string(model_file_version);
+  REQUIRE(text.rfind(header, 0) == 0);
+  text.replace(0, header.size(), "prescient-promp " + std::to_string(version));
+  for (const auto& key : keys) {
+    const auto at = text.find("\n" + key + " ");
+    REQUIRE(at != std::string::npos);
+    text.erase(at + 1, text.find('\n', at + 1) - at);
+  }
+  return text;
+}
+
+}  // namespace model_file_test
+
 TEST_CASE("a version 1 model file loads as the plain ProMP, without phase variability", "[model_file]") {
   LearningSettings s;
   s.bases = 6;
@@ -98,16 +117,7 @@ TEST_CASE("a version 1 model file loads as the plain ProMP, without phase variab
   const auto with = learn_promp(test::correlated_demos(3, 2, 5), s);
   s.phase_sigma = 0.0;
   const auto plain = learn_promp(test::correlated_demos(3, 2, 5), s);
-  std::string text = format_promp(with);
-  const std::string header = "prescient-promp " + std::to_string(model_file_version);
-  REQUIRE(text.rfind(header, 0) == 0);
-  text.replace(0, header.size(), "prescient-promp 1");
-  const auto shrink = text.find("coupling_shrinkage ");
-  REQUIRE(shrink != std::string::npos);
-  text.erase(shrink, text.find('\n', shrink) + 1 - shrink);
-  const auto line = text.find("phase_variability ");
-  REQUIRE(line != std::string::npos);
-  text.erase(line, text.find('\n', line) + 1 - line);
+  const std::string text = model_file_test::as_version(format_promp(with), 1, {"coupling_shrinkage", "phase_variability"});
   const auto old = parse_promp(text, "v1.txt");
   CHECK(old.parameters().phase_sigma == 0.0);
   CHECK(old.latent_dimension() == 3);
@@ -119,17 +129,11 @@ TEST_CASE("a version 2 model file loads with full coupling and no shrinkage", "[
   LearningSettings s;
   s.bases = 6;
   const auto plain = learn_promp(test::correlated_demos(3, 2, 8), s);
-  std::string text = format_promp(plain);
-  const std::string header = "prescient-promp " + std::to_string(model_file_version);
-  REQUIRE(text.rfind(header, 0) == 0);
-  text.replace(0, header.size(), "prescient-promp 2");
-  const auto shrink = text.find("coupling_shrinkage 0\n");
-  REQUIRE(shrink != std::string::npos);
-  text.erase(shrink, std::string("coupling_shrinkage 0\n").size());
+  const std::string text = model_file_test::as_version(format_promp(plain), 2, {"coupling_shrinkage"});
   const auto old = parse_promp(text, "v2.txt");
   CHECK(old.parameters().shrinkage == 0.0);
   CHECK(old.weight_covariance() == plain.weight_covariance());
-  // A version 2 reader's file has no shrinkage line; a version 3 file without one is an error.
-  text.replace(0, std::string("prescient-promp 2").size(), header);
-  CHECK_THROWS_WITH(parse_promp(text, "v3.txt"), Catch::Contains("coupling_shrinkage <lambda>"));
+  // A version 2 file has no shrinkage line; a current file without one is an error.
+  const std::string current = model_file_test::as_version(format_promp(plain), model_file_version, {"coupling_shrinkage"});
+  CHECK_THROWS_WITH(parse_promp(current, "v3.txt"), Catch::Contains("coupling_shrinkage <lambda>"));
 }
