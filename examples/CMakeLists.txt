@@ -36,7 +36,10 @@ if(PRESCIENT_BUILD_TESTS)
       "unknown_signal|unknown signal 'z'|table1!--train!${tiny}!--test!${tiny}!--signals!x,z"
       "negative_delay|--delay and --jitter must be >= 0|table2!--train!${tiny}!--test!${tiny}!--delay!-0.5!--jitter!0.1!--seed!1"
       "missing_seed|missing --seed|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1"
-      "unknown_command|unknown command|table3!--train!${tiny}!--test!${tiny}")
+      "unknown_command|unknown command|table3!--train!${tiny}!--test!${tiny}"
+      "shrinkage_range|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
+      "shrinkage_per_signal|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
+      "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some")
     string(REPLACE "|" ";" parts "${case}")
     list(GET parts 0 name)
     list(GET parts 1 expect)

@@ -27,6 +27,9 @@ const char* usage =
     "                                        them, e.g. 1,3-5 (1-based, natural file order)\n"
     "  --phase-sigma S                       the ProMPs' phase variability (LearningSettings::\n"
     "                                        phase_sigma, default 0.01; 0 for the plain ProMP)\n"
+    "  --coupling full|per-signal            the ProMPs' coupling (default full)\n"
+    "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
+    "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
     "  --sample-spacing on|off               weigh samples as one per basis width (default off)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
     "  --method prescient|paper              table1 only: this library's method (default) or the\n"
@@ -138,7 +141,7 @@ int main(int argc, char** argv) {
     }
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
-                                  "--phase-sigma", "--sample-spacing"};
+                                  "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -159,6 +162,19 @@ int main(int argc, char** argv) {
       const double sigma = number(args, "--phase-sigma");
       if (sigma < 0) throw Error("--phase-sigma: expected a value >= 0");
       settings.learning.phase_sigma = sigma;
+    }
+    if (args.count("--coupling")) {
+      if (method == "paper") throw Error("--coupling: --method paper fixes per-signal ProMPs");
+      const std::string v = args["--coupling"];
+      if (v != "full" && v != "per-signal") throw Error("--coupling: expected full or per-signal, got '" + v + "'");
+      settings.learning.coupling = v == "full" ? Coupling::full : Coupling::per_signal;
+    }
+    if (args.count("--coupling-shrinkage")) {
+      const double l = number(args, "--coupling-shrinkage");
+      if (!(l >= 0 && l <= 1)) throw Error("--coupling-shrinkage: expected a value in [0, 1]");
+      if (settings.learning.coupling != Coupling::full)
+        throw Error("--coupling-shrinkage: needs full coupling (not --coupling per-signal or --method paper)");
+      settings.learning.coupling_shrinkage = l;
     }
     if (args.count("--sample-spacing")) {
       const std::string v = args["--sample-spacing"];
