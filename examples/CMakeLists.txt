@@ -28,6 +28,11 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
   set_tests_properties(demo.icub_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2, \"train_demos\": 3}\n$")
+  # Its per-task tracking CSV: 11 tasks x 3 training demonstrations.
+  add_test(NAME demo.tracking_csv COMMAND ${CMAKE_COMMAND} -DCSV=${CMAKE_CURRENT_BINARY_DIR}/demo_test_out/tracking_error.csv
+           -DROWS=33 -P ${PROJECT_SOURCE_DIR}/tests/eval/check_tracking_csv.cmake)
+  set_tests_properties(demo.icub_json PROPERTIES FIXTURES_SETUP demo_out)
+  set_tests_properties(demo.tracking_csv PROPERTIES FIXTURES_REQUIRED demo_out)
   set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
   # Each case: name, expected stderr, then the arguments separated by '!'.
   foreach(case
