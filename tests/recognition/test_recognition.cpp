@@ -158,3 +158,45 @@ TEST_CASE("onset detection back-dates the start of the motion", "[recognition]")
   CHECK(other.observe(0.0, y) == Status::invalid_input);
   CHECK_THROWS_WITH(MotionOnsetDetector<double>(1, 0.0), Catch::Contains("positive"));
 }
+
+TEST_CASE("onset detection after a gap of late packets needs one sample, a spike does not confirm", "[recognition]") {
+  // At rest until 1 s, then moving at speed 2 (threshold 1). The sender's period is 0.01 s.
+  const auto y_at = [](double t) { return Eigen::VectorXd::Constant(1, 2 * std::max(0.0, t - 1.0)); };
+  const auto rest_until = [&](MotionOnsetDetector<double>& d, double t_end) {
+    for (int k = 0; 0.01 * k <= t_end + 1e-9; ++k) REQUIRE(d.observe(0.01 * k, y_at(0.01 * k)) == Status::warming_up);
+  };
+  SECTION("in order, 3 samples confirm") {
+    MotionOnsetDetector<double> d(1, 1.0, 3);
+    rest_until(d, 1.0);
+    CHECK(d.observe(1.01, y_at(1.01)) == Status::warming_up);
+    CHECK(d.observe(1.02, y_at(1.02)) == Status::warming_up);
+    CHECK(d.observe(1.03, y_at(1.03)) == Status::ok);
+    CHECK(d.onset_time_s() == Approx(1.0));
+  }
+  SECTION("the newest sample jumps 0.2 s ahead: confirmed at once") {
+    MotionOnsetDetector<double> d(1, 1.0, 3);
+    rest_until(d, 1.0);
+    CHECK(d.observe(1.2, y_at(1.2)) == Status::ok);  // mean speed 2 over 20 periods
+    CHECK(d.onset_time_s() == Approx(1.0));
+  }
+  SECTION("a gap of only 2 periods is not enough on its own") {
+    MotionOnsetDetector<double> d(1, 1.0, 3);
+    rest_until(d, 1.0);
+    CHECK(d.observe(1.02, y_at(1.02)) == Status::warming_up);
+    CHECK(d.observe(1.03, y_at(1.03)) == Status::ok);  // the run spans 3 periods
+  }
+  SECTION("a one-sample spike in order is rejected") {
+    MotionOnsetDetector<double> d(1, 1.0, 3);
+    rest_until(d, 0.5);
+    CHECK(d.observe(0.51, Eigen::VectorXd::Constant(1, 0.5)) == Status::warming_up);  // up
+    CHECK(d.observe(0.52, y_at(0.52)) == Status::warming_up);                         // and back
+    for (int k = 53; k < 90; ++k) CHECK(d.observe(0.01 * k, y_at(0.01 * k)) == Status::warming_up);
+    CHECK_FALSE(d.started());
+  }
+  SECTION("a slow drift over a gap is not a motion") {
+    MotionOnsetDetector<double> d(1, 1.0, 3);
+    rest_until(d, 0.5);
+    CHECK(d.observe(1.0, Eigen::VectorXd::Constant(1, 0.2)) == Status::warming_up);  // mean speed 0.4
+    CHECK_FALSE(d.started());
+  }
+}

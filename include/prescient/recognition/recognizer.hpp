@@ -16,7 +16,13 @@
 namespace prescient {
 
 /// Detects the start of a motion from the received stream: the speed ‖Δy/Δt‖ of the watched
-/// signals exceeds `speed_threshold` for `confirm_samples` consecutive samples. The onset time
+/// signals exceeds `speed_threshold` for `confirm_samples` consecutive samples, or for a run of
+/// samples that spans at least `confirm_samples` sending periods. The period is the smallest
+/// interval seen between consecutive samples. The second rule matters behind a jittery
+/// channel: the newest sample then often jumps ahead by many periods (the packets in between
+/// arrive later, out of order), and the speed over such a gap is the mean speed over it. One
+/// sample after a gap can therefore confirm the onset. At the iCub demo's 0.75 s ± 0.3 s,
+/// waiting for 3 newest samples confirmed it about 0.15 s later. The onset time
 /// is back-dated to the last sample at which the speed was below a quarter of the threshold
 /// (or the first sample), so a late trigger does not shift the phase of the whole motion.
 template <typename Scalar = double>
@@ -52,6 +58,8 @@ class MotionOnsetDetector {
     return sum / Scalar(tasks.tasks());
   }
 
+  /// Waits for the next motion. The sending period learned so far is kept: it belongs to the
+  /// stream, not to the motion.
   void reset() noexcept {
     started_ = has_previous_ = false;
     run_ = 0;
@@ -71,12 +79,20 @@ class MotionOnsetDetector {
       return Status::warming_up;
     }
     if (!(t_s > previous_t_)) return Status::invalid_input;
-    const Scalar speed = (y - previous_).norm() / (t_s - previous_t_);
+    const Scalar dt = t_s - previous_t_;
+    const Scalar speed = (y - previous_).norm() / dt;
+    period_ = std::min(period_, dt);
     if (speed < threshold_ / 4) still_t_ = t_s;
-    run_ = speed > threshold_ ? run_ + 1 : 0;
+    if (speed > threshold_) {
+      if (run_ == 0) run_start_t_ = previous_t_;
+      ++run_;
+    } else {
+      run_ = 0;
+    }
     previous_ = y;
     previous_t_ = t_s;
-    if (run_ >= confirm_) {
+    // The span test allows for rounding in the time stamps (a run of exactly confirm_ periods).
+    if (run_ >= confirm_ || (run_ > 0 && t_s - run_start_t_ >= Scalar(confirm_) * period_ * Scalar(0.999))) {
       started_ = true;
       onset_t_ = still_t_;
       return Status::ok;
@@ -91,7 +107,8 @@ class MotionOnsetDetector {
 
  private:
   Vector previous_;
-  Scalar threshold_, previous_t_ = 0, still_t_ = 0, onset_t_ = 0;
+  Scalar threshold_, previous_t_ = 0, still_t_ = 0, onset_t_ = 0, run_start_t_ = 0;
+  Scalar period_ = std::numeric_limits<Scalar>::infinity();  ///< Smallest sample interval seen.
   int confirm_, run_ = 0;
   bool started_ = false, has_previous_ = false;
 };
