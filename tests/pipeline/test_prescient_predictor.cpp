@@ -125,6 +125,37 @@ TEST_CASE("lost, reordered and duplicated packets are handled", "[pipeline]") {
   CHECK(r.comp_rms < 0.2 * r.delayed_rms);
 }
 
+TEST_CASE("the onset is re-dated from packets that arrive late, before the decision", "[pipeline]") {
+  // The stream starts with the motion, behind a jittery channel: the first newest sample is
+  // often already 0.05-0.2 s into the motion, and the packets before it arrive later.
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  int late_without = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    double onset[2] = {0, 0};
+    for (const bool redating : {false, true}) {
+      PredictorSettings s;
+      s.compensation = Compensation::forward;
+      s.redate_interval_s = redating ? 0.05 : 0.0;
+      s.recognition.min_time_s = s.recognition.decision_time_s = 5.0;  // no decision in this test
+      PrescientPredictor<double> p(tasks, s);
+      DelayedChannel<double> ch(DelayModel::paper(0.75), seed, 1024, 2);
+      Eigen::VectorXd y(2), ref = Eigen::VectorXd::Zero(2);
+      for (long k = 0; k <= 150; ++k) {
+        smooth_motion(0.01 * double(k), y);
+        static_cast<void>(tick(p, ch, 0.01 * double(k), y, ref));
+      }
+      REQUIRE(p.state().task < 0);
+      REQUIRE(p.state().mode == PredictorMode::delayed);
+      onset[redating] = p.state().onset_s;
+    }
+    CAPTURE(seed, onset[0], onset[1]);
+    CHECK(onset[1] == Approx(0.0).margin(0.03));  // the motion starts at 0
+    CHECK(onset[1] <= onset[0] + 0.015);  // never later by more than a sending period
+    late_without += onset[0] > 0.05;
+  }
+  CHECK(late_without >= 2);  // the case re-dating is for does occur with these seeds
+}
+
 TEST_CASE("a switch to an undemonstrated motion falls back to delayed teleoperation", "[pipeline]") {
   const auto tasks = exact_task(smooth_motion, 3.0);
   PrescientPredictor<double> p(tasks, [] {

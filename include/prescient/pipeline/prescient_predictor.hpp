@@ -38,6 +38,11 @@ struct PredictorSettings {
   /// recognised task, exceeds this: the operator left what was demonstrated.
   double divergence_threshold = 9.0;
   double divergence_time_s = 0.3;
+  /// Until the task is decided, re-date the onset this often from every stored sample in send
+  /// order, late ones included, when packets arrived out of order since the last time; 0 never.
+  /// Behind a jittery channel the first samples of a motion often arrive after later ones, so
+  /// the onset detector, which follows the newest sample, sees the motion start late.
+  double redate_interval_s = 0.05;
   double retime_interval_s = 0.1;   ///< Re-estimate the duration this often …
   double retime_tolerance = 0.02;   ///< … and rebuild the posterior if it moved by more than 2 %.
   int refold_per_tick = 6;          ///< Stored samples folded per tick while a posterior is built.
@@ -118,6 +123,7 @@ class PrescientPredictor {
         n_(tasks.signals()),
         receiver_(tasks.signals(), s_.max_delay_s),
         onset_(tasks.signals(), onset_threshold(tasks, s_.onset_fraction)),
+        redater_(tasks.signals(), onset_.threshold()),
         recognizer_(tasks, s_.recognition),
         timing_(tasks, s_.timing),
         blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
@@ -136,11 +142,12 @@ class PrescientPredictor {
         soft_ref_(Vector::Zero(tasks.signals())),
         soft_disp_(Vector::Zero(tasks.signals())),
         task_loglik_(std::size_t(tasks.tasks())),
-        task_duration_(std::size_t(tasks.tasks())) {
+        task_duration_(std::size_t(tasks.tasks())),
+        order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
     if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
       throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
-        !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0))
+        !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
       throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
@@ -171,6 +178,7 @@ class PrescientPredictor {
     const bool newest = verdict == PacketReceiver<Scalar>::Verdict::newest;
     store(sent, p.values);
     if (newest) track_speed(sent, p.values);
+    else reordered_ = true;
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
         // Onset confirmed: score every stored sample of this motion.
@@ -215,6 +223,9 @@ class PrescientPredictor {
     state_.backward_delay_s = s_.paper_backward_delay ? receiver_.mean_forward_delay_s() : receiver_.recent_forward_delay_s();
     if (mode_ == PredictorMode::waiting) mode_ = PredictorMode::delayed;
 
+    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !decided_once_ && reordered_ &&
+        s_.redate_interval_s > 0 && now_s - last_redate_ >= Scalar(s_.redate_interval_s))
+      redate(now_s);
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task) try_lock(now_s);
     // Re-arm for the next motion when the operator rests in delayed mode (e.g. after an unknown one).
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && still_since_ >= 0 &&
@@ -306,6 +317,7 @@ class PrescientPredictor {
     divergence_ = 0;
     still_since_ = -1;
     has_previous_ = false;
+    reordered_ = decided_once_ = false;
     state_.unknown_task = false;
     mode_ = receiver_.has_sample() ? PredictorMode::delayed : PredictorMode::waiting;
     // The newest sample starts the next motion's history (the operator may already be moving).
@@ -326,6 +338,39 @@ class PrescientPredictor {
     blender_.reset();
     buffer_.invalidate();
     mode_ = PredictorMode::delayed;
+  }
+
+  /// Re-dates the onset: runs a fresh onset detector over the stored samples in send order
+  /// (late ones included) and, if its onset differs by more than a tenth of a control period,
+  /// moves the onset there and rescores every stored sample from it. Only before the first
+  /// decision of the motion, so no posterior or excluded task depends on the old onset.
+  void redate(Scalar now_s) noexcept {
+    last_redate_ = now_s;
+    reordered_ = false;
+    const Eigen::Index n = stored_;
+    for (Eigen::Index i = 0; i < n; ++i) {  // insertion sort of the indices by send time
+      Eigen::Index j = i;
+      while (j > 0 && history_time_(order_[std::size_t(j - 1)]) > history_time_(i)) {
+        order_[std::size_t(j)] = order_[std::size_t(j - 1)];
+        --j;
+      }
+      order_[std::size_t(j)] = i;
+    }
+    redater_.reset();
+    Scalar previous = -std::numeric_limits<Scalar>::infinity();
+    for (Eigen::Index i = 0; i < n && !redater_.started(); ++i) {
+      const Eigen::Index k = order_[std::size_t(i)];
+      if (!(history_time_(k) > previous)) continue;  // a duplicate stamp
+      previous = history_time_(k);
+      static_cast<void>(redater_.observe(history_time_(k), history_values_.col(k)));
+    }
+    if (!redater_.started()) return;
+    const Scalar t0 = redater_.onset_time_s();
+    if (std::abs(t0 - onset_.onset_time_s()) <= Scalar(0.1 * s_.period_s)) return;
+    static_cast<void>(onset_.redate(t0));
+    recognizer_.reset();
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (history_time_(i) >= t0) static_cast<void>(recognizer_.observe(history_time_(i) - t0, history_values_.col(i)));
   }
 
   void store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
@@ -366,6 +411,7 @@ class PrescientPredictor {
       return;
     }
     if (r.status != Status::ok) return;
+    decided_once_ = true;
     task_ = r.task;
     active_index_ = std::size_t(2 * task_);
     static_cast<void>(timing_.set_task(task_));
@@ -545,7 +591,7 @@ class PrescientPredictor {
   PredictorSettings s_;
   Eigen::Index n_;
   PacketReceiver<Scalar> receiver_;
-  MotionOnsetDetector<Scalar> onset_;
+  MotionOnsetDetector<Scalar> onset_, redater_;  // redater_: onset re-dating over the sorted history
   TaskRecognizer<Scalar, Bases> recognizer_;
   ContinuousAlphaEstimator<Scalar, Bases> timing_;
   PolicyBlender<Scalar> blender_, soft_blender_;
@@ -555,12 +601,15 @@ class PrescientPredictor {
   Vector history_time_;
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_;
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
+  std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
+  bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
   std::size_t active_index_ = 0;
   Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
   Scalar log_sigma_ = 0;  // uncertainty of log T̂ (time modulation), refreshed with T̂
+  Scalar last_redate_ = 0;
   Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;
   bool rebuilding_ = false, has_previous_ = false, retry_ = false;
   PredictorMode mode_ = PredictorMode::waiting;

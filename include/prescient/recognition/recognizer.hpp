@@ -100,6 +100,14 @@ class MotionOnsetDetector {
     return Status::warming_up;
   }
 
+  /// Moves the onset of a started motion to t_s, e.g. re-dated from samples that arrived late
+  /// (PrescientPredictor does this). Returns invalid_input before the onset or for a non-finite
+  /// t_s.
+  [[nodiscard]] Status redate(Scalar t_s) noexcept {
+    if (!started_ || !std::isfinite(t_s)) return Status::invalid_input;
+    onset_t_ = t_s;
+    return Status::ok;
+  }
   [[nodiscard]] bool started() const noexcept { return started_; }
   /// The motion start t₀ (Eq. (15)), valid once started().
   [[nodiscard]] Scalar onset_time_s() const noexcept { return onset_t_; }
