@@ -223,8 +223,8 @@ class PrescientPredictor {
     state_.backward_delay_s = s_.paper_backward_delay ? receiver_.mean_forward_delay_s() : receiver_.recent_forward_delay_s();
     if (mode_ == PredictorMode::waiting) mode_ = PredictorMode::delayed;
 
-    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !decided_once_ && reordered_ &&
-        s_.redate_interval_s > 0 && now_s - last_redate_ >= Scalar(s_.redate_interval_s))
+    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !decided_once_ && !state_.unknown_task &&
+        reordered_ && s_.redate_interval_s > 0 && now_s - last_redate_ >= Scalar(s_.redate_interval_s))
       redate(now_s);
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task) try_lock(now_s);
     // Re-arm for the next motion when the operator rests in delayed mode (e.g. after an unknown one).
