@@ -181,10 +181,7 @@ class PrescientPredictor {
     else reordered_ = true;
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
-        // Onset confirmed: score every stored sample of this motion.
-        for (Eigen::Index i = 0; i < stored_; ++i)
-          if (history_time_(i) >= onset_.onset_time_s())
-            static_cast<void>(recognizer_.observe(history_time_(i) - onset_.onset_time_s(), history_values_.col(i)));
+        feed_history(recognizer_);  // onset confirmed: score every stored sample of this motion
       }
       return Status::ok;
     }
@@ -356,12 +353,9 @@ class PrescientPredictor {
       }
       order_[std::size_t(j)] = i;
     }
-    redater_.reset();
-    Scalar previous = -std::numeric_limits<Scalar>::infinity();
+    redater_.reset();  // (it ignores a repeated stamp: time must increase)
     for (Eigen::Index i = 0; i < n && !redater_.started(); ++i) {
       const Eigen::Index k = order_[std::size_t(i)];
-      if (!(history_time_(k) > previous)) continue;  // a duplicate stamp
-      previous = history_time_(k);
       static_cast<void>(redater_.observe(history_time_(k), history_values_.col(k)));
     }
     if (!redater_.started()) return;
@@ -369,8 +363,16 @@ class PrescientPredictor {
     if (std::abs(t0 - onset_.onset_time_s()) <= Scalar(0.1 * s_.period_s)) return;
     static_cast<void>(onset_.redate(t0));
     recognizer_.reset();
-    for (Eigen::Index i = 0; i < n; ++i)
-      if (history_time_(i) >= t0) static_cast<void>(recognizer_.observe(history_time_(i) - t0, history_values_.col(i)));
+    feed_history(recognizer_);
+  }
+
+  /// Feeds every stored sample from the onset on to `o` (the recognizer or the time
+  /// modulation), at its time since the onset.
+  template <typename Observer>
+  void feed_history(Observer& o) noexcept {
+    const Scalar t0 = onset_.onset_time_s();
+    for (Eigen::Index i = 0; i < stored_; ++i)
+      if (history_time_(i) >= t0) static_cast<void>(o.observe(history_time_(i) - t0, history_values_.col(i)));
   }
 
   void store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
@@ -415,9 +417,7 @@ class PrescientPredictor {
     task_ = r.task;
     active_index_ = std::size_t(2 * task_);
     static_cast<void>(timing_.set_task(task_));
-    for (Eigen::Index i = 0; i < stored_; ++i)
-      if (history_time_(i) >= onset_.onset_time_s())
-        static_cast<void>(timing_.observe(history_time_(i) - onset_.onset_time_s(), history_values_.col(i)));
+    feed_history(timing_);
     const auto e = timing_.estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
