@@ -7,11 +7,13 @@
 ///
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
+///                       [--likelihood-timing]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
 ///   cross-signal covariances --coupling-shrinkage scales by 1 − L; 6 training demonstrations of
-///   each task, as in the paper's training set.
+///   each task, as in the paper's training set. --likelihood-timing: re-estimate the duration by
+///   the ProMP's marginal likelihood (PredictorSettings::likelihood_timing).
 #include "operator.hpp"
 
 #include "../../tests/support/allocation_counter.hpp"
@@ -48,6 +50,7 @@ struct Options {
   Coupling coupling = Coupling::per_signal;
   double shrinkage = 0;
   int train_demos = 6;
+  bool likelihood_timing = false;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -141,13 +144,14 @@ Spread spread(std::vector<double> v) {
 /// with none the newest received command does.
 TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
                         const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
-                        std::ofstream* trace) {
+                        std::ofstream* trace, bool likelihood_timing) {
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
   rt.start(op.at(0), robot);
   PredictorSettings ps;
   ps.compensation = mode;
+  ps.likelihood_timing = likelihood_timing;
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
   PrescientPredictor<double, 20> predictor(tasks, ps);
@@ -275,12 +279,13 @@ int main(int argc, char** argv) {
         else throw Error("--coupling: expected per-signal or full, got '" + c + "'");
       } else if (a == "--coupling-shrinkage") o.shrinkage = std::stod(value());
       else if (a == "--train-demos") o.train_demos = std::stoi(value());
+      else if (a == "--likelihood-timing") o.likelihood_timing = true;
       else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
                    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
-                   "                      [--train-demos N]\n",
+                   "                      [--train-demos N] [--likelihood-timing]\n",
                    e.what());
       return 2;
     }
@@ -357,7 +362,7 @@ int main(int argc, char** argv) {
   for (int trial = 0; trial < o.trials; ++trial) {
     Timing untimed;
     tracking.push_back(teleoperate(model, tasks, trial_operator(trial), DelayModel::with_jitter(0, 0), channel_seed(trial),
-                                   Compensation::none, untimed, allocations, nullptr));
+                                   Compensation::none, untimed, allocations, nullptr, o.likelihood_timing));
     qp_failures += tracking.back().qp_failures;
   }
   for (double mean : delays) {
@@ -377,7 +382,7 @@ int main(int argc, char** argv) {
           trace << '\n';
         }
         const auto r = teleoperate(model, tasks, op, dm, channel_seed(trial), mode, timing, allocations,
-                                   trace.is_open() ? &trace : nullptr);
+                                   trace.is_open() ? &trace : nullptr, o.likelihood_timing);
         qp_failures += r.qp_failures;
         (mode == Compensation::round_trip ? row.comp : mode == Compensation::forward ? row.forward : row.plain).push_back(r);
       }

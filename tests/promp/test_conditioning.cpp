@@ -7,6 +7,7 @@
 
 #include "../support/synthetic.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
@@ -129,6 +130,54 @@ TEST_CASE("dense batch, brute force and the real-time update agree on the poster
       CHECK(max_rel(cov, dense.covariance_at(z)) < 1e-6);
       CHECK(max_rel(var, dense.covariance_at(z).diagonal()) < 1e-6);
     }
+  }
+}
+
+TEST_CASE("the log marginal likelihood equals the dense Gaussian log density of the observations", "[condition]") {
+  const auto demos = test::correlated_demos(7, 3, 21);
+  for (const Coupling coupling : {Coupling::full, Coupling::per_signal}) {
+    LearningSettings s;
+    s.bases = 7;
+    s.coupling = coupling;
+    const auto promp = learn_promp(std::vector<Demonstration>(demos.begin(), demos.begin() + 6), s);
+    const auto obs = samples_from(demos[6], 25, 11, 1e-3);
+    // Stacked observations: rows of H pick (signal, phase), δ = y − H μ_w, C = H Σ_w Hᵀ + R.
+    const Eigen::Index m = promp.bases(), n = promp.signals();
+    std::vector<Eigen::VectorXd> rows;
+    std::vector<double> delta, noise;
+    for (const auto& o : obs) {
+      const Eigen::VectorXd phi = promp.basis()(o.z);
+      for (Eigen::Index sig = 0; sig < n; ++sig) {
+        if (o.signal >= 0 && sig != o.signal) continue;
+        const Eigen::Index k = o.signal >= 0 ? 0 : sig;
+        Eigen::VectorXd h = Eigen::VectorXd::Zero(n * m);
+        h.segment(sig * m, m) = phi;
+        rows.push_back(h);
+        delta.push_back(o.y(k) - h.dot(promp.mean_weights()));
+        noise.push_back(o.r(k));
+      }
+    }
+    const auto count = Eigen::Index(rows.size());
+    Eigen::MatrixXd h(count, n * m);
+    for (Eigen::Index i = 0; i < count; ++i) h.row(i) = rows[std::size_t(i)].transpose();
+    Eigen::MatrixXd c = h * promp.weight_covariance() * h.transpose();
+    for (Eigen::Index i = 0; i < count; ++i) c(i, i) += noise[std::size_t(i)];
+    const Eigen::VectorXd d = Eigen::Map<const Eigen::VectorXd>(delta.data(), count);
+    const Eigen::LLT<Eigen::MatrixXd> llt(c);
+    REQUIRE(llt.info() == Eigen::Success);
+    const double logdet = 2 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
+    const double dense = -0.5 * (d.dot(llt.solve(d)) + logdet + double(count) * std::log(2 * M_PI));
+    ProMPConditioner<double> rt(promp);
+    CHECK(rt.log_marginal() == 0.0);
+    fold(rt, obs);
+    CAPTURE(int(coupling), dense);
+    CHECK(rt.log_marginal() == Approx(dense).epsilon(1e-8));
+    // The prior's likelihood of a shifted copy is lower, and reset() forgets it all.
+    rt.reset();
+    auto shifted = obs;
+    for (auto& o : shifted) o.y.array() += 3.0;
+    fold(rt, shifted);
+    CHECK(rt.log_marginal() < dense - 1);
   }
 }
 

@@ -81,8 +81,10 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   }
   const TaskSet<double> tasks(std::move(models), names);
   const bool spaced = GENERATE(false, true);
+  const bool likelihood = GENERATE(false, true);
   PredictorSettings ps;
   ps.sample_spacing = spaced;
+  ps.likelihood_timing = likelihood;
   PrescientPredictor<double> predictor(tasks, ps);
   DelayModel m = DelayModel::paper(0.5);
   m.loss_probability = 0.1;
@@ -100,7 +102,7 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
       predicting += predictor.tick(now, reference) == Status::ok;
     }
   });
-  CAPTURE(spaced);
+  CAPTURE(spaced, likelihood);
   CHECK(predicting > 50);  // the loop really recognised and predicted
   CHECK(count == 0);
 }

@@ -8,6 +8,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <limits>
 
 using namespace prescient;
 
@@ -92,4 +93,59 @@ TEST_CASE("the duration's uncertainty starts at the prior's and shrinks as the m
   CHECK(sigma[1] < sigma[0]);
   CHECK(sigma[2] < sigma[1]);
   CHECK(sigma[2] < 0.5 * prior);
+}
+
+TEST_CASE("the marginal-likelihood estimate follows the duration of time-scaled motions", "[timing]") {
+  const auto tasks = one_task();
+  MarginalAlphaEstimator<double> est(tasks);
+  const double mean = tasks.model(0).mean_duration_s();
+  CHECK(est.duration_s() == Approx(mean));  // no observation: T̄
+  double previous = 0;
+  for (const double duration : {2.1, 2.5, 2.9}) {
+    const auto demo = test::shape_demos(2, 1, 500, duration, duration)[0];
+    REQUIRE(est.set_task(0) == Status::ok);
+    for (Eigen::Index i = 0; i < demo.samples(); ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+    // On these complete, clean motions the likelihood leans long (about +5 %): a longer candidate
+    // leaves the slow end of the motion out of the observed phases (docs/evaluation.md).
+    CAPTURE(duration, est.duration_s());
+    CHECK(std::abs(std::log(est.duration_s() / duration)) < 0.1);
+    CHECK(est.duration_s() > previous);
+    CHECK(est.alpha() == Approx(mean / est.duration_s()));
+    previous = est.duration_s();
+  }
+}
+
+TEST_CASE("the marginal-likelihood estimate thins the stream, stays in bounds and rejects bad input", "[timing][errors]") {
+  const auto tasks = one_task();
+  MarginalTimingSettings s;
+  s.spacing = 0.02;
+  MarginalAlphaEstimator<double> est(tasks, s);
+  const double mean = tasks.model(0).mean_duration_s();
+  const auto demo = test::shape_demos(2, 1, 501, 2.6, 2.6)[0];  // 100 Hz
+  for (Eigen::Index i = 0; i < demo.samples(); ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+  // One sample folded per 0.02 T̄ at most: far fewer than the 261 received.
+  CHECK(est.folded() <= long(2.6 / (0.02 * mean)) + 1);
+  CHECK(est.folded() >= long(2.6 / (0.02 * mean + 0.01)));
+  CHECK(est.duration_s() >= s.min_factor * mean);
+  CHECK(est.duration_s() <= s.max_factor * mean);
+  CHECK(std::abs(std::log(est.duration_s() / 2.6)) < 0.1);
+  CHECK(est.log_duration_sigma() > 0);
+  // A motion far slower than any candidate ends at the bound, with the prior's uncertainty.
+  const auto slow = test::shape_demos(2, 1, 501, 2.0 * mean, 2.0 * mean)[0];
+  est.reset();
+  for (Eigen::Index i = 0; i < slow.samples(); ++i) REQUIRE(est.observe(slow.time_s(i), slow.values.row(i).transpose()) == Status::ok);
+  CHECK(est.duration_s() == Approx(s.max_factor * mean));
+  const long folded = est.folded();
+  Eigen::VectorXd bad = demo.values.row(10).transpose();
+  bad(1) = std::numeric_limits<double>::quiet_NaN();
+  CHECK(est.observe(10.0, bad) == Status::invalid_input);
+  CHECK(est.observe(10.0, Eigen::VectorXd::Zero(3)) == Status::invalid_input);
+  CHECK(est.observe(std::numeric_limits<double>::infinity(), demo.values.row(10).transpose()) == Status::invalid_input);
+  CHECK(est.folded() == folded);
+  CHECK(est.set_task(1) == Status::invalid_input);
+  REQUIRE(est.set_task(0) == Status::ok);
+  CHECK(est.folded() == 0);
+  CHECK(est.duration_s() == Approx(mean));
+  s.grid = 2;
+  CHECK_THROWS_AS(MarginalAlphaEstimator<double>(tasks, s), Error);
 }

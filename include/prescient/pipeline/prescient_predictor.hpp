@@ -27,6 +27,15 @@ namespace prescient {
 struct PredictorSettings {
   RecognitionSettings recognition;
   TimeModulationSettings timing;
+  /// After the decision, re-estimate the duration by the ProMP's marginal likelihood of the
+  /// observations (MarginalAlphaEstimator with marginal_timing), which knows the demonstrated
+  /// covariance, instead of by the fit to the prior mean (ContinuousAlphaEstimator with
+  /// timing), which still gives the first estimate at the decision and the estimate until the
+  /// likelihood has caught up with the stored samples (one folded sample per tick). Off by
+  /// default: it lowered the iCub demo's Table 2 ratio and LASA's leave-one-out one, but raised
+  /// put-aside-box's (docs/evaluation.md). false: the fit throughout.
+  bool likelihood_timing = false;
+  MarginalTimingSettings marginal_timing;
   Compensation compensation = Compensation::round_trip;
   bool paper_backward_delay = true;  ///< τ̂_b = mean measured τ_f (paper); false: EWMA estimate.
   double period_s = 0.01;            ///< Control period (100 Hz).
@@ -126,6 +135,7 @@ class PrescientPredictor {
         redater_(tasks.signals(), onset_.threshold()),
         recognizer_(tasks, s_.recognition),
         timing_(tasks, s_.timing),
+        marginal_(tasks, s_.marginal_timing),
         blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
         soft_blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
@@ -199,6 +209,10 @@ class PrescientPredictor {
       if (rebuilding_ && shadow_built_ == stored_ - 1) {
         if (is_success(shadow().observe(ProMP<Scalar, Bases>::phase(t, shadow_duration_), p.values))) ++shadow_built_;
       }
+      if (s_.likelihood_timing && marginal_fed_ == stored_ - 1) {
+        static_cast<void>(marginal_.observe(t, p.values));
+        ++marginal_fed_;
+      }
     }
     return Status::ok;
   }
@@ -234,6 +248,7 @@ class PrescientPredictor {
     const Vector& from = soft_on_ ? soft_ref_ : delayed_;
     if (task_ >= 0) {
       build(active(), active_built_, duration_);
+      feed_marginal();
       if (mode_ == PredictorMode::preparing && active_built_ == stored_) {
         predict(now_s);
         static_cast<void>(blender_.start(Scalar(1), from, predicted_));
@@ -308,7 +323,7 @@ class PrescientPredictor {
     buffer_.invalidate();
     stored_ = 0;
     task_ = -1;
-    active_built_ = shadow_built_ = 0;
+    active_built_ = shadow_built_ = marginal_fed_ = 0;
     rebuilding_ = false;
     retry_ = false;
     divergence_ = 0;
@@ -418,6 +433,8 @@ class PrescientPredictor {
     active_index_ = std::size_t(2 * task_);
     static_cast<void>(timing_.set_task(task_));
     feed_history(timing_);
+    static_cast<void>(marginal_.set_task(task_));
+    marginal_fed_ = 0;
     const auto e = timing_.estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
@@ -496,6 +513,17 @@ class PrescientPredictor {
     }
   }
 
+  /// Feeds the marginal-likelihood time modulation from the stored samples until it has caught
+  /// up: at most refold_per_tick samples and one folded sample (grid conditioner updates) per tick.
+  void feed_marginal() noexcept {
+    if (!s_.likelihood_timing) return;
+    const long before = marginal_.folded();
+    for (int n = 0; n < s_.refold_per_tick && marginal_fed_ < stored_ && marginal_.folded() == before; ++n, ++marginal_fed_) {
+      const Scalar t = history_time_(marginal_fed_) - onset_.onset_time_s();
+      if (t >= 0) static_cast<void>(marginal_.observe(t, history_values_.col(marginal_fed_)));
+    }
+  }
+
   void retime(Scalar now_s) noexcept {
     if (rebuilding_) {
       build(shadow(), shadow_built_, shadow_duration_);
@@ -509,7 +537,8 @@ class PrescientPredictor {
     }
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
-    const auto e = timing_.estimate();
+    const bool likelihood = s_.likelihood_timing && marginal_fed_ == stored_ && marginal_.folded() > 0;
+    const auto e = likelihood ? marginal_.estimate() : timing_.estimate();
     log_sigma_ = e.log_sigma;
     if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
       shadow_duration_ = e.duration_s;
@@ -594,6 +623,7 @@ class PrescientPredictor {
   MotionOnsetDetector<Scalar> onset_, redater_;  // redater_: onset re-dating over the sorted history
   TaskRecognizer<Scalar, Bases> recognizer_;
   ContinuousAlphaEstimator<Scalar, Bases> timing_;
+  MarginalAlphaEstimator<Scalar, Bases> marginal_;  // likelihood_timing: after the decision
   PolicyBlender<Scalar> blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
@@ -604,7 +634,7 @@ class PrescientPredictor {
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
-  Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0;
+  Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0;
   std::size_t active_index_ = 0;
   Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace prescient {
 
@@ -48,6 +49,12 @@ namespace prescient {
 /// Σ*_y · max(1, h / Δz), with h the basis width, so that a basis width of samples weighs as
 /// one sample and the posterior no longer depends on the sampling rate. The default, Δz = ∞,
 /// is Σ*_y itself (Eq. (11) as written).
+///
+/// log_marginal() is the log-likelihood of everything observed since reset() under the prior,
+/// log N(y | Φ μ_w, Φ Σ_w Φᵀ + R), from the same quantities: with δ = y − Φ μ_w and g = Φᵀ R⁻¹ δ,
+/// the quadratic form is δᵀ R⁻¹ δ − gᵀ (E[w] − μ_w) (Woodbury), and the log-determinant is
+/// Σ log c over the folded observations (the e-part innovation variances) + log |Λ| (the
+/// determinant lemma for the shared part).
 ///
 /// Construct (allocates) → reset() → observe()… → mean_at()/covariance_at(). All methods after
 /// construction are noexcept and allocation-free. The model must outlive the conditioner.
@@ -111,6 +118,19 @@ class ProMPConditioner {
     lambda_chol_ = lambda_;
     dirty_ = false;
     count_ = 0;
+    sum_d2r_ = sum_logc_ = 0;
+  }
+
+  /// log p(y₁ … y_k) under the prior: the log marginal likelihood of every scalar observation
+  /// folded in since reset() (0 before any), −∞ if the posterior is not numerically valid.
+  [[nodiscard]] Scalar log_marginal() const noexcept {
+    if (is_error(refresh())) return -std::numeric_limits<Scalar>::infinity();
+    const Scalar quad = sum_d2r_ - g_.dot(wmean_ - model_->mean_weights());
+    Scalar logdet = sum_logc_;
+    for (Eigen::Index g = 0; g < groups_; ++g)
+      logdet += Scalar(2) * lambda_chol_.block(0, g * d_, d_, d_).diagonal().array().log().sum();
+    constexpr Scalar log_two_pi = Scalar(1.8378770664093454835606594728112);
+    return -Scalar(0.5) * (quad + logdet + Scalar(count_) * log_two_pi);
   }
 
   [[nodiscard]] const Model& model() const noexcept { return *model_; }
@@ -239,6 +259,8 @@ class ProMPConditioner {
     // g_n and t_n = S_n g_n (with the updated S_n)
     auto gn = segment(g_, n);
     const Scalar delta = y - phi_.dot(segment(model_->mean_weights(), n));
+    sum_d2r_ += delta * delta / r;
+    sum_logc_ += std::log(c);
     gn += phi_ * (delta / r);
     segment(t_, n) += s_ * (delta / r - s_.dot(gn) / c);
     // Potter: S_n ← S_n − s sᵀ / c  as  R ← R − β s vᵀ,  β = 1 / (c + √(r c))
@@ -306,6 +328,7 @@ class ProMPConditioner {
   mutable bool dirty_ = false;
   mutable bool valid_ = true;
   Eigen::Index count_ = 0;
+  Scalar sum_d2r_ = 0, sum_logc_ = 0;  ///< Σ δ²/r and Σ log c over the folded observations (log_marginal()).
 };
 
 }  // namespace prescient

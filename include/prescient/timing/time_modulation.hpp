@@ -7,6 +7,7 @@
 #pragma once
 
 #include <prescient/concepts.hpp>
+#include <prescient/promp/conditioner.hpp>
 #include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
 
@@ -183,6 +184,133 @@ class ContinuousAlphaEstimator {
   mutable std::vector<Scalar> objective_;
   Eigen::Index task_ = 0;
   Scalar mean_ = 1, prior_sigma_ = 0.1, elapsed_ = 0;
+};
+
+/// Settings of MarginalAlphaEstimator. The defaults are used unchanged for every dataset.
+struct MarginalTimingSettings {
+  double min_factor = 0.7;  ///< Candidates T ∈ [min_factor, max_factor] · T̄, log-spaced …
+  double max_factor = 1.4;
+  int grid = 7;             ///< … this many, one conditioner each; a parabola refines the best.
+  /// Fold a sample only if it is at least this far, as a fraction of T̄, after the last folded
+  /// one: the cost no longer grows with the sending rate (0.005: every 30 ms of a 6 s motion).
+  double spacing = 0.005;
+  double prior_floor = 0.05;  ///< As TimeModulationSettings::prior_floor.
+  /// The log-likelihood is multiplied by this (1: the exact likelihood). A few demonstrations'
+  /// covariance leaves consecutive samples far from independent, so the exact likelihood is
+  /// overconfident. 0.1 was chosen on the iCub demo's default trials and on leave-one-out
+  /// folds of the LASA and put-aside-box training demonstrations (docs/evaluation.md).
+  /// On a complete, clean motion the estimate leans long (a longer candidate leaves the slow
+  /// end of the motion out of the observed phases); the fit to the mean does not.
+  double tempering = 0.1;
+};
+
+/// A duration estimate from the ProMP's own likelihood: for each candidate T on a fixed grid
+/// around T̄, a conditioner folds the observations at phase t / T, and the estimate maximises
+/// log p(y | T) + log p(T), the marginal likelihood of the observations under the task's ProMP
+/// (ProMPConditioner::log_marginal()) plus the log-normal prior of ContinuousAlphaEstimator.
+///
+/// Unlike the fit to the prior mean, the likelihood knows the demonstrated covariance: a
+/// motion that is larger than the mean, or offset from it, is explained by the weights, not
+/// by a longer or shorter duration, and the information of each phase is weighed by how much
+/// the demonstrations agree there. The cost is `grid` conditioner updates per folded sample
+/// (MarginalTimingSettings::spacing thins the stream) and `grid` refreshes per estimate().
+/// Samples less than the spacing after the last folded one are skipped, late ones included.
+/// Preallocated per task at construction; everything after is noexcept and allocation-free.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+class MarginalAlphaEstimator {
+ public:
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Vector = typename Tasks::Vector;
+  using Estimate = typename ContinuousAlphaEstimator<Scalar, Bases>::Estimate;
+
+  MarginalAlphaEstimator(const Tasks& tasks, MarginalTimingSettings settings = {})
+      : tasks_(&tasks), s_(settings), objective_(std::size_t(std::max(settings.grid, 3))) {
+    if (settings.grid < 3 || !(settings.min_factor > 0) || !(settings.max_factor > settings.min_factor))
+      throw Error("MarginalAlphaEstimator: need grid >= 3 and 0 < min_factor < max_factor");
+    if (!(settings.spacing >= 0) || !(settings.prior_floor > 0) || !(settings.tempering > 0))
+      throw Error("MarginalAlphaEstimator: need spacing >= 0, prior_floor > 0 and tempering > 0");
+    conditioners_.reserve(std::size_t(tasks.tasks() * settings.grid));
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
+      for (int g = 0; g < settings.grid; ++g) conditioners_.emplace_back(tasks.model(k));
+    static_cast<void>(set_task(0));
+  }
+
+  /// Selects the task; the evidence restarts.
+  [[nodiscard]] Status set_task(Eigen::Index k) noexcept {
+    if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
+    task_ = k;
+    const auto& model = tasks_->model(k);
+    mean_ = model.mean_duration_s();
+    Scalar var = 0;
+    for (Scalar d : model.durations_s()) var += std::pow(std::log(d / mean_), 2);
+    var /= Scalar(model.durations_s().size());
+    prior_sigma_ = std::sqrt(var + Scalar(s_.prior_floor * s_.prior_floor));
+    reset();
+    return Status::ok;
+  }
+  void reset() noexcept {
+    for (int g = 0; g < s_.grid; ++g) conditioner(g).reset();
+    folded_ = 0;
+    last_ = 0;
+  }
+  /// Folds the observation y at `t_s` seconds since the motion start into every candidate, unless
+  /// it is less than the spacing after the last folded one (then ok, skipped). invalid_input for
+  /// a wrong size or a non-finite value.
+  [[nodiscard]] Status observe(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept {
+    if (y.size() != tasks_->signals() || !std::isfinite(t_s) || !y.allFinite()) return Status::invalid_input;
+    if (folded_ > 0 && t_s < last_ + Scalar(s_.spacing) * mean_) return Status::ok;
+    for (int g = 0; g < s_.grid; ++g) {
+      const Status st = conditioner(g).observe(ProMP<Scalar, Bases>::phase(t_s, candidate(g)), y);
+      if (is_error(st)) return st;
+    }
+    last_ = t_s;
+    ++folded_;
+    return Status::ok;
+  }
+  /// Number of samples folded since the last reset().
+  [[nodiscard]] long folded() const noexcept { return folded_; }
+
+  /// The estimate and its uncertainty (as ContinuousAlphaEstimator::estimate()).
+  [[nodiscard]] Estimate estimate() const noexcept {
+    if (folded_ == 0) return {mean_, prior_sigma_};
+    int best = -1;
+    for (int g = 0; g < s_.grid; ++g) {
+      const Scalar lf = std::log(candidate(g) / mean_) / prior_sigma_;
+      objective_[std::size_t(g)] = Scalar(s_.tempering) * conditioner(g).log_marginal() - Scalar(0.5) * lf * lf;
+      if (std::isfinite(objective_[std::size_t(g)]) && (best < 0 || objective_[std::size_t(g)] > objective_[std::size_t(best)]))
+        best = g;
+    }
+    if (best < 0) return {mean_, prior_sigma_};  // no candidate is numerically valid
+    if (best == 0 || best == s_.grid - 1) return {candidate(best), prior_sigma_};
+    const Scalar a = objective_[std::size_t(best - 1)], b = objective_[std::size_t(best)], c = objective_[std::size_t(best + 1)];
+    const Scalar den = a - 2 * b + c;
+    if (!(den < 0) || !std::isfinite(den)) return {candidate(best), prior_sigma_};
+    const Scalar shift = std::clamp(Scalar(0.5) * (a - c) / den, Scalar(-0.5), Scalar(0.5));
+    return {candidate(best) * std::exp(shift * step()), std::min(prior_sigma_, step() / std::sqrt(-den))};
+  }
+  [[nodiscard]] Scalar duration_s() const noexcept { return estimate().duration_s; }
+  [[nodiscard]] Scalar alpha() const noexcept { return mean_ / duration_s(); }
+  [[nodiscard]] Scalar log_duration_sigma() const noexcept { return estimate().log_sigma; }
+  [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
+  [[nodiscard]] const MarginalTimingSettings& settings() const noexcept { return s_; }
+
+ private:
+  [[nodiscard]] Scalar step() const noexcept { return std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1); }
+  [[nodiscard]] Scalar candidate(int g) const noexcept { return mean_ * Scalar(s_.min_factor) * std::exp(Scalar(g) * step()); }
+  [[nodiscard]] ProMPConditioner<Scalar, Bases>& conditioner(int g) noexcept {
+    return conditioners_[std::size_t(task_ * s_.grid + g)];
+  }
+  [[nodiscard]] const ProMPConditioner<Scalar, Bases>& conditioner(int g) const noexcept {
+    return conditioners_[std::size_t(task_ * s_.grid + g)];
+  }
+
+  const Tasks* tasks_;
+  MarginalTimingSettings s_;
+  std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;  // task-major, grid per task
+  mutable std::vector<Scalar> objective_;
+  Eigen::Index task_ = 0;
+  long folded_ = 0;
+  Scalar mean_ = 1, prior_sigma_ = 0.1, last_ = 0;
 };
 
 /// The mean over the duration posterior of a prediction that depends on the duration: a 3-point
