@@ -46,32 +46,41 @@ int main() {
     names.push_back("task" + std::to_string(k));
   }
   const TaskSet<double, 20> tasks(std::move(models), names);
-  PrescientPredictor<double, 20> predictor(tasks);
-  DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
-  std::vector<double> us;
+  // The library default, then with the duration re-estimated by the marginal likelihood.
+  std::vector<double> us[2];
   long predicting = 0, ticks = 0;
-  Eigen::VectorXd y(20), reference(20);
-  for (int motion = 0; motion < 20; ++motion) {
-    const auto demo = task_demos(motion % 10, 1, 1000 + motion)[0];
-    predictor.reset();
-    const double t0 = 100.0 * motion;
-    for (Eigen::Index k = 0; k < demo.samples() + 150; ++k) {
-      const double now = t0 + 0.01 * double(k);
-      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
-      static_cast<void>(channel.send(now, y));
-      const auto a = std::chrono::steady_clock::now();
-      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
-      predicting += predictor.tick(now, reference) == Status::ok;
-      const auto b = std::chrono::steady_clock::now();
-      us.push_back(std::chrono::duration<double, std::micro>(b - a).count());
-      ++ticks;
-      bench::keep(reference);
+  for (const bool likelihood : {false, true}) {
+    PredictorSettings ps;
+    ps.likelihood_timing = likelihood;
+    PrescientPredictor<double, 20> predictor(tasks, ps);
+    DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
+    Eigen::VectorXd y(20), reference(20);
+    for (int motion = 0; motion < 20; ++motion) {
+      const auto demo = task_demos(motion % 10, 1, 1000 + motion)[0];
+      predictor.reset();
+      const double t0 = 100.0 * motion;
+      for (Eigen::Index k = 0; k < demo.samples() + 150; ++k) {
+        const double now = t0 + 0.01 * double(k);
+        y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+        static_cast<void>(channel.send(now, y));
+        const auto a = std::chrono::steady_clock::now();
+        channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+        const bool ok = predictor.tick(now, reference) == Status::ok;
+        const auto b = std::chrono::steady_clock::now();
+        us[likelihood].push_back(std::chrono::duration<double, std::micro>(b - a).count());
+        if (!likelihood) {
+          predicting += ok;
+          ++ticks;
+        }
+        bench::keep(reference);
+      }
     }
   }
   std::printf("Predictor benchmark: 10 tasks x 20 signals x 20 basis functions, 6 demos each,\n"
               "0.75 s +- 0.3 s forward delay, 100 Hz; 20 motions, %ld ticks (%.0f %% of them predicting)\n\n",
               ticks, 100.0 * double(predicting) / double(ticks));
   bench::print_header();
-  bench::print_row("tick: receive + recognise + time-modulate + condition + blend", bench::summarise(us));
+  bench::print_row("tick: receive + recognise + time-modulate + condition + blend", bench::summarise(us[0]));
+  bench::print_row("tick, likelihood_timing (duration by the marginal likelihood)", bench::summarise(us[1]));
   return 0;
 }

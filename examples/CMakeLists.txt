@@ -23,6 +23,11 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4)
   set_tests_properties(eval.table2_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
+  # The same with the duration by the marginal likelihood.
+  add_test(NAME eval.likelihood_timing_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --likelihood-timing on)
+  set_tests_properties(eval.likelihood_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
@@ -44,7 +49,9 @@ if(PRESCIENT_BUILD_TESTS)
       "unknown_command|unknown command|table3!--train!${tiny}!--test!${tiny}"
       "shrinkage_range|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
       "shrinkage_per_signal|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
-      "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some")
+      "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
+      "likelihood_timing_value|--likelihood-timing: expected on or off, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--likelihood-timing!yes"
+      "likelihood_timing_paper|--likelihood-timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--likelihood-timing!on")
     string(REPLACE "|" ";" parts "${case}")
     list(GET parts 0 name)
     list(GET parts 1 expect)
@@ -59,6 +66,9 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME demo.error.train_demos
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--train-demos!0"
                    "-DEXPECT=need 1 <= --train-demos <= 100, got 0" -P ${fail})
+  add_test(NAME demo.error.timing
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--timing!exact"
+                   "-DEXPECT=--timing: expected likelihood or fit, got 'exact'" -P ${fail})
   add_test(NAME demo.error.shrinkage_per_signal
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling-shrinkage!0.5"
                    "-DEXPECT=--coupling-shrinkage needs a value in .0, 1. and --coupling full" -P ${fail})

@@ -18,6 +18,11 @@ struct Settings {
   LearningSettings learning;
   RecognitionSettings recognition;
   TimeModulationSettings timing;
+  /// Estimate the duration by the ProMP's marginal likelihood (MarginalAlphaEstimator with
+  /// marginal_timing; PredictorSettings::likelihood_timing in table2) instead of the fit to the
+  /// prior mean (ContinuousAlphaEstimator with timing). Off by default, like the predictor's.
+  bool likelihood_timing = false;
+  MarginalTimingSettings marginal_timing;
   /// The paper's method for comparison: independent per-signal ProMPs, recognition by Eq. (9)
   /// at the mean duration only, and time modulation by Eq. (10) among the demonstrated α.
   bool paper = false;
@@ -116,6 +121,13 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     static_cast<void>(timing.set_task(task));
     for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
     duration = timing.duration_s();
+  } else if (s.likelihood_timing) {
+    MarginalAlphaEstimator<double> timing(tasks, s.marginal_timing);
+    static_cast<void>(timing.set_task(task));
+    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
+    const auto e = timing.estimate();
+    duration = e.duration_s;
+    log_sigma = e.log_sigma;
   } else {
     ContinuousAlphaEstimator<double> timing(tasks, s.timing);
     static_cast<void>(timing.set_task(task));

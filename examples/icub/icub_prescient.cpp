@@ -7,13 +7,15 @@
 ///
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
-///                       [--likelihood-timing]
+///                       [--timing likelihood|fit]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
 ///   cross-signal covariances --coupling-shrinkage scales by 1 − L; 6 training demonstrations of
-///   each task, as in the paper's training set. --likelihood-timing: re-estimate the duration by
-///   the ProMP's marginal likelihood (PredictorSettings::likelihood_timing).
+///   each task, as in the paper's training set. After the task decision the duration is
+///   re-estimated by the ProMP's marginal likelihood (PredictorSettings::likelihood_timing; the
+///   operator's durations vary by ± 1 s, docs/icub.md), or with `--timing fit` by the library's
+///   default fit to the prior mean.
 #include "operator.hpp"
 
 #include "../../tests/support/allocation_counter.hpp"
@@ -50,7 +52,7 @@ struct Options {
   Coupling coupling = Coupling::per_signal;
   double shrinkage = 0;
   int train_demos = 6;
-  bool likelihood_timing = false;
+  bool likelihood_timing = true;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -279,13 +281,18 @@ int main(int argc, char** argv) {
         else throw Error("--coupling: expected per-signal or full, got '" + c + "'");
       } else if (a == "--coupling-shrinkage") o.shrinkage = std::stod(value());
       else if (a == "--train-demos") o.train_demos = std::stoi(value());
-      else if (a == "--likelihood-timing") o.likelihood_timing = true;
+      else if (a == "--timing") {
+        const std::string t = value();
+        if (t == "likelihood") o.likelihood_timing = true;
+        else if (t == "fit") o.likelihood_timing = false;
+        else throw Error("--timing: expected likelihood or fit, got '" + t + "'");
+      }
       else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
                    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
-                   "                      [--train-demos N] [--likelihood-timing]\n",
+                   "                      [--train-demos N] [--timing likelihood|fit]\n",
                    e.what());
       return 2;
     }
