@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace prescient {
@@ -68,6 +69,31 @@ class DiscreteAlphaEstimator {
   Eigen::Index task_ = 0;
 };
 
+namespace detail {
+/// σ of the log-normal prior on a task's duration: the spread of log(T_i / T̄) over its
+/// demonstrations and a floor, √(var + floor²).
+template <typename Scalar, typename Model>
+[[nodiscard]] Scalar log_duration_prior_sigma(const Model& model, double floor) noexcept {
+  const Scalar mean = model.mean_duration_s();
+  Scalar var = 0;
+  for (Scalar d : model.durations_s()) var += std::pow(std::log(d / mean), 2);
+  var /= Scalar(model.durations_s().size());
+  return std::sqrt(var + Scalar(floor * floor));
+}
+
+/// Refines the best point b of a grid uniform in log T (step `step`) by the parabola through it
+/// and its neighbours a, c: the factor to apply to the best duration, and σ of log T from the
+/// curvature (read as a log-posterior), at most `prior_sigma`; {1, prior_sigma} if the three
+/// points are not concave.
+template <typename Scalar>
+[[nodiscard]] std::pair<Scalar, Scalar> refine_log_duration(Scalar a, Scalar b, Scalar c, Scalar step, Scalar prior_sigma) noexcept {
+  const Scalar den = a - 2 * b + c;
+  if (!(den < 0) || !std::isfinite(den)) return {Scalar(1), prior_sigma};
+  const Scalar shift = std::clamp(Scalar(0.5) * (a - c) / den, Scalar(-0.5), Scalar(0.5));
+  return {std::exp(shift * step), std::min(prior_sigma, step / std::sqrt(-den))};
+}
+}  // namespace detail
+
 /// Settings of ContinuousAlphaEstimator. The defaults are used unchanged for every dataset.
 struct TimeModulationSettings {
   double min_factor = 0.6;   ///< Search T ∈ [min_factor, max_factor] · T̄ (bounded 1-D search).
@@ -111,12 +137,8 @@ class ContinuousAlphaEstimator {
   [[nodiscard]] Status set_task(Eigen::Index k) noexcept {
     if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
     task_ = k;
-    const auto& model = tasks_->model(k);
-    mean_ = model.mean_duration_s();
-    Scalar var = 0;
-    for (Scalar d : model.durations_s()) var += std::pow(std::log(d / mean_), 2);
-    var /= Scalar(model.durations_s().size());
-    prior_sigma_ = std::sqrt(var + Scalar(s_.prior_floor * s_.prior_floor));
+    mean_ = tasks_->model(k).mean_duration_s();
+    prior_sigma_ = detail::log_duration_prior_sigma<Scalar>(tasks_->model(k), s_.prior_floor);
     for (int g = 0; g < s_.grid; ++g)
       static_cast<void>(scores_.set(std::size_t(g), k, mean_ * factor(g)));
     reset();
@@ -144,12 +166,10 @@ class ContinuousAlphaEstimator {
     if (scores_.observations() == 0) return {mean_, prior_sigma_};
     const int g = best_index();
     if (g == 0 || g == s_.grid - 1) return {mean_ * factor(g), prior_sigma_};  // at the search bound
-    // Parabola through (log f, J) at g−1, g, g+1 (uniform spacing in log f).
-    const Scalar a = objective_[std::size_t(g - 1)], b = objective_[std::size_t(g)], c = objective_[std::size_t(g + 1)];
-    const Scalar den = a - 2 * b + c;
-    const Scalar shift = den < 0 ? std::clamp(Scalar(0.5) * (a - c) / den, Scalar(-0.5), Scalar(0.5)) : Scalar(0);
     const Scalar step = std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1);
-    return {mean_ * factor(g) * std::exp(shift * step), den < 0 ? std::min(prior_sigma_, step / std::sqrt(-den)) : prior_sigma_};
+    const auto [f, sigma] = detail::refine_log_duration(objective_[std::size_t(g - 1)], objective_[std::size_t(g)],
+                                                        objective_[std::size_t(g + 1)], step, prior_sigma_);
+    return {mean_ * factor(g) * f, sigma};
   }
   /// The estimated duration T̂ in seconds (T̄ before any observation).
   [[nodiscard]] Scalar duration_s() const noexcept { return estimate().duration_s; }
@@ -197,8 +217,8 @@ struct MarginalTimingSettings {
   double prior_floor = 0.05;  ///< As TimeModulationSettings::prior_floor.
   /// The log-likelihood is multiplied by this (1: the exact likelihood). A few demonstrations'
   /// covariance leaves consecutive samples far from independent, so the exact likelihood is
-  /// overconfident. 0.1 was chosen on the iCub demo's default trials and on leave-one-out
-  /// folds of the LASA and put-aside-box training demonstrations (docs/evaluation.md).
+  /// overconfident. 0.1 was chosen on the iCub demo's default trials and LASA's leave-one-out
+  /// Table 2 folds; LASA's Table 1 and put-aside-box's folds want less (docs/evaluation.md).
   /// On a complete, clean motion the estimate leans long (a longer candidate leaves the slow
   /// end of the motion out of the observed phases); the fit to the mean does not.
   double tempering = 0.1;
@@ -239,12 +259,8 @@ class MarginalAlphaEstimator {
   [[nodiscard]] Status set_task(Eigen::Index k) noexcept {
     if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
     task_ = k;
-    const auto& model = tasks_->model(k);
-    mean_ = model.mean_duration_s();
-    Scalar var = 0;
-    for (Scalar d : model.durations_s()) var += std::pow(std::log(d / mean_), 2);
-    var /= Scalar(model.durations_s().size());
-    prior_sigma_ = std::sqrt(var + Scalar(s_.prior_floor * s_.prior_floor));
+    mean_ = tasks_->model(k).mean_duration_s();
+    prior_sigma_ = detail::log_duration_prior_sigma<Scalar>(tasks_->model(k), s_.prior_floor);
     reset();
     return Status::ok;
   }
@@ -282,11 +298,9 @@ class MarginalAlphaEstimator {
     }
     if (best < 0) return {mean_, prior_sigma_};  // no candidate is numerically valid
     if (best == 0 || best == s_.grid - 1) return {candidate(best), prior_sigma_};
-    const Scalar a = objective_[std::size_t(best - 1)], b = objective_[std::size_t(best)], c = objective_[std::size_t(best + 1)];
-    const Scalar den = a - 2 * b + c;
-    if (!(den < 0) || !std::isfinite(den)) return {candidate(best), prior_sigma_};
-    const Scalar shift = std::clamp(Scalar(0.5) * (a - c) / den, Scalar(-0.5), Scalar(0.5));
-    return {candidate(best) * std::exp(shift * step()), std::min(prior_sigma_, step() / std::sqrt(-den))};
+    const auto [f, sigma] = detail::refine_log_duration(objective_[std::size_t(best - 1)], objective_[std::size_t(best)],
+                                                        objective_[std::size_t(best + 1)], step(), prior_sigma_);
+    return {candidate(best) * f, sigma};
   }
   [[nodiscard]] Scalar duration_s() const noexcept { return estimate().duration_s; }
   [[nodiscard]] Scalar alpha() const noexcept { return mean_ / duration_s(); }
