@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <vector>
 
 namespace prescient {
@@ -117,7 +118,8 @@ struct PredictorState {
 /// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
 ///
 /// Per control tick: receive() every packet that arrived, then tick() once. Everything is
-/// preallocated at construction (two conditioners per task, the sample history, the buffers);
+/// preallocated at construction (two conditioners per task, with likelihood_timing the time
+/// modulation's grid of conditioners per task, the sample history, the buffers);
 /// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 class PrescientPredictor {
@@ -135,7 +137,6 @@ class PrescientPredictor {
         redater_(tasks.signals(), onset_.threshold()),
         recognizer_(tasks, s_.recognition),
         timing_(tasks, s_.timing),
-        marginal_(tasks, s_.marginal_timing),
         blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
         soft_blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
@@ -160,6 +161,7 @@ class PrescientPredictor {
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
       throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
+    if (s_.likelihood_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
       conditioners_.emplace_back(tasks.model(k));
@@ -209,8 +211,8 @@ class PrescientPredictor {
       if (rebuilding_ && shadow_built_ == stored_ - 1) {
         if (is_success(shadow().observe(ProMP<Scalar, Bases>::phase(t, shadow_duration_), p.values))) ++shadow_built_;
       }
-      if (s_.likelihood_timing && marginal_fed_ == stored_ - 1) {
-        static_cast<void>(marginal_.observe(t, p.values));
+      if (marginal_ && marginal_fed_ == stored_ - 1) {
+        static_cast<void>(marginal_->observe(t, p.values));
         ++marginal_fed_;
       }
     }
@@ -433,7 +435,7 @@ class PrescientPredictor {
     active_index_ = std::size_t(2 * task_);
     static_cast<void>(timing_.set_task(task_));
     feed_history(timing_);
-    static_cast<void>(marginal_.set_task(task_));
+    if (marginal_) static_cast<void>(marginal_->set_task(task_));
     marginal_fed_ = 0;
     const auto e = timing_.estimate();
     duration_ = e.duration_s;
@@ -516,11 +518,11 @@ class PrescientPredictor {
   /// Feeds the marginal-likelihood time modulation from the stored samples until it has caught
   /// up: at most refold_per_tick samples and one folded sample (grid conditioner updates) per tick.
   void feed_marginal() noexcept {
-    if (!s_.likelihood_timing) return;
-    const long before = marginal_.folded();
-    for (int n = 0; n < s_.refold_per_tick && marginal_fed_ < stored_ && marginal_.folded() == before; ++n, ++marginal_fed_) {
+    if (!marginal_) return;
+    const long before = marginal_->folded();
+    for (int n = 0; n < s_.refold_per_tick && marginal_fed_ < stored_ && marginal_->folded() == before; ++n, ++marginal_fed_) {
       const Scalar t = history_time_(marginal_fed_) - onset_.onset_time_s();
-      if (t >= 0) static_cast<void>(marginal_.observe(t, history_values_.col(marginal_fed_)));
+      if (t >= 0) static_cast<void>(marginal_->observe(t, history_values_.col(marginal_fed_)));
     }
   }
 
@@ -537,8 +539,8 @@ class PrescientPredictor {
     }
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
-    const bool likelihood = s_.likelihood_timing && marginal_fed_ == stored_ && marginal_.folded() > 0;
-    const auto e = likelihood ? marginal_.estimate() : timing_.estimate();
+    const bool likelihood = marginal_ && marginal_fed_ == stored_ && marginal_->folded() > 0;
+    const auto e = likelihood ? marginal_->estimate() : timing_.estimate();
     log_sigma_ = e.log_sigma;
     if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
       shadow_duration_ = e.duration_s;
@@ -623,7 +625,7 @@ class PrescientPredictor {
   MotionOnsetDetector<Scalar> onset_, redater_;  // redater_: onset re-dating over the sorted history
   TaskRecognizer<Scalar, Bases> recognizer_;
   ContinuousAlphaEstimator<Scalar, Bases> timing_;
-  MarginalAlphaEstimator<Scalar, Bases> marginal_;  // likelihood_timing: after the decision
+  std::optional<MarginalAlphaEstimator<Scalar, Bases>> marginal_;  // only with likelihood_timing
   PolicyBlender<Scalar> blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
