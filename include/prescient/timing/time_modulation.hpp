@@ -206,7 +206,7 @@ class ContinuousAlphaEstimator {
   Scalar mean_ = 1, prior_sigma_ = 0.1, elapsed_ = 0;
 };
 
-/// Settings of MarginalAlphaEstimator. The defaults are used unchanged for every dataset.
+/// Settings of MarginalAlphaEstimator.
 struct MarginalTimingSettings {
   double min_factor = 0.7;  ///< Candidates T ∈ [min_factor, max_factor] · T̄, log-spaced …
   double max_factor = 1.4;
