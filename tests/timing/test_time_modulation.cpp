@@ -105,8 +105,8 @@ TEST_CASE("the marginal-likelihood estimate follows the duration of time-scaled 
     const auto demo = test::shape_demos(2, 1, 500, duration, duration)[0];
     REQUIRE(est.set_task(0) == Status::ok);
     for (Eigen::Index i = 0; i < demo.samples(); ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
-    // On these complete, clean motions the likelihood leans long (about +5 %): a longer candidate
-    // leaves the slow end of the motion out of the observed phases (docs/evaluation.md).
+    // On these complete, clean motions the likelihood leans long at the end (4–10 %;
+    // docs/evaluation.md), so the bound is loose.
     CAPTURE(duration, est.duration_s());
     CHECK(std::abs(std::log(est.duration_s() / duration)) < 0.1);
     CHECK(est.duration_s() > previous);

@@ -219,8 +219,8 @@ struct MarginalTimingSettings {
   /// covariance leaves consecutive samples far from independent, so the exact likelihood is
   /// overconfident. 0.1 was chosen on the iCub demo's default trials and LASA's leave-one-out
   /// Table 2 folds; LASA's Table 1 and put-aside-box's folds want less (docs/evaluation.md).
-  /// On a complete, clean motion the estimate leans long (a longer candidate leaves the slow
-  /// end of the motion out of the observed phases); the fit to the mean does not.
+  /// On a complete, clean motion the estimate leans long at the very end (probably because a
+  /// longer candidate leaves the slow end of the motion out of the observed phases).
   double tempering = 0.1;
 };
 
