@@ -115,24 +115,18 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   recognizer.decide_now();
   const Eigen::Index task = recognizer.result().task;
   task_out = task;
+  // Any of the duration estimators, fed every sample before the cut.
+  const auto fed = [&](auto&& timing) -> auto& {
+    static_cast<void>(timing.set_task(task));
+    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
+    return timing;
+  };
   double duration = 0, log_sigma = 0;
   if (s.paper) {
-    DiscreteAlphaEstimator<double> timing(tasks);
-    static_cast<void>(timing.set_task(task));
-    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
-    duration = timing.duration_s();
-  } else if (s.likelihood_timing) {
-    MarginalAlphaEstimator<double> timing(tasks, s.marginal_timing);
-    static_cast<void>(timing.set_task(task));
-    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
-    const auto e = timing.estimate();
-    duration = e.duration_s;
-    log_sigma = e.log_sigma;
+    duration = fed(DiscreteAlphaEstimator<double>(tasks)).duration_s();
   } else {
-    ContinuousAlphaEstimator<double> timing(tasks, s.timing);
-    static_cast<void>(timing.set_task(task));
-    for (Eigen::Index k = 0; k < cut; ++k) static_cast<void>(timing.observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()));
-    const auto e = timing.estimate();
+    const auto e = s.likelihood_timing ? fed(MarginalAlphaEstimator<double>(tasks, s.marginal_timing)).estimate()
+                                       : fed(ContinuousAlphaEstimator<double>(tasks, s.timing)).estimate();
     duration = e.duration_s;
     log_sigma = e.log_sigma;
   }

@@ -26,23 +26,38 @@ struct Sample {
   Eigen::VectorXd r;
 };
 
-/// Brute-force posterior in information form with explicit inverses: Σ' = (Σ⁻¹ + Hᵀ R⁻¹ H)⁻¹.
-std::pair<Eigen::VectorXd, Eigen::MatrixXd> brute_force(const ProMP<double>& p, const std::vector<Sample>& obs) {
+/// The observations stacked as y = H w + noise: one row of H per observed (signal, phase).
+struct Stacked {
+  Eigen::MatrixXd h;
+  Eigen::VectorXd y, r;
+};
+Stacked stacked(const ProMP<double>& p, const std::vector<Sample>& obs) {
   const Eigen::Index m = p.bases(), n = p.signals();
-  const Eigen::MatrixXd prior_inv = p.weight_covariance().inverse();
-  Eigen::MatrixXd info = prior_inv;
-  Eigen::VectorXd vec = prior_inv * p.mean_weights();
+  std::vector<Eigen::VectorXd> rows;
+  std::vector<double> y, r;
   for (const auto& o : obs) {
     const Eigen::VectorXd phi = p.basis()(o.z);
     for (Eigen::Index s = 0; s < n; ++s) {
       if (o.signal >= 0 && s != o.signal) continue;
       const Eigen::Index k = o.signal >= 0 ? 0 : s;
-      Eigen::VectorXd h = Eigen::VectorXd::Zero(n * m);
-      h.segment(s * m, m) = phi;
-      info += h * h.transpose() / o.r(k);
-      vec += h * o.y(k) / o.r(k);
+      rows.push_back(Eigen::VectorXd::Zero(n * m));
+      rows.back().segment(s * m, m) = phi;
+      y.push_back(o.y(k));
+      r.push_back(o.r(k));
     }
   }
+  Stacked out{Eigen::MatrixXd(Eigen::Index(rows.size()), n * m), Eigen::Map<const Eigen::VectorXd>(y.data(), Eigen::Index(y.size())),
+              Eigen::Map<const Eigen::VectorXd>(r.data(), Eigen::Index(r.size()))};
+  for (std::size_t i = 0; i < rows.size(); ++i) out.h.row(Eigen::Index(i)) = rows[i].transpose();
+  return out;
+}
+
+/// Brute-force posterior in information form with explicit inverses: Σ' = (Σ⁻¹ + Hᵀ R⁻¹ H)⁻¹.
+std::pair<Eigen::VectorXd, Eigen::MatrixXd> brute_force(const ProMP<double>& p, const std::vector<Sample>& obs) {
+  const auto [h, y, r] = stacked(p, obs);
+  const Eigen::MatrixXd prior_inv = p.weight_covariance().inverse();
+  const Eigen::MatrixXd info = prior_inv + h.transpose() * r.cwiseInverse().asDiagonal() * h;
+  const Eigen::VectorXd vec = prior_inv * p.mean_weights() + h.transpose() * y.cwiseQuotient(r);
   const Eigen::MatrixXd cov = info.inverse();
   return {cov * vec, cov};
 }
@@ -141,28 +156,12 @@ TEST_CASE("the log marginal likelihood equals the dense Gaussian log density of 
     s.coupling = coupling;
     const auto promp = learn_promp(std::vector<Demonstration>(demos.begin(), demos.begin() + 6), s);
     const auto obs = samples_from(demos[6], 25, 11, 1e-3);
-    // Stacked observations: rows of H pick (signal, phase), δ = y − H μ_w, C = H Σ_w Hᵀ + R.
-    const Eigen::Index m = promp.bases(), n = promp.signals();
-    std::vector<Eigen::VectorXd> rows;
-    std::vector<double> delta, noise;
-    for (const auto& o : obs) {
-      const Eigen::VectorXd phi = promp.basis()(o.z);
-      for (Eigen::Index sig = 0; sig < n; ++sig) {
-        if (o.signal >= 0 && sig != o.signal) continue;
-        const Eigen::Index k = o.signal >= 0 ? 0 : sig;
-        Eigen::VectorXd h = Eigen::VectorXd::Zero(n * m);
-        h.segment(sig * m, m) = phi;
-        rows.push_back(h);
-        delta.push_back(o.y(k) - h.dot(promp.mean_weights()));
-        noise.push_back(o.r(k));
-      }
-    }
-    const auto count = Eigen::Index(rows.size());
-    Eigen::MatrixXd h(count, n * m);
-    for (Eigen::Index i = 0; i < count; ++i) h.row(i) = rows[std::size_t(i)].transpose();
+    // Stacked observations: δ = y − H μ_w, C = H Σ_w Hᵀ + R.
+    const auto [h, y, r] = stacked(promp, obs);
+    const Eigen::Index count = y.size();
+    const Eigen::VectorXd d = y - h * promp.mean_weights();
     Eigen::MatrixXd c = h * promp.weight_covariance() * h.transpose();
-    for (Eigen::Index i = 0; i < count; ++i) c(i, i) += noise[std::size_t(i)];
-    const Eigen::VectorXd d = Eigen::Map<const Eigen::VectorXd>(delta.data(), count);
+    c.diagonal() += r;
     const Eigen::LLT<Eigen::MatrixXd> llt(c);
     REQUIRE(llt.info() == Eigen::Success);
     const double logdet = 2 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
