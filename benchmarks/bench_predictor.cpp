@@ -46,12 +46,13 @@ int main() {
     names.push_back("task" + std::to_string(k));
   }
   const TaskSet<double, 20> tasks(std::move(models), names);
-  // The library default, then with the duration re-estimated by the marginal likelihood.
-  std::vector<double> us[2];
+  // The library default (the predictive score), then the marginal likelihood, then the fit alone.
+  std::vector<double> us[3];
   long predicting = 0, ticks = 0;
-  for (const bool likelihood : {false, true}) {
+  for (const int timing : {0, 1, 2}) {
     PredictorSettings ps;
-    ps.likelihood_timing = likelihood;
+    if (timing == 1) ps.marginal_timing = MarginalTimingSettings{};
+    if (timing == 2) ps.grid_timing = false;
     PrescientPredictor<double, 20> predictor(tasks, ps);
     DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
     Eigen::VectorXd y(20), reference(20);
@@ -67,8 +68,8 @@ int main() {
         channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
         const bool ok = predictor.tick(now, reference) == Status::ok;
         const auto b = std::chrono::steady_clock::now();
-        us[likelihood].push_back(std::chrono::duration<double, std::micro>(b - a).count());
-        if (!likelihood) {
+        us[timing].push_back(std::chrono::duration<double, std::micro>(b - a).count());
+        if (timing == 0) {
           predicting += ok;
           ++ticks;
         }
@@ -81,6 +82,7 @@ int main() {
               ticks, 100.0 * double(predicting) / double(ticks));
   bench::print_header();
   bench::print_row("tick: receive + recognise + time-modulate + condition + blend", bench::summarise(us[0]));
-  bench::print_row("tick, likelihood_timing (duration by the marginal likelihood)", bench::summarise(us[1]));
+  bench::print_row("tick, duration by the marginal likelihood instead", bench::summarise(us[1]));
+  bench::print_row("tick, duration by the fit alone (grid_timing off)", bench::summarise(us[2]));
   return 0;
 }

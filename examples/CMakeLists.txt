@@ -23,9 +23,13 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4)
   set_tests_properties(eval.table2_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
-  # The same with the duration by the marginal likelihood.
+  # The same with the duration by the marginal likelihood, and by the fit alone.
   add_test(NAME eval.likelihood_timing_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
-           --train-demos 1-4 --test-demos 5-5 --likelihood-timing on)
+           --train-demos 1-4 --test-demos 5-5 --timing likelihood)
+  add_test(NAME eval.fit_timing_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --timing fit)
+  set_tests_properties(eval.fit_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
   set_tests_properties(eval.likelihood_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
@@ -50,8 +54,8 @@ if(PRESCIENT_BUILD_TESTS)
       "shrinkage_range|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
       "shrinkage_per_signal|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
       "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
-      "likelihood_timing_value|--likelihood-timing: expected on or off, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--likelihood-timing!yes"
-      "likelihood_timing_paper|--likelihood-timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--likelihood-timing!on")
+      "timing_value|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"
+      "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
     string(REPLACE "|" ";" parts "${case}")
     list(GET parts 0 name)
     list(GET parts 1 expect)
@@ -68,7 +72,7 @@ if(PRESCIENT_BUILD_TESTS)
                    "-DEXPECT=need 1 <= --train-demos <= 100, got 0" -P ${fail})
   add_test(NAME demo.error.timing
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--timing!exact"
-                   "-DEXPECT=--timing: expected likelihood or fit, got 'exact'" -P ${fail})
+                   "-DEXPECT=--timing: expected likelihood, predictive or fit, got 'exact'" -P ${fail})
   add_test(NAME demo.error.shrinkage_per_signal
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling-shrinkage!0.5"
                    "-DEXPECT=--coupling-shrinkage needs a value in .0, 1. and --coupling full" -P ${fail})

@@ -31,7 +31,8 @@ const char* usage =
     "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
     "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
     "  --sample-spacing on|off               weigh samples as one per basis width (default off)\n"
-    "  --likelihood-timing on|off            duration by the ProMP marginal likelihood (default off)\n"
+    "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
+    "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
     "  --method prescient|paper              table1 only: this library's method (default) or the\n"
     "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
@@ -143,7 +144,7 @@ int main(int argc, char** argv) {
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
-                                  "--likelihood-timing"};
+                                  "--timing"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -183,11 +184,13 @@ int main(int argc, char** argv) {
       if (v != "on" && v != "off") throw Error("--sample-spacing: expected on or off, got '" + v + "'");
       settings.sample_spacing = v == "on";
     }
-    if (args.count("--likelihood-timing")) {
-      const std::string v = args["--likelihood-timing"];
-      if (v != "on" && v != "off") throw Error("--likelihood-timing: expected on or off, got '" + v + "'");
-      if (method == "paper" && v == "on") throw Error("--likelihood-timing: --method paper uses Eq. (10)");
-      settings.likelihood_timing = v == "on";
+    if (args.count("--timing")) {
+      const std::string v = args["--timing"];
+      if (v != "fit" && v != "likelihood" && v != "predictive")
+        throw Error("--timing: expected fit, likelihood or predictive, got '" + v + "'");
+      if (method == "paper") throw Error("--timing: --method paper uses Eq. (10)");
+      settings.grid_timing = v != "fit";
+      settings.marginal_timing = v == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
     }
     std::string json;
     if (command == "table1") {

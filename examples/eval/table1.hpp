@@ -18,11 +18,11 @@ struct Settings {
   LearningSettings learning;
   RecognitionSettings recognition;
   TimeModulationSettings timing;
-  /// Estimate the duration by the ProMP's marginal likelihood (MarginalAlphaEstimator with
-  /// marginal_timing; PredictorSettings::likelihood_timing in table2) instead of the fit to the
-  /// prior mean (ContinuousAlphaEstimator with timing). Off by default, like the predictor's.
-  bool likelihood_timing = false;
-  MarginalTimingSettings marginal_timing;
+  /// Estimate the duration by MarginalAlphaEstimator with marginal_timing (by default its
+  /// predictive score) instead of the fit to the prior mean (ContinuousAlphaEstimator with
+  /// timing), as PredictorSettings::grid_timing, with the same defaults; table2 passes both on.
+  bool grid_timing = true;
+  MarginalTimingSettings marginal_timing = MarginalTimingSettings::predictive();
   /// The paper's method for comparison: independent per-signal ProMPs, recognition by Eq. (9)
   /// at the mean duration only, and time modulation by Eq. (10) among the demonstrated α.
   bool paper = false;
@@ -38,6 +38,7 @@ struct Settings {
   [[nodiscard]] static Settings paper_method() {
     Settings s;
     s.paper = true;
+    s.grid_timing = false;
     s.anchor = false;
     s.duration_averaging = false;
     s.learning.coupling = Coupling::per_signal;
@@ -124,10 +125,9 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   double duration = 0, log_sigma = 0;
   if (s.paper) {
     duration = fed(DiscreteAlphaEstimator<double>(tasks)).duration_s();
-  } else {
-    const auto e = s.likelihood_timing ? fed(MarginalAlphaEstimator<double>(tasks, s.marginal_timing)).estimate()
-                                       : fed(ContinuousAlphaEstimator<double>(tasks, s.timing)).estimate();
-    duration = e.duration_s;
+  } else {  // as PrescientPredictor: σ is always the fit's, T̂ the grid's with grid_timing
+    const auto e = fed(ContinuousAlphaEstimator<double>(tasks, s.timing)).estimate();
+    duration = s.grid_timing ? fed(MarginalAlphaEstimator<double>(tasks, s.marginal_timing)).duration_s() : e.duration_s;
     log_sigma = e.log_sigma;
   }
   ProMPConditioner<double> rt(tasks.model(task));

@@ -67,7 +67,7 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   PredictorSettings ps;
   ps.recognition = s.recognition;
   ps.timing = s.timing;
-  ps.likelihood_timing = s.likelihood_timing;
+  ps.grid_timing = s.grid_timing;
   ps.marginal_timing = s.marginal_timing;
   ps.compensation = Compensation::forward;  // Table 2: forward delay only
   ps.period_s = period;

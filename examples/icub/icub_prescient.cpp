@@ -7,15 +7,16 @@
 ///
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
-///                       [--timing likelihood|fit]
+///                       [--timing likelihood|predictive|fit]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
 ///   cross-signal covariances --coupling-shrinkage scales by 1 − L; 6 training demonstrations of
 ///   each task, as in the paper's training set. After the task decision the duration is
-///   re-estimated by the ProMP's marginal likelihood (PredictorSettings::likelihood_timing; the
-///   operator's durations vary by ± 1 s, docs/icub.md), or with `--timing fit` by the library's
-///   default fit to the prior mean.
+///   re-estimated by the ProMP's marginal likelihood (PredictorSettings::grid_timing with
+///   MarginalTimingSettings{}; the operator's durations vary by ± 1 s, docs/icub.md), with
+///   `--timing predictive` by the library's default predictive score, or with `--timing fit` by
+///   the fit to the prior mean alone.
 #include "operator.hpp"
 
 #include "../../tests/support/allocation_counter.hpp"
@@ -52,7 +53,8 @@ struct Options {
   Coupling coupling = Coupling::per_signal;
   double shrinkage = 0;
   int train_demos = 6;
-  bool likelihood_timing = true;
+  /// The duration estimate after the decision: "likelihood", "predictive" or "fit".
+  std::string timing = "likelihood";
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -146,14 +148,16 @@ Spread spread(std::vector<double> v) {
 /// with none the newest received command does.
 TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
                         const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
-                        std::ofstream* trace, bool likelihood_timing) {
+                        std::ofstream* trace, const std::string& timing_mode) {
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
   rt.start(op.at(0), robot);
   PredictorSettings ps;
   ps.compensation = mode;
-  ps.likelihood_timing = likelihood_timing;
+  ps.grid_timing = timing_mode != "fit";
+  // The library's default grid score is the predictive one; this demo's default is the likelihood.
+  ps.marginal_timing = timing_mode == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
   PrescientPredictor<double, 20> predictor(tasks, ps);
@@ -283,16 +287,16 @@ int main(int argc, char** argv) {
       else if (a == "--train-demos") o.train_demos = std::stoi(value());
       else if (a == "--timing") {
         const std::string t = value();
-        if (t == "likelihood") o.likelihood_timing = true;
-        else if (t == "fit") o.likelihood_timing = false;
-        else throw Error("--timing: expected likelihood or fit, got '" + t + "'");
+        if (t != "likelihood" && t != "predictive" && t != "fit")
+          throw Error("--timing: expected likelihood, predictive or fit, got '" + t + "'");
+        o.timing = t;
       }
       else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
                    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
-                   "                      [--train-demos N] [--timing likelihood|fit]\n",
+                   "                      [--train-demos N] [--timing likelihood|predictive|fit]\n",
                    e.what());
       return 2;
     }
@@ -369,7 +373,7 @@ int main(int argc, char** argv) {
   for (int trial = 0; trial < o.trials; ++trial) {
     Timing untimed;
     tracking.push_back(teleoperate(model, tasks, trial_operator(trial), DelayModel::with_jitter(0, 0), channel_seed(trial),
-                                   Compensation::none, untimed, allocations, nullptr, o.likelihood_timing));
+                                   Compensation::none, untimed, allocations, nullptr, o.timing));
     qp_failures += tracking.back().qp_failures;
   }
   for (double mean : delays) {
@@ -389,7 +393,7 @@ int main(int argc, char** argv) {
           trace << '\n';
         }
         const auto r = teleoperate(model, tasks, op, dm, channel_seed(trial), mode, timing, allocations,
-                                   trace.is_open() ? &trace : nullptr, o.likelihood_timing);
+                                   trace.is_open() ? &trace : nullptr, o.timing);
         qp_failures += r.qp_failures;
         (mode == Compensation::round_trip ? row.comp : mode == Compensation::forward ? row.forward : row.plain).push_back(r);
       }

@@ -373,28 +373,33 @@ TEST_CASE("with sample spacing on, the posterior weighs the samples by the measu
   }
 }
 
-TEST_CASE("with likelihood timing the predictor re-estimates the duration of a time-scaled operator", "[pipeline]") {
+TEST_CASE("with grid timing the predictor re-estimates the duration of a time-scaled operator", "[pipeline]") {
   const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
   const double mean = tasks.model(0).mean_duration_s();
   for (const double duration : {2.1, 2.9}) {
     const auto demo = test::shape_demos(2, 1, 700, duration, duration)[0];
-    double estimate[2] = {0, 0};
-    for (const bool likelihood : {false, true}) {
+    double estimate[3] = {0, 0, 0};  // the fit, the predictive score, the likelihood
+    for (const int timing : {0, 1, 2}) {
       PredictorSettings s;
       s.compensation = Compensation::forward;
-      s.likelihood_timing = likelihood;
+      s.grid_timing = timing > 0;
+      if (timing == 2) s.marginal_timing = MarginalTimingSettings{};
       PrescientPredictor<double> p(tasks, s);
       DelayedChannel<double> ch(DelayModel::paper(0.5), 3, 1024, 2);
       Eigen::VectorXd ref(2);
       for (Eigen::Index k = 0; k < demo.samples(); ++k) {
         static_cast<void>(tick(p, ch, 0.01 * double(k), demo.values.row(k).transpose(), ref));
-        if (k == Eigen::Index(0.9 * double(demo.samples()))) estimate[likelihood] = p.state().duration_s;
+        if (k == Eigen::Index(0.9 * double(demo.samples()))) estimate[timing] = p.state().duration_s;
       }
     }
-    CAPTURE(duration, mean, estimate[0], estimate[1]);
-    // The likelihood moved the estimate away from the fit's, towards the operator's duration.
-    CHECK(estimate[1] != estimate[0]);
-    CHECK(std::abs(std::log(estimate[1] / duration)) < 0.1);
-    CHECK(std::abs(std::log(estimate[1] / duration)) < std::abs(std::log(mean / duration)));
+    CAPTURE(duration, mean, estimate[0], estimate[1], estimate[2]);
+    // Both grid scores moved the estimate away from the fit's, towards the operator's duration;
+    // the likelihood to within 0.1 in log T. The predictive score weighs lightly against the
+    // prior on T: on these clean motions it stays nearer T̄ than the fit (docs/evaluation.md).
+    for (const int timing : {1, 2}) {
+      CHECK(estimate[timing] != estimate[0]);
+      CHECK(std::abs(std::log(estimate[timing] / duration)) < std::abs(std::log(mean / duration)));
+    }
+    CHECK(std::abs(std::log(estimate[2] / duration)) < 0.1);
   }
 }

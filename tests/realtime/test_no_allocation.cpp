@@ -81,10 +81,11 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   }
   const TaskSet<double> tasks(std::move(models), names);
   const bool spaced = GENERATE(false, true);
-  const bool likelihood = GENERATE(false, true);
+  const int timing = GENERATE(0, 1, 2);  // the fit, the predictive score (default), the likelihood
   PredictorSettings ps;
   ps.sample_spacing = spaced;
-  ps.likelihood_timing = likelihood;
+  ps.grid_timing = timing > 0;
+  if (timing == 2) ps.marginal_timing = MarginalTimingSettings{};
   PrescientPredictor<double> predictor(tasks, ps);
   DelayModel m = DelayModel::paper(0.5);
   m.loss_probability = 0.1;
@@ -102,7 +103,7 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
       predicting += predictor.tick(now, reference) == Status::ok;
     }
   });
-  CAPTURE(spaced, likelihood);
+  CAPTURE(spaced, timing);
   CHECK(predicting > 50);  // the loop really recognised and predicted
   CHECK(count == 0);
 }

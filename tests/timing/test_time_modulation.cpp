@@ -149,3 +149,72 @@ TEST_CASE("the marginal-likelihood estimate thins the stream, stays in bounds an
   s.grid = 2;
   CHECK_THROWS_AS(MarginalAlphaEstimator<double>(tasks, s), Error);
 }
+
+TEST_CASE("the predictive estimate follows the duration of partly observed time-scaled motions", "[timing]") {
+  const auto tasks = one_task();
+  const double mean = tasks.model(0).mean_duration_s();
+  // The default tempering (2) weighs the score lightly against the prior on T; with a heavy
+  // one (50) the score alone must point at the true duration.
+  for (const double tempering : {2.0, 50.0}) {
+    auto s = MarginalTimingSettings::predictive();
+    s.tempering = tempering;
+    MarginalAlphaEstimator<double> est(tasks, s);
+    double previous = 0;
+    for (const double duration : {2.1, 2.5, 2.9}) {
+      const auto demo = test::shape_demos(2, 1, 500, duration, duration)[0];
+      REQUIRE(est.set_task(0) == Status::ok);
+      CHECK_FALSE(est.informed());
+      CHECK(est.duration_s() == Approx(mean));  // nothing predicted yet: T̄
+      // The first 60 % of the motion: the predictor's situation, the rest still to come.
+      for (Eigen::Index i = 0; i < demo.samples() * 3 / 5; ++i)
+        REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+      REQUIRE(est.informed());
+      const double error = std::abs(std::log(est.duration_s() / duration));
+      CAPTURE(tempering, duration, mean, est.duration_s());
+      CHECK(est.duration_s() > previous);
+      CHECK(error < std::abs(std::log(mean / duration)));  // closer than T̄
+      if (tempering > 2) CHECK(error < 0.1);
+      previous = est.duration_s();
+    }
+  }
+}
+
+TEST_CASE("the predictive estimate folds each sample one horizon late and rejects bad settings", "[timing][errors]") {
+  const auto tasks = one_task();
+  auto s = MarginalTimingSettings::predictive();
+  MarginalAlphaEstimator<double> est(tasks, s);
+  const double mean = tasks.model(0).mean_duration_s();
+  const auto demo = test::shape_demos(2, 1, 501, 2.6, 2.6)[0];
+  Eigen::Index i = 0;
+  // Nothing is folded, and so nothing predicted, before the first sample is horizon · T̄ old.
+  for (; demo.time_s(i) < 0.9 * s.horizon * mean; ++i)
+    REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+  CHECK(est.folded() == 0);
+  CHECK_FALSE(est.informed());
+  for (; i < demo.samples(); ++i) REQUIRE(est.observe(demo.time_s(i), demo.values.row(i).transpose()) == Status::ok);
+  CHECK(est.informed());
+  // The samples of the last horizon wait: about horizon / spacing of them, one per spacing.
+  // Samples come every 5.2 ms, so one is accepted per 3 samples (≥ 0.005 T̄ ≈ 11.5 ms apart).
+  const double accepted_every = (demo.time_s(demo.samples() - 1) - demo.time_s(0)) / double(est.accepted() - 1);
+  const long waiting = est.accepted() - est.folded();
+  CAPTURE(accepted_every, waiting);
+  CHECK(accepted_every >= s.spacing * mean);
+  CHECK(waiting >= long(s.horizon * mean / accepted_every) - 1);
+  CHECK(waiting <= long(s.horizon * mean / accepted_every) + 1);
+  CHECK(est.accepted() <= long(2.6 / (s.spacing * mean)) + 1);
+  const long accepted = est.accepted();
+  Eigen::VectorXd bad = demo.values.row(10).transpose();
+  bad(0) = std::numeric_limits<double>::quiet_NaN();
+  CHECK(est.observe(10.0, bad) == Status::invalid_input);
+  CHECK(est.accepted() == accepted);
+  est.reset();
+  CHECK(est.accepted() == 0);
+  CHECK_FALSE(est.informed());
+  s.spacing = 0;  // a horizon needs a bounded buffer
+  CHECK_THROWS_AS(MarginalAlphaEstimator<double>(tasks, s), Error);
+  s.spacing = 0.005;
+  s.horizon = -0.1;
+  CHECK_THROWS_AS(MarginalAlphaEstimator<double>(tasks, s), Error);
+  s.horizon = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_AS(MarginalAlphaEstimator<double>(tasks, s), Error);
+}

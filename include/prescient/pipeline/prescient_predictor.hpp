@@ -28,15 +28,18 @@ namespace prescient {
 struct PredictorSettings {
   RecognitionSettings recognition;
   TimeModulationSettings timing;
-  /// After the decision, re-estimate the duration by the ProMP's marginal likelihood of the
-  /// observations (MarginalAlphaEstimator with marginal_timing), which knows the demonstrated
-  /// covariance, instead of by the fit to the prior mean (ContinuousAlphaEstimator with
-  /// timing), which still gives the first estimate at the decision and the estimate until the
-  /// likelihood has caught up with the stored samples (one folded sample per tick). Off by
-  /// default: it lowered the iCub demo's Table 2 ratio and LASA's leave-one-out one, but raised
-  /// put-aside-box's (docs/evaluation.md). false: the fit throughout.
-  bool likelihood_timing = false;
-  MarginalTimingSettings marginal_timing;
+  /// After the decision, re-estimate the duration T̂ by MarginalAlphaEstimator with
+  /// marginal_timing: by default its predictive score (which candidate duration would have
+  /// anticipated the motion 0.1 T̄ ahead best), or the ProMP's marginal likelihood with
+  /// MarginalTimingSettings{} (the iCub demo's choice). Until it has caught up with the stored
+  /// samples (at most refold_per_tick samples and one accepted sample per tick), and at the
+  /// decision, T̂ is the fit to the prior mean (ContinuousAlphaEstimator with timing). The
+  /// uncertainty σ of log T that the prediction is averaged over is always the fit's: the
+  /// scores of the grid are tempered, so their curvature is not a posterior width, and with the
+  /// fit's σ the leave-one-out figures were better for both scores (docs/evaluation.md).
+  /// false: the fit throughout, the library's default before the predictive score.
+  bool grid_timing = true;
+  MarginalTimingSettings marginal_timing = MarginalTimingSettings::predictive();
   Compensation compensation = Compensation::round_trip;
   bool paper_backward_delay = true;  ///< τ̂_b = mean measured τ_f (paper); false: EWMA estimate.
   double period_s = 0.01;            ///< Control period (100 Hz).
@@ -118,7 +121,7 @@ struct PredictorState {
 /// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
 ///
 /// Per control tick: receive() every packet that arrived, then tick() once. Everything is
-/// preallocated at construction (two conditioners per task, with likelihood_timing the time
+/// preallocated at construction (two conditioners per task, with grid_timing the time
 /// modulation's grid of conditioners per task, the sample history, the buffers);
 /// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
@@ -161,7 +164,7 @@ class PrescientPredictor {
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
       throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
-    if (s_.likelihood_timing) marginal_.emplace(tasks, s_.marginal_timing);
+    if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
       conditioners_.emplace_back(tasks.model(k));
@@ -519,8 +522,8 @@ class PrescientPredictor {
   /// up: at most refold_per_tick samples and one folded sample (grid conditioner updates) per tick.
   void feed_marginal() noexcept {
     if (!marginal_) return;
-    const long before = marginal_->folded();
-    for (int n = 0; n < s_.refold_per_tick && marginal_fed_ < stored_ && marginal_->folded() == before; ++n, ++marginal_fed_) {
+    const long before = marginal_->accepted();
+    for (int n = 0; n < s_.refold_per_tick && marginal_fed_ < stored_ && marginal_->accepted() == before; ++n, ++marginal_fed_) {
       const Scalar t = history_time_(marginal_fed_) - onset_.onset_time_s();
       if (t >= 0) static_cast<void>(marginal_->observe(t, history_values_.col(marginal_fed_)));
     }
@@ -539,8 +542,9 @@ class PrescientPredictor {
     }
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
-    const bool likelihood = marginal_ && marginal_fed_ == stored_ && marginal_->folded() > 0;
-    const auto e = likelihood ? marginal_->estimate() : timing_.estimate();
+    const bool grid = marginal_ && marginal_fed_ == stored_ && marginal_->informed();
+    auto e = timing_.estimate();
+    if (grid) e.duration_s = marginal_->duration_s();  // σ stays the fit's (PredictorSettings::grid_timing)
     log_sigma_ = e.log_sigma;
     if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
       shadow_duration_ = e.duration_s;
@@ -625,7 +629,7 @@ class PrescientPredictor {
   MotionOnsetDetector<Scalar> onset_, redater_;  // redater_: onset re-dating over the sorted history
   TaskRecognizer<Scalar, Bases> recognizer_;
   ContinuousAlphaEstimator<Scalar, Bases> timing_;
-  std::optional<MarginalAlphaEstimator<Scalar, Bases>> marginal_;  // only with likelihood_timing
+  std::optional<MarginalAlphaEstimator<Scalar, Bases>> marginal_;  // only with grid_timing
   PolicyBlender<Scalar> blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;

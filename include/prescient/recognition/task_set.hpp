@@ -80,6 +80,9 @@ class TaskSet {
   /// variability plus observation noise) averaged over the phase. 1 when every signal moves
   /// with the others (R = 11ᵀ), N when they are uncorrelated (R = I).
   [[nodiscard]] Scalar effective_signals(Eigen::Index k) const noexcept { return effective_signals_[std::size_t(k)]; }
+  /// 1 / v̄_n of task k (N values): each signal's prior variance (weights and observation
+  /// noise) averaged over the phase, the unit of the time modulation's squared distances.
+  [[nodiscard]] auto inverse_mean_variance(Eigen::Index k) const noexcept { return inv_mean_var_.col(k); }
 
   /// Prior mean and marginal variance of every signal of task k at phase z (clamped to [0, 1]).
   void prior_at(Eigen::Index k, Scalar z, Eigen::Ref<Vector> mean, Eigen::Ref<Vector> var) const noexcept {

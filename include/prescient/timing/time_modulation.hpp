@@ -222,6 +222,22 @@ struct MarginalTimingSettings {
   /// On a complete, clean motion the estimate leans long at the very end (probably because a
   /// longer candidate leaves the slow end of the motion out of the observed phases).
   double tempering = 0.1;
+  /// 0: the score of a candidate is the marginal likelihood above. > 0: it is the accuracy of
+  /// the candidate's predictions this far ahead, as a fraction of T̄ (the predictive score of
+  /// MarginalAlphaEstimator); `tempering` then weighs that score instead.
+  double horizon = 0;
+
+  /// The predictive score, the library's default duration estimate after the decision
+  /// (PredictorSettings::marginal_timing): 9 candidates, each sample predicted 0.1 T̄ ahead,
+  /// tempering 2. Horizon, tempering and grid were chosen on the leave-one-out folds of LASA and
+  /// put-aside-box (docs/evaluation.md).
+  [[nodiscard]] static MarginalTimingSettings predictive() noexcept {
+    MarginalTimingSettings s;
+    s.grid = 9;
+    s.horizon = 0.1;
+    s.tempering = 2.0;
+    return s;
+  }
 };
 
 /// A duration estimate from the ProMP's own likelihood: for each candidate T on a fixed grid
@@ -234,7 +250,20 @@ struct MarginalTimingSettings {
 /// by a longer or shorter duration, and the information of each phase is weighed by how much
 /// the demonstrations agree there. The cost is `grid` conditioner updates per folded sample
 /// (MarginalTimingSettings::spacing thins the stream) and `grid` refreshes per estimate().
-/// Samples less than the spacing after the last folded one are skipped, late ones included.
+/// Samples less than the spacing after the last accepted one are skipped, late ones included.
+///
+/// With MarginalTimingSettings::horizon H > 0 (MarginalTimingSettings::predictive()) the score
+/// is instead how well each candidate would have predicted the motion H · T̄ ahead, as the
+/// predictor anticipates: every accepted sample y(t) is first predicted from the samples folded
+/// so far, anchored at the newest of them, ŷ = y(t_a) + μ_T(t / T) − μ_T(t_a / T) with μ_T the
+/// candidate's posterior mean, and only folded once it is H · T̄ old. The estimate maximises
+///     − ½ · tempering · N_eff · ē(T) + log p(T),
+/// with ē(T) the mean over the predicted samples of Σ_n (ŷ_n − y_n)² / (N v̄_n), v̄_n each
+/// signal's prior variance averaged over the phase and N_eff TaskSet::effective_signals. The
+/// fit to the prior mean asks which duration makes the motion so far look like the mean; this
+/// asks which duration would have anticipated it best, which is what the duration is for.
+/// It needs spacing > 0: the samples waiting to be folded are kept in a buffer of
+/// ⌈H / spacing⌉ + 2 samples (if it is full, the oldest is folded early).
 /// Preallocated per task at construction; everything after is noexcept and allocation-free.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 class MarginalAlphaEstimator {
@@ -249,9 +278,21 @@ class MarginalAlphaEstimator {
       throw Error("MarginalAlphaEstimator: need grid >= 3 and 0 < min_factor < max_factor");
     if (!(settings.spacing >= 0) || !(settings.prior_floor > 0) || !(settings.tempering > 0))
       throw Error("MarginalAlphaEstimator: need spacing >= 0, prior_floor > 0 and tempering > 0");
+    if (!(settings.horizon >= 0) || !std::isfinite(settings.horizon) || (settings.horizon > 0 && !(settings.spacing > 0)))
+      throw Error("MarginalAlphaEstimator: need a finite horizon >= 0, and spacing > 0 with a horizon");
     conditioners_.reserve(std::size_t(tasks.tasks() * settings.grid));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
       for (int g = 0; g < settings.grid; ++g) conditioners_.emplace_back(tasks.model(k));
+    const Eigen::Index n = tasks.signals();
+    if (predictive()) {
+      const auto capacity = Eigen::Index(std::ceil(settings.horizon / settings.spacing)) + 2;
+      pending_time_.resize(capacity);
+      pending_values_.resize(n, capacity);
+      error_.assign(std::size_t(settings.grid), Scalar(0));
+    }
+    anchor_.resize(n);
+    at_t_.resize(n);
+    at_anchor_.resize(n);
     static_cast<void>(set_task(0));
   }
 
@@ -266,33 +307,62 @@ class MarginalAlphaEstimator {
   }
   void reset() noexcept {
     for (int g = 0; g < s_.grid; ++g) conditioner(g).reset();
-    folded_ = 0;
+    folded_ = accepted_ = predicted_ = 0;
+    pending_begin_ = pending_size_ = 0;
+    std::fill(error_.begin(), error_.end(), Scalar(0));
     last_ = 0;
   }
-  /// Folds the observation y at `t_s` seconds since the motion start into every candidate, unless
-  /// it is less than the spacing after the last folded one (then ok, skipped). invalid_input for
-  /// a wrong size or a non-finite value.
+  /// Takes the observation y at `t_s` seconds since the motion start, unless it is less than the
+  /// spacing after the last accepted one (then ok, skipped): with the likelihood it is folded
+  /// into every candidate; with a horizon it is predicted by every candidate, then kept until it
+  /// is horizon · T̄ old and folded. invalid_input for a wrong size or a non-finite value.
   [[nodiscard]] Status observe(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept {
     if (y.size() != tasks_->signals() || !std::isfinite(t_s) || !y.allFinite()) return Status::invalid_input;
-    if (folded_ > 0 && t_s < last_ + Scalar(s_.spacing) * mean_) return Status::ok;
-    for (int g = 0; g < s_.grid; ++g) {
-      const Status st = conditioner(g).observe(ProMP<Scalar, Bases>::phase(t_s, candidate(g)), y);
-      if (is_error(st)) return st;
-    }
+    if (accepted_ > 0 && t_s < last_ + Scalar(s_.spacing) * mean_) return Status::ok;
     last_ = t_s;
-    ++folded_;
+    ++accepted_;
+    if (!predictive()) return fold(t_s, y);
+    if (folded_ > 0) {
+      const auto inv_var = tasks_->inverse_mean_variance(task_);
+      for (int g = 0; g < s_.grid; ++g) {
+        const Scalar T = candidate(g);
+        if (const Status st = conditioner(g).mean_at(ProMP<Scalar, Bases>::phase(t_s, T), at_t_); is_error(st)) return st;
+        if (const Status st = conditioner(g).mean_at(ProMP<Scalar, Bases>::phase(anchor_time_, T), at_anchor_); is_error(st))
+          return st;
+        error_[std::size_t(g)] += ((anchor_ + at_t_ - at_anchor_ - y).array().square() * inv_var.array()).sum();
+      }
+      ++predicted_;
+    }
+    const Eigen::Index capacity = pending_time_.size();
+    if (pending_size_ == capacity)
+      if (const Status st = fold_pending(); is_error(st)) return st;
+    const Eigen::Index slot = (pending_begin_ + pending_size_) % capacity;
+    pending_time_(slot) = t_s;
+    pending_values_.col(slot) = y;
+    ++pending_size_;
+    while (pending_size_ > 0 && pending_time_(pending_begin_) <= t_s - Scalar(s_.horizon) * mean_)
+      if (const Status st = fold_pending(); is_error(st)) return st;
     return Status::ok;
   }
-  /// Number of samples folded since the last reset().
+  /// Number of samples folded into the candidates since the last reset().
   [[nodiscard]] long folded() const noexcept { return folded_; }
+  /// Number of samples taken (not skipped by the spacing) since the last reset().
+  [[nodiscard]] long accepted() const noexcept { return accepted_; }
+  /// Whether the score has any evidence yet: a folded sample (likelihood) or a predicted one
+  /// (horizon); before that, estimate() is the prior's.
+  [[nodiscard]] bool informed() const noexcept { return predictive() ? predicted_ > 0 : folded_ > 0; }
 
   /// The estimate and its uncertainty (as ContinuousAlphaEstimator::estimate()).
   [[nodiscard]] Estimate estimate() const noexcept {
-    if (folded_ == 0) return {mean_, prior_sigma_};
+    if (!informed()) return {mean_, prior_sigma_};
+    // −½ N_eff ē: the mean normalised squared prediction error, counted as N_eff signals.
+    const Scalar per_error = -Scalar(0.5) * tasks_->effective_signals(task_) /
+                             (Scalar(std::max<long>(1, predicted_)) * Scalar(tasks_->signals()));
     int best = -1;
     for (int g = 0; g < s_.grid; ++g) {
       const Scalar lf = std::log(candidate(g) / mean_) / prior_sigma_;
-      objective_[std::size_t(g)] = Scalar(s_.tempering) * conditioner(g).log_marginal() - Scalar(0.5) * lf * lf;
+      const Scalar score = predictive() ? per_error * error_[std::size_t(g)] : conditioner(g).log_marginal();
+      objective_[std::size_t(g)] = Scalar(s_.tempering) * score - Scalar(0.5) * lf * lf;
       if (std::isfinite(objective_[std::size_t(g)]) && (best < 0 || objective_[std::size_t(g)] > objective_[std::size_t(best)]))
         best = g;
     }
@@ -309,6 +379,25 @@ class MarginalAlphaEstimator {
   [[nodiscard]] const MarginalTimingSettings& settings() const noexcept { return s_; }
 
  private:
+  [[nodiscard]] bool predictive() const noexcept { return s_.horizon > 0; }
+  /// Folds y at t_s into every candidate; it becomes the anchor of the predictions.
+  [[nodiscard]] Status fold(Scalar t_s, const Eigen::Ref<const Vector>& y) noexcept {
+    for (int g = 0; g < s_.grid; ++g) {
+      const Status st = conditioner(g).observe(ProMP<Scalar, Bases>::phase(t_s, candidate(g)), y);
+      if (is_error(st)) return st;
+    }
+    anchor_time_ = t_s;
+    anchor_ = y;
+    ++folded_;
+    return Status::ok;
+  }
+  /// Folds the oldest pending sample.
+  [[nodiscard]] Status fold_pending() noexcept {
+    const Eigen::Index i = pending_begin_;
+    pending_begin_ = (pending_begin_ + 1) % pending_time_.size();
+    --pending_size_;
+    return fold(pending_time_(i), pending_values_.col(i));
+  }
   [[nodiscard]] Scalar step() const noexcept { return std::log(Scalar(s_.max_factor / s_.min_factor)) / Scalar(s_.grid - 1); }
   [[nodiscard]] Scalar candidate(int g) const noexcept { return mean_ * Scalar(s_.min_factor) * std::exp(Scalar(g) * step()); }
   [[nodiscard]] ProMPConditioner<Scalar, Bases>& conditioner(int g) noexcept {
@@ -322,9 +411,13 @@ class MarginalAlphaEstimator {
   MarginalTimingSettings s_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;  // task-major, grid per task
   mutable std::vector<Scalar> objective_;
-  Eigen::Index task_ = 0;
-  long folded_ = 0;
-  Scalar mean_ = 1, prior_sigma_ = 0.1, last_ = 0;
+  std::vector<Scalar> error_;                        // per candidate: Σ normalised squared prediction errors
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> pending_time_;  // ring buffer of samples not yet folded
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> pending_values_;
+  Vector anchor_, at_t_, at_anchor_;
+  Eigen::Index task_ = 0, pending_begin_ = 0, pending_size_ = 0;
+  long folded_ = 0, accepted_ = 0, predicted_ = 0;
+  Scalar mean_ = 1, prior_sigma_ = 0.1, last_ = 0, anchor_time_ = 0;
 };
 
 /// The mean over the duration posterior of a prediction that depends on the duration: a 3-point
