@@ -518,8 +518,9 @@ class PrescientPredictor {
     }
   }
 
-  /// Feeds the marginal-likelihood time modulation from the stored samples until it has caught
-  /// up: at most refold_per_tick samples and one folded sample (grid conditioner updates) per tick.
+  /// Feeds the grid time modulation (MarginalAlphaEstimator) from the stored samples until it has
+  /// caught up: at most refold_per_tick samples and one accepted sample (grid conditioner
+  /// updates) per tick.
   void feed_marginal() noexcept {
     if (!marginal_) return;
     const long before = marginal_->accepted();

@@ -206,12 +206,13 @@ class ContinuousAlphaEstimator {
   Scalar mean_ = 1, prior_sigma_ = 0.1, elapsed_ = 0;
 };
 
-/// Settings of MarginalAlphaEstimator.
+/// Settings of MarginalAlphaEstimator. The defaults are its marginal-likelihood score (the iCub
+/// demo's choice); predictive() gives the predictive score, PredictorSettings' default.
 struct MarginalTimingSettings {
   double min_factor = 0.7;  ///< Candidates T ∈ [min_factor, max_factor] · T̄, log-spaced …
   double max_factor = 1.4;
   int grid = 7;             ///< … this many, one conditioner each; a parabola refines the best.
-  /// Fold a sample only if it is at least this far, as a fraction of T̄, after the last folded
+  /// Take a sample only if it is at least this far, as a fraction of T̄, after the last taken
   /// one: the cost no longer grows with the sending rate (0.005: every 30 ms of a 6 s motion).
   double spacing = 0.005;
   double prior_floor = 0.05;  ///< As TimeModulationSettings::prior_floor.
@@ -219,8 +220,7 @@ struct MarginalTimingSettings {
   /// covariance leaves consecutive samples far from independent, so the exact likelihood is
   /// overconfident. 0.1 was chosen on the iCub demo's default trials and LASA's leave-one-out
   /// Table 2 folds; LASA's Table 1 and put-aside-box's folds want less (docs/evaluation.md).
-  /// On a complete, clean motion the estimate leans long at the very end (probably because a
-  /// longer candidate leaves the slow end of the motion out of the observed phases).
+  /// On a complete, clean motion the estimate leans long at the very end (cause not checked).
   double tempering = 0.1;
   /// 0: the score of a candidate is the marginal likelihood above. > 0: it is the accuracy of
   /// the candidate's predictions this far ahead, as a fraction of T̄ (the predictive score of
