@@ -107,13 +107,15 @@ int main(int argc, char** argv) {
     LearningSettings s;  // 20 basis functions
     const auto dyn = learn_promp<double>(train, s);
     const auto fixed = learn_promp<double, 20>(train, s);
-    // D demonstrations plus the phase variability's r columns: L latent directions.
+    // D demonstrations plus the phase variability's r columns and the amplitude variability's
+    // one: L latent directions.
     const std::string shape =
         "66 sig x 20 bf, D=" + std::to_string(d) + " (L=" + std::to_string(fixed.latent_dimension()) + ")";
     bench::print_row("update, full coupling, " + shape + " (fixed m)", realtime_update<20>(fixed, stream, 20000));
     bench::print_row("update, full coupling, " + shape + " (dynamic m)", realtime_update<Eigen::Dynamic>(dyn, stream, 20000));
     s.coupling = Coupling::per_signal;
-    s.phase_sigma = 0.0;  // the paper's ProMPs: no phase variability, L = D
+    s.phase_sigma = 0.0;  // the paper's ProMPs: no phase or amplitude variability, L = D
+    s.amplitude_sigma = 0.0;
     const auto per = learn_promp<double, 20>(train, s);
     bench::print_row("update, per-signal (paper), 66 sig x 20 bf, D=" + std::to_string(d) + " (fixed m)",
                      realtime_update<20>(per, stream, 20000));

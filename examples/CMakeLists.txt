@@ -30,6 +30,11 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --timing fit)
   set_tests_properties(eval.fit_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
+  # With the amplitude variability on.
+  add_test(NAME eval.amplitude_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --amplitude-sigma 0.1)
+  set_tests_properties(eval.amplitude_json PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
   set_tests_properties(eval.likelihood_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
@@ -55,6 +60,7 @@ if(PRESCIENT_BUILD_TESTS)
       "shrinkage_per_signal|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
       "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
       "timing_value|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"
+      "amplitude_negative|--amplitude-sigma: expected a value >= 0|table1!--train!${tiny}!--test!${tiny}!--amplitude-sigma!-0.1"
       "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
     string(REPLACE "|" ";" parts "${case}")
     list(GET parts 0 name)

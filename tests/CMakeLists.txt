@@ -14,6 +14,7 @@ add_executable(prescient_tests
   promp/test_learn.cpp
   promp/test_conditioning.cpp
   promp/test_phase_variability.cpp
+  promp/test_amplitude_variability.cpp
   io/test_csv.cpp
   io/test_model_file.cpp
   channel/test_delayed_channel.cpp

@@ -27,6 +27,8 @@ const char* usage =
     "                                        them, e.g. 1,3-5 (1-based, natural file order)\n"
     "  --phase-sigma S                       the ProMPs' phase variability (LearningSettings::\n"
     "                                        phase_sigma, default 0.01; 0 for the plain ProMP)\n"
+    "  --amplitude-sigma S                   the ProMPs' amplitude variability (LearningSettings::\n"
+    "                                        amplitude_sigma, default 0: none; 0.1 is +-10 %)\n"
     "  --coupling full|per-signal            the ProMPs' coupling (default full)\n"
     "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
     "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
@@ -144,7 +146,7 @@ int main(int argc, char** argv) {
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
-                                  "--timing"};
+                                  "--timing", "--amplitude-sigma"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -165,6 +167,11 @@ int main(int argc, char** argv) {
       const double sigma = number(args, "--phase-sigma");
       if (sigma < 0) throw Error("--phase-sigma: expected a value >= 0");
       settings.learning.phase_sigma = sigma;
+    }
+    if (args.count("--amplitude-sigma")) {
+      const double sigma = number(args, "--amplitude-sigma");
+      if (sigma < 0) throw Error("--amplitude-sigma: expected a value >= 0");
+      settings.learning.amplitude_sigma = sigma;
     }
     if (args.count("--coupling")) {
       if (method == "paper") throw Error("--coupling: --method paper fixes per-signal ProMPs");

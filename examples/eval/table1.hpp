@@ -43,6 +43,7 @@ struct Settings {
     s.duration_averaging = false;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
+    s.learning.amplitude_sigma = 0.0;
     // The paper's Eq. (8) has no floor; this one only keeps Σ_w invertible, at the values the
     // method's reference figures (docs/evaluation.md) were measured with.
     s.learning.floor_relative = 1e-2;

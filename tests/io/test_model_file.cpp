@@ -27,6 +27,7 @@ TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
     s.coupling_shrinkage = shrinkage;
     s.phase_sigma = 0.0137;
     s.phase_length = 0.61;
+    s.amplitude_sigma = 0.083;
     const auto promp = learn_promp(demos, s);
     const auto path = std::filesystem::temp_directory_path() / "prescient_model_roundtrip.txt";
     save_promp(path, promp);
@@ -45,6 +46,7 @@ TEST_CASE("save then load reproduces the model exactly", "[model_file]") {
     CHECK(b.phase_sigma == a.phase_sigma);
     CHECK(b.phase_length == a.phase_length);
     CHECK(b.shrinkage == a.shrinkage);
+    CHECK(b.amplitude_sigma == a.amplitude_sigma);
     CHECK(back.deviations() == promp.deviations());
     CHECK(back.weight_covariance() == promp.weight_covariance());
     CHECK(back.mean_at(0.37) == promp.mean_at(0.37));
@@ -72,6 +74,10 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
                     Contains("m.txt") && Contains("phase_sigma must be >= 0"));
   CHECK_THROWS_WITH(parse_promp(replaced("phase_variability", "phase_variety"), "m.txt"),
                     Contains("m.txt:6") && Contains("phase_variability <sigma> <length>"));
+  CHECK_THROWS_WITH(parse_promp(replaced("amplitude_variability ", "amplitude_variability -1"), "m.txt"),
+                    Contains("m.txt") && Contains("amplitude_sigma must be >= 0"));
+  CHECK_THROWS_WITH(parse_promp(replaced("amplitude_variability", "amplitude"), "m.txt"),
+                    Contains("m.txt:7") && Contains("amplitude_variability <sigma>"));
   CHECK_THROWS_WITH(parse_promp(replaced("coupling full", "coupling weird"), "m.txt"), Contains("m.txt:2") && Contains("unknown coupling"));
   CHECK_THROWS_WITH(parse_promp(replaced("coupling_shrinkage 0", "coupling_shrinkage 1.5"), "m.txt"),
                     Contains("m.txt") && Contains("shrinkage must be in [0, 1]"));
@@ -83,7 +89,7 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
   CHECK_THROWS_WITH(parse_promp(replaced("floor_variance", "floor_variance 1"), "m.txt"),
                     Contains("expected 'floor_variance' with 2 values"));
   CHECK_THROWS_WITH(parse_promp(replaced("demonstrations 2", "demonstrations 3"), "m.txt"),
-                    Contains("m.txt:15") && Contains("expected 'demo' with 9 values"));
+                    Contains("m.txt:16") && Contains("expected 'demo' with 9 values"));
   CHECK_THROWS_WITH(parse_promp(good.substr(0, good.size() - 4), "m.txt"), Contains("unexpected end of file"));
   std::string negative = good;
   const auto at = negative.find("noise_variance ") + std::string("noise_variance ").size();
@@ -117,7 +123,7 @@ TEST_CASE("a version 1 model file loads as the plain ProMP, without phase variab
   const auto with = learn_promp(test::correlated_demos(3, 2, 5), s);
   s.phase_sigma = 0.0;
   const auto plain = learn_promp(test::correlated_demos(3, 2, 5), s);
-  const std::string text = model_file_test::as_version(format_promp(with), 1, {"coupling_shrinkage", "phase_variability"});
+  const std::string text = model_file_test::as_version(format_promp(with), 1, {"coupling_shrinkage", "phase_variability", "amplitude_variability"});
   const auto old = parse_promp(text, "v1.txt");
   CHECK(old.parameters().phase_sigma == 0.0);
   CHECK(old.latent_dimension() == 3);
@@ -129,11 +135,27 @@ TEST_CASE("a version 2 model file loads with full coupling and no shrinkage", "[
   LearningSettings s;
   s.bases = 6;
   const auto plain = learn_promp(test::correlated_demos(3, 2, 8), s);
-  const std::string text = model_file_test::as_version(format_promp(plain), 2, {"coupling_shrinkage"});
+  const std::string text = model_file_test::as_version(format_promp(plain), 2, {"coupling_shrinkage", "amplitude_variability"});
   const auto old = parse_promp(text, "v2.txt");
   CHECK(old.parameters().shrinkage == 0.0);
   CHECK(old.weight_covariance() == plain.weight_covariance());
   // A version 2 file has no shrinkage line; a current file without one is an error.
   const std::string current = model_file_test::as_version(format_promp(plain), model_file_version, {"coupling_shrinkage"});
   CHECK_THROWS_WITH(parse_promp(current, "v3.txt"), Catch::Contains("coupling_shrinkage <lambda>"));
+}
+
+TEST_CASE("a version 3 model file loads without amplitude variability", "[model_file]") {
+  LearningSettings s;
+  s.bases = 6;
+  const auto plain = learn_promp(test::correlated_demos(3, 2, 9), s);
+  s.amplitude_sigma = 0.1;
+  const auto with = learn_promp(test::correlated_demos(3, 2, 9), s);
+  const auto old = parse_promp(model_file_test::as_version(format_promp(with), 3, {"amplitude_variability"}), "v3.txt");
+  CHECK(old.parameters().amplitude_sigma == 0.0);
+  CHECK(old.weight_covariance() == plain.weight_covariance());
+  CHECK(with.latent_dimension() == plain.latent_dimension() + 1);
+  // A current file without the line is an error.
+  const std::string current =
+      model_file_test::as_version(format_promp(with), model_file_version, {"amplitude_variability"});
+  CHECK_THROWS_WITH(parse_promp(current, "v4.txt"), Catch::Contains("amplitude_variability <sigma>"));
 }

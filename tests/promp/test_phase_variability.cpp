@@ -5,6 +5,7 @@
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
 
+#include "../support/prediction.hpp"
 #include "../support/synthetic.hpp"
 
 #include <Eigen/Cholesky>
@@ -36,24 +37,6 @@ Demonstration performance(double a, double lead, double duration, int samples) {
     d.values.row(k) = shape(std::clamp(z + lead, 0.0, 1.0), a).transpose();
   }
   return d;
-}
-
-/// RMS over signals and samples k ≥ from of the anchored prediction of a conditioner that saw
-/// the samples before `from` (at the demo's own duration) against the demo.
-double rms_rest(const ProMP<double>& model, const Demonstration& d, Eigen::Index from) {
-  ProMPConditioner<double> c(model);
-  const double duration = d.duration_s();
-  for (Eigen::Index k = 0; k < from; ++k)
-    REQUIRE(c.observe(d.time_s(k) / duration, d.values.row(k).transpose()) == Status::ok);
-  Eigen::VectorXd at_cut(2), out(2);
-  REQUIRE(c.mean_at(d.time_s(from - 1) / duration, at_cut) == Status::ok);
-  const Eigen::VectorXd offset = d.values.row(from - 1).transpose() - at_cut;
-  double sq = 0;
-  for (Eigen::Index k = from; k < d.samples(); ++k) {
-    REQUIRE(c.mean_at(d.time_s(k) / duration, out) == Status::ok);
-    sq += (out + offset - d.values.row(k).transpose()).squaredNorm();
-  }
-  return std::sqrt(sq / double(2 * (d.samples() - from)));
 }
 
 }  // namespace phase_test
@@ -158,17 +141,17 @@ TEST_CASE("phase variability lets conditioning explain a lead as timing, not as 
   const Demonstration lead = performance(0.02, 0.02, 3.0, 300);
   LearningSettings s;
   s.phase_sigma = 0.0;
-  const double plain = rms_rest(learn_promp(demos, s), lead, 150);
+  const double plain = test::anchored_rms_after(learn_promp(demos, s), lead, 150);
   s.phase_sigma = 0.01;
-  const double warped = rms_rest(learn_promp(demos, s), lead, 150);
+  const double warped = test::anchored_rms_after(learn_promp(demos, s), lead, 150);
   CAPTURE(plain, warped);
   CHECK(warped < 0.5 * plain);
   // A performance on the demonstrated timing is predicted as well with it as without.
   const Demonstration on_time = performance(0.02, 0.0, 3.0, 300);
   s.phase_sigma = 0.0;
-  const double plain_on_time = rms_rest(learn_promp(demos, s), on_time, 150);
+  const double plain_on_time = test::anchored_rms_after(learn_promp(demos, s), on_time, 150);
   s.phase_sigma = 0.01;
-  const double warped_on_time = rms_rest(learn_promp(demos, s), on_time, 150);
+  const double warped_on_time = test::anchored_rms_after(learn_promp(demos, s), on_time, 150);
   CAPTURE(plain_on_time, warped_on_time);
   CHECK(warped_on_time < plain_on_time + 0.1 * plain);
 }

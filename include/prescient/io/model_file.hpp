@@ -16,9 +16,9 @@
 
 namespace prescient {
 
-/// Current model file format version (2 adds the phase variability, 3 the coupling shrinkage;
-/// version 1 and 2 files still load, without them).
-inline constexpr int model_file_version = 3;
+/// Current model file format version (2 adds the phase variability, 3 the coupling shrinkage,
+/// 4 the amplitude variability; older files still load, without what they lack).
+inline constexpr int model_file_version = 4;
 
 namespace detail {
 
@@ -96,6 +96,7 @@ std::string format_promp(const ProMP<Scalar, Bases>& model) {
   s += "ridge " + detail::format_double(double(p.ridge)) + "\n";
   s += "phase_variability " + detail::format_double(double(p.phase_sigma)) + " " +
        detail::format_double(double(p.phase_length)) + "\n";
+  s += "amplitude_variability " + detail::format_double(double(p.amplitude_sigma)) + "\n";
   s += "signals " + std::to_string(p.names.size()) + "\n";
   for (const auto& n : p.names) {
     if (n.empty() || n.find('\n') != std::string::npos) throw Error("format_promp: signal names must be non-empty single lines");
@@ -168,6 +169,11 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     phase_sigma = r.number(tok[1]);
     phase_length = r.number(tok[2]);
   }
+  double amplitude_sigma = 0;  // versions 1 to 3: no amplitude variability
+  if (version >= 4) {
+    tok = r.expect("amplitude_variability", 2, "amplitude_variability <sigma>");
+    amplitude_sigma = r.number(tok[1]);
+  }
   tok = r.expect("signals", 2, "signals <N>");
   const long n = r.integer(tok[1]);
   if (n < 1) throw r.error("need at least one signal");
@@ -202,7 +208,8 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   try {
     return ProMP<Scalar, Bases>(
         typename ProMP<Scalar, Bases>::Parameters{basis, names, w, floor, noise, durations, coupling, Scalar(ridge),
-                                                  Scalar(phase_sigma), Scalar(phase_length), Scalar(shrinkage)});
+                                                  Scalar(phase_sigma), Scalar(phase_length), Scalar(shrinkage),
+                                                  Scalar(amplitude_sigma)});
   } catch (const Error& e) {
     throw Error(source + ": " + e.what());
   }

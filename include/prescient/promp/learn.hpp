@@ -45,6 +45,10 @@ struct LearningSettings {
   double phase_sigma = 0.01;
   /// Its correlation length ℓ in phase units: 1 makes δ nearly a shift plus a change of pace.
   double phase_length = 1.0;
+  /// Amplitude variability σ_a (ProMP::Parameters::amplitude_sigma), relative: 0.1 is the same
+  /// motion performed 10 % larger or smaller about the end the demonstrations share more
+  /// closely. 0 (the default) leaves it out: docs/promp.md has the figures that kept it off.
+  double amplitude_sigma = 0.0;
 };
 
 namespace detail {
@@ -96,6 +100,8 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     throw Error("learn_promp: phase_sigma must be >= 0 and finite");
   if (!(settings.phase_length > 0) || !std::isfinite(settings.phase_length))
     throw Error("learn_promp: phase_length must be > 0 and finite");
+  if (!(settings.amplitude_sigma >= 0) || !std::isfinite(settings.amplitude_sigma))
+    throw Error("learn_promp: amplitude_sigma must be >= 0 and finite");
   const std::vector<std::string>& names = demos.front().names;
   if (names.empty()) throw Error("learn_promp: the demonstrations have no signals");
   for (const auto& d : demos) detail::check_demonstration(d, names);
@@ -164,7 +170,8 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
                                Scalar(settings.ridge),
                                Scalar(settings.phase_sigma),
                                Scalar(settings.phase_length),
-                               Scalar(settings.coupling_shrinkage)};
+                               Scalar(settings.coupling_shrinkage),
+                               Scalar(settings.amplitude_sigma)};
   return Model(std::move(p));
 }
 

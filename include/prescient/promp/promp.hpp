@@ -149,11 +149,11 @@ class TrajectoryDistribution {
 /// The weight distribution is p(w) = N(μ_w, Σ_w) with μ_w the mean of the D demonstration
 /// weights and (Eq. (8), maximum likelihood, divided by D)
 ///
-///     Σ_w = U Uᵀ + V Vᵀ + F,   U = [w₁ − μ_w, …, w_D − μ_w] / √D,   F = diag(f_n ⊗ 1_m),
+///     Σ_w = U Uᵀ + V Vᵀ + a aᵀ + F,   U = [w₁ − μ_w, …, w_D − μ_w] / √D,   F = diag(f_n ⊗ 1_m),
 ///
 /// where f_n > 0 is the covariance floor of signal n that keeps Σ_w positive definite with one or
 /// two demonstrations (see LearningSettings). With Coupling::per_signal the cross-signal blocks
-/// of U Uᵀ and V Vᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs. In
+/// of U Uᵀ, V Vᵀ and a aᵀ are dropped: Σ_w is block-diagonal, the paper's independent ProMPs. In
 /// between, a coupling shrinkage λ (Parameters::shrinkage) scales those blocks by 1 − λ.
 ///
 /// V (N·m × r) is the phase variability, zero columns unless Parameters::phase_sigma > 0: the
@@ -165,6 +165,17 @@ class TrajectoryDistribution {
 /// demonstrations spans only D − 1 directions of variation; this adds the one every human
 /// repetition has, doing the same thing a little earlier or later, so that conditioning can
 /// explain an observed lead or lag as timing instead of as a change of shape.
+///
+/// a (N·m, one column, none unless Parameters::amplitude_sigma > 0) is the amplitude
+/// variability: the mean trajectory performed larger or smaller by a common factor 1 + ε,
+/// ε ~ N(0, σ_a²), about its value at the pivot phase z* (amplitude_pivot()):
+/// y(z) = μ(z*) + (1 + ε)(μ(z) − μ(z*)), so a_n = σ_a (μ_{w,n} − μ_n(z*) 1_m) (the basis is
+/// normalised, so the constant μ_n(z*) has the weights μ_n(z*) 1_m). z* is the end of the motion,
+/// 0 or 1, where the demonstrations agree more closely: the smaller of
+/// s(z) = Σ_n ‖φ(z)ᵀ U_n‖² / (‖U_n‖²_F / m) over the signals that vary, the start on a tie. A
+/// motion towards a shared goal (LASA) scales about its end, one from a shared rest posture
+/// about its start. It adds the direction "the same motion, bigger", which a handful of
+/// demonstrations spans only by chance.
 ///
 /// The model is immutable; ProMPConditioner is the real-time workspace that conditions it.
 template <typename Scalar_ = double, int Bases = Eigen::Dynamic>
@@ -192,6 +203,8 @@ class ProMP {
     /// cross-signal blocks of [U V][U V]ᵀ are scaled by 1 − λ, the diagonal blocks kept. 0 is
     /// full coupling, 1 the covariance of independent ProMPs.
     Scalar shrinkage = Scalar(0);
+    /// σ_a ≥ 0 of the amplitude variability, a relative standard deviation (0: none).
+    Scalar amplitude_sigma = Scalar(0);
   };
 
   explicit ProMP(Parameters p) : p_(std::move(p)) {
@@ -229,11 +242,16 @@ class ProMP {
       throw Error("ProMP: coupling shrinkage must be in [0, 1]");
     if (p_.coupling == Coupling::per_signal && p_.shrinkage != 0)
       throw Error("ProMP: coupling shrinkage applies to full coupling only (per_signal needs 0)");
+    if (!(p_.amplitude_sigma >= 0) || !std::isfinite(p_.amplitude_sigma))
+      throw Error("ProMP: amplitude_sigma must be >= 0 and finite");
     mean_ = p_.demo_weights.rowwise().mean();  // Eq. (8)
     const Matrix v = phase_factor();
-    deviations_.resize(n * m, d + v.cols());
+    const Eigen::Index amplitude_columns = p_.amplitude_sigma > 0 ? 1 : 0;
+    deviations_.resize(n * m, d + v.cols() + amplitude_columns);
     deviations_.leftCols(d) = (p_.demo_weights.colwise() - mean_) / std::sqrt(Scalar(d));  // Eq. (8)
-    deviations_.rightCols(v.cols()) = v;
+    deviations_.middleCols(d, v.cols()) = v;
+    pivot_ = amplitude_pivot_phase();
+    if (amplitude_columns > 0) deviations_.col(d + v.cols()) = amplitude_factor();
     // Σ_w = (1 − λ) [U V][U V]ᵀ + blockdiag(λ [U V]_n [U V]_nᵀ + f_n I): a shared factor and,
     // per signal, the lower Cholesky factor of the own block.
     shared_ = std::sqrt(Scalar(1) - p_.shrinkage) * deviations_;
@@ -260,8 +278,8 @@ class ProMP {
   [[nodiscard]] Scalar mean_duration_s() const noexcept { return mean_duration_; }
   /// μ_w (N·m).
   [[nodiscard]] const Vector& mean_weights() const noexcept { return mean_; }
-  /// [U V] (N·m × L): the demonstrations' deviations, then the phase variability;
-  /// Σ_w = [U V][U V]ᵀ + F in full coupling.
+  /// [U V a] (N·m × L): the demonstrations' deviations, then the phase and the amplitude
+  /// variability; Σ_w = [U V a][U V a]ᵀ + F in full coupling.
   [[nodiscard]] const Matrix& deviations() const noexcept { return deviations_; }
   /// √(1 − λ) [U V] (N·m × L): the part of the deviations shared by coupled signals (all of
   /// them with Coupling::per_signal, where each signal has its own latent).
@@ -271,7 +289,11 @@ class ProMP {
   [[nodiscard]] const Matrix& own_root() const noexcept { return own_root_; }
   /// Coupling shrinkage λ (Parameters::shrinkage).
   [[nodiscard]] Scalar shrinkage() const noexcept { return p_.shrinkage; }
-  /// L = D + r, the number of latent directions (columns of deviations()).
+  /// The amplitude variability's pivot phase z*, 0 or 1 (see the class comment; computed even
+  /// when Parameters::amplitude_sigma is 0).
+  [[nodiscard]] Scalar amplitude_pivot() const noexcept { return pivot_; }
+  /// L = D + r (+ 1 with amplitude variability), the number of latent directions (columns of
+  /// deviations()).
   [[nodiscard]] Eigen::Index latent_dimension() const noexcept { return deviations_.cols(); }
   [[nodiscard]] const Vector& floor_variance() const noexcept { return p_.floor_variance; }
   [[nodiscard]] const Vector& noise_variance() const noexcept { return p_.noise_variance; }
@@ -333,6 +355,34 @@ class ProMP {
   }
 
  private:
+  /// z* of the class comment: the end, 0 or 1, where the demonstrations agree more closely.
+  [[nodiscard]] Scalar amplitude_pivot_phase() const {
+    const Eigen::Index m = bases();
+    const auto u = deviations_.leftCols(demonstrations());
+    const typename Basis::Vector first = p_.basis(Scalar(0)), last = p_.basis(Scalar(1));
+    Scalar s0 = 0, s1 = 0;
+    for (Eigen::Index n = 0; n < signals(); ++n) {
+      const auto un = u.middleRows(n * m, m);
+      const Scalar v = un.squaredNorm() / Scalar(m);
+      if (!(v > 0)) continue;
+      s0 += (first.transpose() * un).squaredNorm() / v;
+      s1 += (last.transpose() * un).squaredNorm() / v;
+    }
+    return s1 < s0 ? Scalar(1) : Scalar(0);
+  }
+
+  /// a of the class comment (N·m).
+  [[nodiscard]] Vector amplitude_factor() const {
+    const Eigen::Index m = bases();
+    const typename Basis::Vector phi = p_.basis(pivot_);
+    Vector a(mean_.size());
+    for (Eigen::Index n = 0; n < signals(); ++n) {
+      const auto w = mean_.segment(n * m, m);
+      a.segment(n * m, m) = p_.amplitude_sigma * (w.array() - phi.dot(w)).matrix();
+    }
+    return a;
+  }
+
   /// V of the class comment (N·m × r; r = 0 without phase variability).
   [[nodiscard]] Matrix phase_factor() const {
     const Eigen::Index m = bases();
@@ -376,6 +426,7 @@ class ProMP {
   Parameters p_;
   Vector mean_;
   Matrix deviations_, shared_, own_root_;
+  Scalar pivot_ = Scalar(0);
   Scalar mean_duration_{};
 };
 
