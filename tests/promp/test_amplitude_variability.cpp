@@ -5,6 +5,7 @@
 #include <prescient/promp/learn.hpp>
 
 #include "../support/prediction.hpp"
+#include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -24,19 +25,10 @@ Eigen::Vector2d towards_goal(double z) {
 /// shared goal), or, with `from_rest`, of the reversed motion scaled about its shared start; plus
 /// a small smooth per-demo wobble so that the demonstrations do not span the scaling exactly.
 Demonstration performance(double scale, double wobble, bool from_rest, int samples = 150) {
-  Demonstration d;
-  d.source = "amplitude";
-  d.names = {"x", "y"};
-  d.time_s.resize(samples);
-  d.values.resize(samples, 2);
-  for (int k = 0; k < samples; ++k) {
-    const double z = double(k) / double(samples - 1);
-    d.time_s(k) = 3.0 * z;
-    const double s = from_rest ? 1.0 - z : z;
-    d.values.row(k) = ((1.0 + scale) * towards_goal(s) + wobble * Eigen::Vector2d(std::sin(5.0 * z), std::cos(4.0 * z)))
-                          .transpose();
-  }
-  return d;
+  return test::sampled_demo("amplitude", {"x", "y"}, 3.0, samples, [&](double z) -> Eigen::Vector2d {
+    return (1.0 + scale) * towards_goal(from_rest ? 1.0 - z : z) +
+           wobble * Eigen::Vector2d(std::sin(5.0 * z), std::cos(4.0 * z));
+  });
 }
 
 std::vector<Demonstration> demos(bool from_rest) {

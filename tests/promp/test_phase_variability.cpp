@@ -26,17 +26,8 @@ Eigen::Vector2d shape(double s, double a) {
 /// A demonstration of `shape` sampled at `samples` even times over `duration`, performed with
 /// the phase s(z) = clamp(z + lead, 0, 1) (lead > 0: ahead of the mean timing).
 Demonstration performance(double a, double lead, double duration, int samples) {
-  Demonstration d;
-  d.source = "shape";
-  d.names = {"x", "y"};
-  d.time_s.resize(samples);
-  d.values.resize(samples, 2);
-  for (int k = 0; k < samples; ++k) {
-    const double z = double(k) / double(samples - 1);
-    d.time_s(k) = z * duration;
-    d.values.row(k) = shape(std::clamp(z + lead, 0.0, 1.0), a).transpose();
-  }
-  return d;
+  return test::sampled_demo("shape", {"x", "y"}, duration, samples,
+                            [&](double z) { return shape(std::clamp(z + lead, 0.0, 1.0), a); });
 }
 
 }  // namespace phase_test

@@ -82,4 +82,22 @@ inline std::vector<Demonstration> shape_demos(int shape, int demos, std::uint32_
   return out;
 }
 
+/// A demonstration of the signals `names` sampled at `samples` even times over `duration`:
+/// row k is f(z_k) with z_k = k / (samples − 1) (f returns one value per name).
+template <typename F>
+Demonstration sampled_demo(const std::string& source, const std::vector<std::string>& names, double duration,
+                           int samples, F&& f) {
+  Demonstration d;
+  d.source = source;
+  d.names = names;
+  d.time_s.resize(samples);
+  d.values.resize(samples, Eigen::Index(names.size()));
+  for (int k = 0; k < samples; ++k) {
+    const double z = double(k) / double(samples - 1);
+    d.time_s(k) = z * duration;
+    d.values.row(k) = f(z).transpose();
+  }
+  return d;
+}
+
 }  // namespace prescient::test
