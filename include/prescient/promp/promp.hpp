@@ -200,7 +200,7 @@ class ProMP {
     Scalar phase_sigma = Scalar(0);   ///< σ_δ ≥ 0 of the phase variability, in phase units (0: none).
     Scalar phase_length = Scalar(1);  ///< ℓ > 0, its correlation length in phase units.
     /// Coupling shrinkage λ ∈ [0, 1] (Coupling::full only; 0 with Coupling::per_signal): the
-    /// cross-signal blocks of [U V][U V]ᵀ are scaled by 1 − λ, the diagonal blocks kept. 0 is
+    /// cross-signal blocks of [U V a][U V a]ᵀ are scaled by 1 − λ, the diagonal blocks kept. 0 is
     /// full coupling, 1 the covariance of independent ProMPs.
     Scalar shrinkage = Scalar(0);
     /// σ_a ≥ 0 of the amplitude variability, a relative standard deviation (0: none).
@@ -252,7 +252,7 @@ class ProMP {
     deviations_.middleCols(d, v.cols()) = v;
     pivot_ = amplitude_pivot_phase();
     if (amplitude_columns > 0) deviations_.col(d + v.cols()) = amplitude_factor();
-    // Σ_w = (1 − λ) [U V][U V]ᵀ + blockdiag(λ [U V]_n [U V]_nᵀ + f_n I): a shared factor and,
+    // Σ_w = (1 − λ) [U V a][U V a]ᵀ + blockdiag(λ [U V a]_n [U V a]_nᵀ + f_n I): a shared factor and,
     // per signal, the lower Cholesky factor of the own block.
     shared_ = std::sqrt(Scalar(1) - p_.shrinkage) * deviations_;
     own_root_.resize(m, n * m);
@@ -281,11 +281,11 @@ class ProMP {
   /// [U V a] (N·m × L): the demonstrations' deviations, then the phase and the amplitude
   /// variability; Σ_w = [U V a][U V a]ᵀ + F in full coupling.
   [[nodiscard]] const Matrix& deviations() const noexcept { return deviations_; }
-  /// √(1 − λ) [U V] (N·m × L): the part of the deviations shared by coupled signals (all of
+  /// √(1 − λ) [U V a] (N·m × L): the part of the deviations shared by coupled signals (all of
   /// them with Coupling::per_signal, where each signal has its own latent).
   [[nodiscard]] const Matrix& shared_deviations() const noexcept { return shared_; }
   /// m × N·m: block n is the lower Cholesky factor of signal n's own covariance,
-  /// λ [U V]_n [U V]_nᵀ + f_n I (√f_n I without shrinkage).
+  /// λ [U V a]_n [U V a]_nᵀ + f_n I (√f_n I without shrinkage).
   [[nodiscard]] const Matrix& own_root() const noexcept { return own_root_; }
   /// Coupling shrinkage λ (Parameters::shrinkage).
   [[nodiscard]] Scalar shrinkage() const noexcept { return p_.shrinkage; }
