@@ -15,28 +15,23 @@ if(PRESCIENT_BUILD_TESTS)
   # on stderr and a non-zero exit on bad input.
   set(tiny ${PROJECT_SOURCE_DIR}/tests/data/tiny)
   set(num "[0-9.e+-]+")
+  set(table1_json "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
+  set(table2_json "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
   add_test(NAME eval.table1_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5)
-  set_tests_properties(eval.table1_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
   add_test(NAME eval.table2_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny} --signals y,x
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4)
-  set_tests_properties(eval.table2_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
   # The same with the duration by the marginal likelihood, and by the fit alone.
   add_test(NAME eval.likelihood_timing_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --timing likelihood)
   add_test(NAME eval.fit_timing_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --timing fit)
-  set_tests_properties(eval.fit_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"compensation\": ${num}, \"no_compensation\": ${num}, \"ratio\": ${num}, \"trials\": 3}\n$")
   # With the amplitude variability on.
   add_test(NAME eval.amplitude_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --amplitude-sigma 0.1)
-  set_tests_properties(eval.amplitude_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
-  set_tests_properties(eval.likelihood_timing_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"no_obs\": ${num}, \"recognition\": ${num}, \"quarter\": ${num}, \"half\": ${num}, \"recognized\": 3, \"trials\": 3}\n$")
+  set_tests_properties(eval.table1_json eval.likelihood_timing_json eval.amplitude_json
+                       PROPERTIES PASS_REGULAR_EXPRESSION "${table1_json}")
+  set_tests_properties(eval.table2_json eval.fit_timing_json PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
