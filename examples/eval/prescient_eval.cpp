@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -29,6 +30,12 @@ const char* usage =
     "                                        phase_sigma, default 0.01; 0 for the plain ProMP)\n"
     "  --amplitude-sigma S                   the ProMPs' amplitude variability (LearningSettings::\n"
     "                                        amplitude_sigma, default 0: none; 0.1 is +-10 %)\n"
+    "  --bases M                             basis functions per signal (LearningSettings::bases,\n"
+    "                                        default 20; at least 2)\n"
+    "  --basis-width H                       their width in phase units (LearningSettings::width,\n"
+    "                                        default 1 / (M - 1))\n"
+    "  --max-condition K                     cap on the condition number of Eq. (7)'s regression\n"
+    "                                        (LearningSettings::max_condition, default 1e4; K > 1, or inf)\n"
     "  --coupling full|per-signal            the ProMPs' coupling (default full)\n"
     "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
     "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
@@ -146,7 +153,7 @@ int main(int argc, char** argv) {
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
-                                  "--timing", "--amplitude-sigma"};
+                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -172,6 +179,22 @@ int main(int argc, char** argv) {
       const double sigma = number(args, "--amplitude-sigma");
       if (sigma < 0) throw Error("--amplitude-sigma: expected a value >= 0");
       settings.learning.amplitude_sigma = sigma;
+    }
+    if (args.count("--bases")) {
+      const double m = number(args, "--bases");
+      if (m < 2 || m > 1000 || m != std::floor(m)) throw Error("--bases: expected an integer from 2 to 1000");
+      settings.learning.bases = Eigen::Index(m);
+    }
+    if (args.count("--basis-width")) {
+      const double h = number(args, "--basis-width");
+      if (!(h > 0)) throw Error("--basis-width: expected a value > 0");
+      settings.learning.width = h;
+    }
+    if (args.count("--max-condition")) {
+      const double k = args["--max-condition"] == "inf" ? std::numeric_limits<double>::infinity()
+                                                        : number(args, "--max-condition");
+      if (!(k > 1)) throw Error("--max-condition: expected a value > 1, or inf");
+      settings.learning.max_condition = k;
     }
     if (args.count("--coupling")) {
       if (method == "paper") throw Error("--coupling: --method paper fixes per-signal ProMPs");

@@ -3,11 +3,14 @@
 /// @brief Tests of learning a ProMP from demonstrations (Eq. (7)–(8)) and of the covariance floor.
 #include <prescient/promp/learn.hpp>
 
+#include "../support/prediction.hpp"
 #include "../support/synthetic.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <catch2/catch.hpp>
+#include <limits>
 #include <random>
 
 using namespace prescient;
@@ -169,5 +172,105 @@ TEST_CASE("learning rejects bad demonstrations with a message naming them", "[le
     s = {};
     s.bases = 1;
     CHECK_THROWS_WITH(learn_promp(demos, s), Catch::Contains("at least 2 basis"));
+    for (double k : {1.0, 0.5, -3.0, std::numeric_limits<double>::quiet_NaN()}) {
+      s = {};
+      s.max_condition = k;
+      CHECK_THROWS_WITH(learn_promp(demos, s), Catch::Contains("max_condition"));
+    }
+  }
+}
+
+namespace learn_test {
+
+/// Eigenvalues of a symmetric matrix, ascending.
+Eigen::VectorXd eigenvalues(const Eigen::MatrixXd& a) { return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a).eigenvalues(); }
+
+/// `demos` noisy performances of a smooth 2-D motion (noise σ = 0.01, amplitude ±10 %), 300
+/// even samples each.
+std::vector<Demonstration> noisy_demos(int demos, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<Demonstration> out;
+  for (int i = 0; i < demos; ++i) {
+    const double a = 1.0 + 0.1 * g(rng), b = 0.2 * g(rng);
+    out.push_back(test::sampled_demo("noisy demo " + std::to_string(i), {"x", "y"}, 2.0, 300, [&](double z) {
+      Eigen::Vector2d y(a * std::sin(3.0 * z) + b * z + 0.01 * g(rng), a * std::cos(2.0 * z) - b * z * z + 0.01 * g(rng));
+      return y;
+    }));
+  }
+  return out;
+}
+
+}  // namespace learn_test
+
+TEST_CASE("the regression's ridge is raised to meet the condition limit, and only then", "[learn]") {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::MatrixXd r(4, 4);
+  for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = g(rng);
+  const Eigen::MatrixXd q = Eigen::HouseholderQR<Eigen::MatrixXd>(r).householderQ();
+  const auto gram_with = [&](const Eigen::Vector4d& e) { return Eigen::MatrixXd(q * e.asDiagonal() * q.transpose()); };
+
+  SECTION("an ill-conditioned matrix ends exactly at the limit") {
+    Eigen::MatrixXd gram = gram_with(Eigen::Vector4d(10.0, 3.0, 1e-9, 0.5));
+    const double lambda = detail::regularise_gram(gram, 1e-12, 1e4);
+    CHECK(lambda == Approx((10.0 - 1e4 * 1e-9) / (1e4 - 1)).epsilon(1e-6));
+    const Eigen::VectorXd e = learn_test::eigenvalues(gram);
+    CHECK(e(3) / e(0) == Approx(1e4).epsilon(1e-6));
+  }
+  SECTION("a numerically indefinite one too") {
+    Eigen::MatrixXd gram = gram_with(Eigen::Vector4d(10.0, 3.0, -1e-14, 0.5));
+    detail::regularise_gram(gram, 1e-12, 1e3);
+    const Eigen::VectorXd e = learn_test::eigenvalues(gram);
+    CHECK(e(0) > 0);
+    CHECK(e(3) / e(0) == Approx(1e3).epsilon(1e-6));
+  }
+  SECTION("a well-conditioned matrix, or no limit, keeps the given ridge") {
+    const Eigen::MatrixXd well = gram_with(Eigen::Vector4d(10.0, 3.0, 0.01, 0.5));
+    Eigen::MatrixXd gram = well;
+    CHECK(detail::regularise_gram(gram, 1e-12, 1e4) == 1e-12);
+    CHECK((gram - well).cwiseAbs().maxCoeff() == Approx(1e-12).margin(1e-15));
+    Eigen::MatrixXd bad = gram_with(Eigen::Vector4d(10.0, 3.0, 1e-9, 0.5));
+    CHECK(detail::regularise_gram(bad, 1e-12, std::numeric_limits<double>::infinity()) == 1e-12);
+  }
+}
+
+TEST_CASE("wide basis functions learn weights of the data's size and predict well", "[learn]") {
+  const auto demos = learn_test::noisy_demos(5, 11);
+  const auto test_demo = learn_test::noisy_demos(1, 12).front();
+  double y_max = 0;
+  for (const auto& d : demos) y_max = std::max(y_max, d.values.cwiseAbs().maxCoeff());
+  LearningSettings wide;
+  wide.width = 2.5 / 19.0;  // 2.5 × the spacing of 20 functions: cond(ΦᵀΦ) ≈ 10¹⁵
+  LearningSettings unlimited = wide;
+  unlimited.max_condition = std::numeric_limits<double>::infinity();
+
+  const ProMP<double> good = learn_promp(demos, wide);
+  const ProMP<double> bad = learn_promp(demos, unlimited);
+  const ProMP<double> reference = learn_promp(demos);  // the default width
+  // Without the limit the fit puts weights far beyond the data into directions the trajectory
+  // barely shows (the failure the limit exists for); with it they stay of the data's size.
+  CHECK(bad.parameters().demo_weights.cwiseAbs().maxCoeff() > 100 * y_max);
+  CHECK(good.parameters().demo_weights.cwiseAbs().maxCoeff() < 2 * y_max);
+  // The fit itself stays close: the learned noise (mean squared residual) is near σ² = 10⁻⁴.
+  CHECK(good.noise_variance().maxCoeff() < 2e-4);
+  // Predicting the rest of a new performance from its first 40 %.
+  const Eigen::Index cut = 120;
+  const double e_good = test::anchored_rms_after(good, test_demo, cut);
+  const double e_bad = test::anchored_rms_after(bad, test_demo, cut);
+  const double e_reference = test::anchored_rms_after(reference, test_demo, cut);
+  CHECK(e_good < 1.5 * e_reference + 0.01);
+  CHECK(e_bad > 10 * e_good);
+}
+
+TEST_CASE("the default basis on even samples is below the condition limit: learning is unchanged", "[learn]") {
+  const auto demos = learn_test::noisy_demos(4, 13);
+  for (Eigen::Index m : {5, 20, 60}) {
+    LearningSettings limited, unlimited;
+    limited.bases = unlimited.bases = m;
+    unlimited.max_condition = std::numeric_limits<double>::infinity();
+    const ProMP<double> a = learn_promp(demos, limited), b = learn_promp(demos, unlimited);
+    CHECK(a.parameters().demo_weights == b.parameters().demo_weights);
+    CHECK(a.deviations() == b.deviations());
   }
 }

@@ -22,6 +22,12 @@ struct LearningSettings {
   Eigen::Index bases = 20;              ///< m basis functions per signal.
   double width = 0.0;                   ///< Basis width h in phase units; ≤ 0: 1 / (m − 1).
   double ridge = 1e-12;                 ///< λ of Eq. (7), as in the paper.
+  /// Largest condition number of Φᵀ Φ + λ I in Eq. (7), per demonstration: where Φᵀ Φ is worse
+  /// conditioned (basis functions much wider than their spacing), λ is raised to meet it
+  /// (detail::regularise_gram), which shrinks the weight directions the trajectory barely shows
+  /// instead of fitting them to noise. The default basis (width = spacing) has about 10⁴ at
+  /// any m, so it is unaffected; +∞ keeps λ = ridge always. docs/promp.md has the scan.
+  double max_condition = 1e4;
   Coupling coupling = Coupling::full;   ///< Full cross-signal covariance or per-signal ProMPs.
   /// Coupling shrinkage λ ∈ [0, 1] of ProMP::Parameters::shrinkage (Coupling::full only): the
   /// cross-signal covariances are scaled by 1 − λ. 0 is full coupling.
@@ -79,7 +85,8 @@ inline void check_demonstration(const Demonstration& d, const std::vector<std::s
 /// Learns a ProMP from demonstrations of one task.
 ///
 /// Each demonstration i is regressed on its own phases z_k = (t_k − t_0) / T_i (Eq. (7),
-/// Φᵀ Φ + λ I solved by Cholesky/LDLᵀ, no resampling); μ_w and Σ_w follow Eq. (8) plus the floor
+/// Φᵀ Φ + λ I solved by Cholesky/LDLᵀ, no resampling; λ raised where Φᵀ Φ is ill-conditioned, see
+/// LearningSettings::max_condition); μ_w and Σ_w follow Eq. (8) plus the floor
 /// of LearningSettings. The durations T_i are kept: they are the time-modulation set S_α of
 /// Eq. (10) (α_i = T̄ / T_i). Throws Error naming the demonstration on bad input.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
@@ -90,6 +97,7 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   using Vector = typename Model::Vector;
   if (demos.empty()) throw Error("learn_promp: no demonstrations");
   if (!(settings.ridge >= 0) || !std::isfinite(settings.ridge)) throw Error("learn_promp: ridge must be >= 0");
+  if (!(settings.max_condition > 1)) throw Error("learn_promp: max_condition must be > 1 (or infinity)");
   if (!(settings.floor_relative >= 0) || !(settings.floor_range >= 0) || !(settings.noise_range >= 0))
     throw Error("learn_promp: floor and noise settings must be >= 0");
   if (!(settings.coupling_shrinkage >= 0 && settings.coupling_shrinkage <= 1))
@@ -130,7 +138,7 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     for (Eigen::Index k = 0; k < t; ++k) phi.row(k) = basis((Scalar(d.time_s(k)) - t0) / duration).transpose();
     const Matrix y = d.values.template cast<Scalar>();
     Matrix gram = phi.transpose() * phi;
-    gram.diagonal().array() += Scalar(settings.ridge);
+    detail::regularise_gram(gram, Scalar(settings.ridge), Scalar(settings.max_condition));
     const Eigen::LDLT<Matrix> ldlt(gram);
     if (ldlt.info() != Eigen::Success)
       throw Error(d.source + ": the regression of Eq. (7) is singular (too few samples for " + std::to_string(m) +

@@ -37,6 +37,36 @@ struct Observation {
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1> noise_variance;
 };
 
+namespace detail {
+
+/// Adds the ridge λ of Eq. (7) to the Gram matrix ΦᵀΦ of a least-squares fit onto the basis,
+/// raised where needed so that the condition number of ΦᵀΦ + λ I is at most `max_condition`
+/// (> 1; +∞ keeps λ = `ridge`). Wide basis functions make ΦᵀΦ nearly singular: the fit then
+/// puts weights far larger than the data (opposite signs on neighbouring functions) in
+/// directions the trajectory barely shows, and the covariance of Eq. (8) inherits them. The
+/// raised ridge shrinks exactly those directions. Returns λ. Setup path (allocates).
+template <typename Matrix>
+typename Matrix::Scalar regularise_gram(Matrix& gram, typename Matrix::Scalar ridge,
+                                        typename Matrix::Scalar max_condition) {
+  using Scalar = typename Matrix::Scalar;
+  Scalar lambda = ridge;
+  if (std::isfinite(max_condition) && gram.rows() > 1) {
+    const Eigen::SelfAdjointEigenSolver<Matrix> eig(gram, Eigen::EigenvaluesOnly);
+    if (eig.info() != Eigen::Success) throw Error("the eigenvalues of the basis regression's Gram matrix failed");
+    const Scalar lo = eig.eigenvalues()(0);
+    const Scalar hi = eig.eigenvalues()(gram.rows() - 1);
+    if (hi + lambda > max_condition * (lo + lambda)) lambda = (hi - max_condition * lo) / (max_condition - Scalar(1));
+  }
+  gram.diagonal().array() += lambda;
+  return lambda;
+}
+
+/// The condition limit of the phase variability's fit of μ'δ onto the basis (ProMP::phase_factor);
+/// the same value as LearningSettings::max_condition's default.
+inline constexpr double phase_fit_max_condition = 1e4;
+
+}  // namespace detail
+
 /// A Gaussian over ProMP weights with a dense covariance, for the setup path and for checks.
 ///
 /// Weights are signal-major: w = [w₁; …; w_N], w_n ∈ ℝᵐ, and y_n(z) = φ(z)ᵀ w_n (Eq. (3)).
@@ -398,7 +428,7 @@ class ProMP {
     }
     // Least-squares weights of a function tabulated on the grid, as Eq. (7) fits a demonstration.
     Matrix gram = phi.transpose() * phi;
-    gram.diagonal().array() += Scalar(1e-12) * gram.trace();
+    detail::regularise_gram(gram, Scalar(1e-12) * gram.trace(), Scalar(detail::phase_fit_max_condition));
     const Matrix to_weights = gram.ldlt().solve(phi.transpose());  // m × g
     Matrix k(g, g);
     const Scalar inv_two_l2 = Scalar(1) / (Scalar(2) * p_.phase_length * p_.phase_length);
