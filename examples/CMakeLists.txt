@@ -29,7 +29,10 @@ if(PRESCIENT_BUILD_TESTS)
   # With the amplitude variability on.
   add_test(NAME eval.amplitude_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --amplitude-sigma 0.1)
-  set_tests_properties(eval.table1_json eval.likelihood_timing_json eval.amplitude_json
+  # A wide basis under the condition limit.
+  add_test(NAME eval.wide_basis_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --bases 12 --basis-width 0.2)
+  set_tests_properties(eval.table1_json eval.likelihood_timing_json eval.amplitude_json eval.wide_basis_json
                        PROPERTIES PASS_REGULAR_EXPRESSION "${table1_json}")
   set_tests_properties(eval.table2_json eval.fit_timing_json PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
@@ -56,6 +59,9 @@ if(PRESCIENT_BUILD_TESTS)
       "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
       "timing_value|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"
       "amplitude_negative|--amplitude-sigma: expected a value >= 0|table1!--train!${tiny}!--test!${tiny}!--amplitude-sigma!-0.1"
+      "bases_one|--bases: expected an integer from 2 to 1000|table1!--train!${tiny}!--test!${tiny}!--bases!1"
+      "basis_width_zero|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
+      "max_condition_one|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
       "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
     string(REPLACE "|" ";" parts "${case}")
     list(GET parts 0 name)
