@@ -38,12 +38,18 @@ TEST_CASE("a well-formed CSV demonstration is read with its names and uneven tim
   CHECK(sel.names == std::vector<std::string>{"z", "x"});
   CHECK(sel.values(1, 0) == 6.0);
   CHECK(sel.values(1, 1) == 4.0);
+  // A spreadsheet export's UTF-8 byte order mark before the header is skipped.
+  const auto bom = parse_demonstration_csv("\xEF\xBB\xBFt,x\r\n0,1\r\n1,2\r\n", "bom.csv");
+  CHECK(bom.names == std::vector<std::string>{"x"});
+  CHECK(bom.values(1, 0) == 2.0);
 }
 
 TEST_CASE("every bad CSV gives an error naming file, line and problem", "[csv][errors]") {
   using Catch::Contains;
   const auto bad = [](const std::string& text) { return parse_demonstration_csv(text, "demo.csv"); };
   CHECK_THROWS_WITH(bad(""), Contains("demo.csv") && Contains("empty file"));
+  CHECK_THROWS_WITH(bad("\xEF\xBB\xBF"), Contains("demo.csv") && Contains("empty file"));
+  CHECK_THROWS_WITH(bad("t,x\n\xEF\xBB\xBF0,1\n1,2\n"), Contains("demo.csv:2") && Contains("is not a number"));
   CHECK_THROWS_WITH(bad("0,1,2\n1,2,3\n"), Contains("demo.csv:1") && Contains("missing header"));
   CHECK_THROWS_WITH(bad("time,x\n0,1\n1,2\n"), Contains("demo.csv:1") && Contains("must be 't'"));
   CHECK_THROWS_WITH(bad("t\n0\n1\n"), Contains("demo.csv:1") && Contains("no signal"));

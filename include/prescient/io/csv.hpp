@@ -82,8 +82,9 @@ inline std::string join_names(const std::vector<std::string>& names) {
 ///
 /// Format: a header `t,<name>,...` (first column `t`, seconds), then one row per sample with the
 /// same number of numeric, finite cells and strictly increasing time; at least two rows. Blank
-/// lines are ignored, `\r\n` line ends accepted. `select` picks signal columns by name, in the
-/// given order (empty: all). Throws Error "source:line: problem" on any violation.
+/// lines are ignored; `\r\n` line ends and a leading UTF-8 byte order mark are accepted.
+/// `select` picks signal columns by name, in the given order (empty: all). Throws Error
+/// "source:line: problem" on any violation.
 [[nodiscard]] inline Demonstration parse_demonstration_csv(std::string_view text, const std::string& source,
                                                            const std::vector<std::string>& select = {}) {
   Demonstration demo;
@@ -98,6 +99,8 @@ inline std::string join_names(const std::vector<std::string>& names) {
   const auto fail = [&](const std::string& what) -> Error {
     return Error(source + ":" + std::to_string(line_no) + ": " + what);
   };
+  // A UTF-8 byte order mark (spreadsheet exports write one) is not part of the header.
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") pos = 3;
   while (pos <= text.size()) {
     const std::size_t end = text.find('\n', pos);
     std::string_view line = text.substr(pos, end == std::string_view::npos ? std::string_view::npos : end - pos);
