@@ -32,8 +32,10 @@ const char* usage =
     "                                        amplitude_sigma, default 0: none; 0.1 is +-10 %)\n"
     "  --bases M                             basis functions per signal (LearningSettings::bases,\n"
     "                                        default 20; at least 2)\n"
-    "  --basis-width H                       their width in phase units (LearningSettings::width,\n"
-    "                                        default 1 / (M - 1))\n"
+    "  --basis-width H|auto                  their width in phase units (LearningSettings::width,\n"
+    "                                        default 1 / (M - 1)); auto: chosen among 1, 1.5, 2, 2.5 x\n"
+    "                                        1 / (M - 1) by leave-one-out table1 on the --train demos\n"
+    "                                        alone, reported as \"basis_width\" and \"width_selection\"\n"
     "  --max-condition K                     cap on the condition number of Eq. (7)'s regression\n"
     "                                        (LearningSettings::max_condition, default 1e4; K > 1, or inf)\n"
     "  --coupling full|per-signal            the ProMPs' coupling (default full)\n"
@@ -185,7 +187,8 @@ int main(int argc, char** argv) {
       if (m < 2 || m > 1000 || m != std::floor(m)) throw Error("--bases: expected an integer from 2 to 1000");
       settings.learning.bases = Eigen::Index(m);
     }
-    if (args.count("--basis-width")) {
+    const bool auto_width = args.count("--basis-width") && args["--basis-width"] == "auto";
+    if (args.count("--basis-width") && !auto_width) {
       const double h = number(args, "--basis-width");
       if (!(h > 0)) throw Error("--basis-width: expected a value > 0");
       settings.learning.width = h;
@@ -222,6 +225,20 @@ int main(int argc, char** argv) {
       settings.grid_timing = v != "fit";
       settings.marginal_timing = v == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
     }
+    // The width chosen on the training demos alone; the test demos play no part in it.
+    std::string width_json;
+    if (auto_width) {
+      const auto choice = eval::choose_basis_width(train, settings);
+      settings.learning.width = choice.width;
+      width_json = ", \"basis_width\": " + json_number(choice.width) + ", \"width_selection\": [";
+      for (std::size_t i = 0; i < choice.candidates.size(); ++i) {
+        const auto& [h, r] = choice.candidates[i];
+        width_json += std::string(i ? ", " : "") + "{\"width\": " + json_number(h) + ", \"recognition\": " +
+                      json_number(r.recognition) + ", \"quarter\": " + json_number(r.quarter) + ", \"half\": " +
+                      json_number(r.half) + ", \"trials\": " + std::to_string(r.trials) + "}";
+      }
+      width_json += "]";
+    }
     std::string json;
     if (command == "table1") {
       const auto r = eval::table1(train, test, settings);
@@ -239,7 +256,7 @@ int main(int argc, char** argv) {
         }
         json += "]";
       }
-      json += "}";
+      json += width_json + "}";
     } else {
       eval::Table2Options o;
       o.delay_s = number(args, "--delay");
@@ -262,7 +279,7 @@ int main(int argc, char** argv) {
         }
         json += "]";
       }
-      json += "}";
+      json += width_json + "}";
     }
     std::printf("%s\n", json.c_str());
     return 0;

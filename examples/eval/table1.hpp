@@ -198,4 +198,61 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
   return out;
 }
 
+/// The Table 1 protocol on leave-one-out folds of the training demos alone: fold i learns on
+/// every task's demos but its i-th and tests on the i-th demos (tasks with fewer than i demos,
+/// or with only one, are not tested in that fold). The means are over all tested demos.
+inline Table1 table1_leave_one_out(const std::vector<Task>& train, const Settings& s) {
+  std::size_t folds = 0;
+  for (const auto& t : train) folds = std::max(folds, t.demonstrations.size());
+  Table1 out;
+  for (std::size_t i = 0; i < folds; ++i) {
+    std::vector<Task> learn = train, test;
+    for (auto& t : learn) {
+      if (t.demonstrations.size() < 2 || i >= t.demonstrations.size()) continue;
+      test.push_back(Task{t.name, {t.demonstrations[i]}});
+      t.demonstrations.erase(t.demonstrations.begin() + std::ptrdiff_t(i));
+    }
+    if (test.empty()) continue;
+    const Table1 f = table1(learn, test, s);
+    out.no_obs += f.no_obs * f.trials;
+    out.recognition += f.recognition * f.trials;
+    out.quarter += f.quarter * f.trials;
+    out.half += f.half * f.trials;
+    out.recognised += f.recognised;
+    out.trials += f.trials;
+  }
+  if (out.trials == 0) throw Error("leave-one-out: no task has two demonstrations to train on");
+  out.no_obs /= out.trials;
+  out.recognition /= out.trials;
+  out.quarter /= out.trials;
+  out.half /= out.trials;
+  return out;
+}
+
+/// The basis width chosen from the training demos alone (`--basis-width auto`): among
+/// `factors` × the spacing 1/(m − 1), the one whose leave-one-out Table 1 error, the mean of
+/// the recognition, 1/4 and 1/2 cuts, is smallest (the first on a tie).
+struct WidthChoice {
+  double width = 0;
+  std::vector<std::pair<double, Table1>> candidates;  ///< (width, leave-one-out Table 1)
+};
+
+inline WidthChoice choose_basis_width(const std::vector<Task>& train, const Settings& s,
+                                      const std::vector<double>& factors = {1.0, 1.5, 2.0, 2.5}) {
+  WidthChoice out;
+  double best = std::numeric_limits<double>::infinity();
+  for (const double f : factors) {
+    Settings c = s;
+    c.learning.width = f / double(s.learning.bases - 1);
+    const Table1 r = table1_leave_one_out(train, c);
+    const double score = (r.recognition + r.quarter + r.half) / 3;
+    if (score < best) {
+      best = score;
+      out.width = c.learning.width;
+    }
+    out.candidates.emplace_back(c.learning.width, r);
+  }
+  return out;
+}
+
 }  // namespace prescient::eval
