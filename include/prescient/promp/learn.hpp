@@ -25,8 +25,9 @@ struct LearningSettings {
   /// Largest condition number of Φᵀ Φ + λ I in Eq. (7), per demonstration: where Φᵀ Φ is worse
   /// conditioned (basis functions much wider than their spacing), λ is raised to meet it
   /// (detail::regularise_gram), which shrinks the weight directions the trajectory barely shows
-  /// instead of fitting them to noise. The default basis (width = spacing) has about 10⁴ at
-  /// any m, so it is unaffected; +∞ keeps λ = ridge always. docs/promp.md has the scan.
+  /// instead of fitting them to noise. The default basis (width = spacing) on even samples stays
+  /// below 9.7 · 10³ at any m, so it is unaffected; +∞ keeps λ = ridge always. docs/promp.md
+  /// has the scan.
   double max_condition = 1e4;
   Coupling coupling = Coupling::full;   ///< Full cross-signal covariance or per-signal ProMPs.
   /// Coupling shrinkage λ ∈ [0, 1] of ProMP::Parameters::shrinkage (Coupling::full only): the
