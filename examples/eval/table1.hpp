@@ -157,6 +157,27 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   });
 }
 
+/// `t` with its means and counts computed from its per-trial figures.
+inline Table1 summarised(Table1 t) {
+  t.no_obs = t.recognition = t.quarter = t.half = 0;
+  t.recognised = 0;
+  t.trials = int(t.per_trial.size());
+  for (const auto& r : t.per_trial) {
+    t.no_obs += r.no_obs;
+    t.recognition += r.recognition;
+    t.quarter += r.quarter;
+    t.half += r.half;
+    t.recognised += r.recognised;
+  }
+  if (t.trials > 0) {
+    t.no_obs /= t.trials;
+    t.recognition /= t.trials;
+    t.quarter /= t.trials;
+    t.half /= t.trials;
+  }
+  return t;
+}
+
 /// The Table 1 protocol over every demonstration of `test` (task names must match `train`'s).
 inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s) {
   const auto tasks = learn_tasks(train, s);
@@ -181,21 +202,11 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
           r.recognised = k == truth;
         }
       }
-      out.no_obs += r.no_obs;
-      out.recognition += r.recognition;
-      out.quarter += r.quarter;
-      out.half += r.half;
-      out.recognised += r.recognised;
-      ++out.trials;
       out.per_trial.push_back(r);
     }
   }
-  if (out.trials == 0) throw Error("no test demonstration");
-  out.no_obs /= out.trials;
-  out.recognition /= out.trials;
-  out.quarter /= out.trials;
-  out.half /= out.trials;
-  return out;
+  if (out.per_trial.empty()) throw Error("no test demonstration");
+  return summarised(std::move(out));
 }
 
 /// The Table 1 protocol on leave-one-out folds of the training demos alone: fold i learns on
@@ -214,19 +225,10 @@ inline Table1 table1_leave_one_out(const std::vector<Task>& train, const Setting
     }
     if (test.empty()) continue;
     const Table1 f = table1(learn, test, s);
-    out.no_obs += f.no_obs * f.trials;
-    out.recognition += f.recognition * f.trials;
-    out.quarter += f.quarter * f.trials;
-    out.half += f.half * f.trials;
-    out.recognised += f.recognised;
-    out.trials += f.trials;
+    out.per_trial.insert(out.per_trial.end(), f.per_trial.begin(), f.per_trial.end());
   }
-  if (out.trials == 0) throw Error("leave-one-out: no task has two demonstrations to train on");
-  out.no_obs /= out.trials;
-  out.recognition /= out.trials;
-  out.quarter /= out.trials;
-  out.half /= out.trials;
-  return out;
+  if (out.per_trial.empty()) throw Error("leave-one-out: no task has two demonstrations to train on");
+  return summarised(std::move(out));
 }
 
 /// The basis width chosen from the training demos alone (`--basis-width auto`): among
