@@ -226,7 +226,9 @@ class ProMP {
     Vector noise_variance;            ///< N: default observation noise Σ*_y > 0 (Eq. (11)).
     std::vector<Scalar> durations_s;  ///< D: demonstration durations in seconds.
     Coupling coupling = Coupling::full;
-    Scalar ridge = Scalar(1e-12);     ///< λ of Eq. (7) used when learning (kept for provenance).
+    /// λ of Eq. (7) asked for when learning (kept for provenance); learn_promp() raises it for a
+    /// demonstration whose regression would pass LearningSettings::max_condition.
+    Scalar ridge = Scalar(1e-12);
     Scalar phase_sigma = Scalar(0);   ///< σ_δ ≥ 0 of the phase variability, in phase units (0: none).
     Scalar phase_length = Scalar(1);  ///< ℓ > 0, its correlation length in phase units.
     /// Coupling shrinkage λ ∈ [0, 1] (Coupling::full only; 0 with Coupling::per_signal): the
