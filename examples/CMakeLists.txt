@@ -65,6 +65,7 @@ if(PRESCIENT_BUILD_TESTS)
       "amplitude_negative|--amplitude-sigma: expected a value >= 0|table1!--train!${tiny}!--test!${tiny}!--amplitude-sigma!-0.1"
       "bases_one|--bases: expected an integer from 2 to 1000|table1!--train!${tiny}!--test!${tiny}!--bases!1"
       "basis_width_zero|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
+      "auto_width_one_demo|--basis-width auto.: no task has two training demonstrations|table1!--train!${tiny}!--test!${tiny}!--train-demos!1!--basis-width!auto"
       "max_condition_one|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
       "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
     string(REPLACE "|" ";" parts "${case}")

@@ -227,7 +227,7 @@ inline Table1 table1_leave_one_out(const std::vector<Task>& train, const Setting
     const Table1 f = table1(learn, test, s);
     out.per_trial.insert(out.per_trial.end(), f.per_trial.begin(), f.per_trial.end());
   }
-  if (out.per_trial.empty()) throw Error("leave-one-out: no task has two demonstrations to train on");
+  if (out.per_trial.empty()) throw Error("leave-one-out (--basis-width auto): no task has two training demonstrations");
   return summarised(std::move(out));
 }
 
