@@ -49,7 +49,7 @@ TEST_CASE("every bad CSV gives an error naming file, line and problem", "[csv][e
   const auto bad = [](const std::string& text) { return parse_demonstration_csv(text, "demo.csv"); };
   CHECK_THROWS_WITH(bad(""), Contains("demo.csv") && Contains("empty file"));
   CHECK_THROWS_WITH(bad("\xEF\xBB\xBF"), Contains("demo.csv") && Contains("empty file"));
-  CHECK_THROWS_WITH(bad("t,x\n\xEF\xBB\xBF0,1\n1,2\n"), Contains("demo.csv:2") && Contains("is not a number"));
+  CHECK_THROWS_WITH(bad("t,x\n\xEF\xBB\xBF" "0,1\n1,2\n"), Contains("demo.csv:2") && Contains("is not a number"));
   CHECK_THROWS_WITH(bad("0,1,2\n1,2,3\n"), Contains("demo.csv:1") && Contains("missing header"));
   CHECK_THROWS_WITH(bad("time,x\n0,1\n1,2\n"), Contains("demo.csv:1") && Contains("must be 't'"));
   CHECK_THROWS_WITH(bad("t\n0\n1\n"), Contains("demo.csv:1") && Contains("no signal"));
