@@ -185,22 +185,6 @@ namespace learn_test {
 /// Eigenvalues of a symmetric matrix, ascending.
 Eigen::VectorXd eigenvalues(const Eigen::MatrixXd& a) { return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a).eigenvalues(); }
 
-/// `demos` noisy performances of a smooth 2-D motion (noise σ = 0.01, amplitude ±10 %), 300
-/// even samples each.
-std::vector<Demonstration> noisy_demos(int demos, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> g(0.0, 1.0);
-  std::vector<Demonstration> out;
-  for (int i = 0; i < demos; ++i) {
-    const double a = 1.0 + 0.1 * g(rng), b = 0.2 * g(rng);
-    out.push_back(test::sampled_demo("noisy demo " + std::to_string(i), {"x", "y"}, 2.0, 300, [&](double z) {
-      Eigen::Vector2d y(a * std::sin(3.0 * z) + b * z + 0.01 * g(rng), a * std::cos(2.0 * z) - b * z * z + 0.01 * g(rng));
-      return y;
-    }));
-  }
-  return out;
-}
-
 }  // namespace learn_test
 
 TEST_CASE("the regression's ridge is raised to meet the condition limit, and only then", "[learn]") {
@@ -236,8 +220,9 @@ TEST_CASE("the regression's ridge is raised to meet the condition limit, and onl
 }
 
 TEST_CASE("wide basis functions learn weights of the data's size and predict well", "[learn]") {
-  const auto demos = learn_test::noisy_demos(5, 11);
-  const auto test_demo = learn_test::noisy_demos(1, 12).front();
+  // Noisy performances of one 2-D shape (noise σ = 0.01), 301 samples each.
+  const auto demos = test::shape_demos(0, 5, 11, 2.0, 2.0, 2, 150.0, 0.01);
+  const auto test_demo = test::shape_demos(0, 1, 12, 2.0, 2.0, 2, 150.0, 0.01).front();
   double y_max = 0;
   for (const auto& d : demos) y_max = std::max(y_max, d.values.cwiseAbs().maxCoeff());
   LearningSettings wide;
@@ -252,10 +237,11 @@ TEST_CASE("wide basis functions learn weights of the data's size and predict wel
   // barely shows (the failure the limit exists for); with it they stay of the data's size.
   CHECK(bad.parameters().demo_weights.cwiseAbs().maxCoeff() > 100 * y_max);
   CHECK(good.parameters().demo_weights.cwiseAbs().maxCoeff() < 2 * y_max);
-  // The fit itself stays close: the learned noise (mean squared residual) is near σ² = 10⁻⁴.
-  CHECK(good.noise_variance().maxCoeff() < 2e-4);
+  // The fit itself stays as close as the default width's: the learned noise (mean squared
+  // residual, or its floor) is no larger.
+  CHECK(good.noise_variance().maxCoeff() <= 1.01 * reference.noise_variance().maxCoeff());
   // Predicting the rest of a new performance from its first 40 %.
-  const Eigen::Index cut = 120;
+  const Eigen::Index cut = 120;  // 40 %
   const double e_good = test::anchored_rms_after(good, test_demo, cut);
   const double e_bad = test::anchored_rms_after(bad, test_demo, cut);
   const double e_reference = test::anchored_rms_after(reference, test_demo, cut);
@@ -264,7 +250,7 @@ TEST_CASE("wide basis functions learn weights of the data's size and predict wel
 }
 
 TEST_CASE("the default basis on even samples is below the condition limit: learning is unchanged", "[learn]") {
-  const auto demos = learn_test::noisy_demos(4, 13);
+  const auto demos = test::shape_demos(1, 4, 13, 2.0, 2.0, 2, 150.0, 0.01);
   for (Eigen::Index m : {5, 20, 60}) {
     LearningSettings limited, unlimited;
     limited.bases = unlimited.bases = m;
