@@ -28,7 +28,7 @@ struct LearningSettings {
   /// instead of fitting them to noise. The default basis (width = spacing) on even samples stays
   /// below 9.7 · 10³ at any m, so it is unaffected; +∞ keeps λ = ridge always. docs/promp.md
   /// has the scan.
-  double max_condition = 1e4;
+  double max_condition = detail::default_max_condition;
   Coupling coupling = Coupling::full;   ///< Full cross-signal covariance or per-signal ProMPs.
   /// Coupling shrinkage λ ∈ [0, 1] of ProMP::Parameters::shrinkage (Coupling::full only): the
   /// cross-signal covariances are scaled by 1 − λ. 0 is full coupling.

@@ -61,9 +61,9 @@ typename Matrix::Scalar regularise_gram(Matrix& gram, typename Matrix::Scalar ri
   return lambda;
 }
 
-/// The condition limit of the phase variability's fit of μ'δ onto the basis (ProMP::phase_factor);
-/// the same value as LearningSettings::max_condition's default.
-inline constexpr double phase_fit_max_condition = 1e4;
+/// The default condition limit of a fit onto the basis: LearningSettings::max_condition's
+/// default, and the limit of the phase variability's fit of μ'δ (ProMP::phase_factor).
+inline constexpr double default_max_condition = 1e4;
 
 }  // namespace detail
 
@@ -430,7 +430,7 @@ class ProMP {
     }
     // Least-squares weights of a function tabulated on the grid, as Eq. (7) fits a demonstration.
     Matrix gram = phi.transpose() * phi;
-    detail::regularise_gram(gram, Scalar(1e-12) * gram.trace(), Scalar(detail::phase_fit_max_condition));
+    detail::regularise_gram(gram, Scalar(1e-12) * gram.trace(), Scalar(detail::default_max_condition));
     const Matrix to_weights = gram.ldlt().solve(phi.transpose());  // m × g
     Matrix k(g, g);
     const Scalar inv_two_l2 = Scalar(1) / (Scalar(2) * p_.phase_length * p_.phase_length);
