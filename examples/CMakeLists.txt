@@ -38,7 +38,10 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --bases 12 --basis-width 0.2)
   set_tests_properties(eval.table1_json eval.likelihood_timing_json eval.amplitude_json eval.wide_basis_json
                        PROPERTIES PASS_REGULAR_EXPRESSION "${table1_json}")
-  set_tests_properties(eval.table2_json eval.fit_timing_json PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
+  # A forward delay above the receiver's default limit of 30 s still delivers every packet.
+  add_test(NAME eval.long_delay_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --delay 40 --jitter 0.1 --seed 1)
+  set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
@@ -67,6 +70,7 @@ if(PRESCIENT_BUILD_TESTS)
       "basis_width_zero|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
       "auto_width_one_demo|--basis-width auto.: no task has two training demonstrations|table1!--train!${tiny}!--test!${tiny}!--train-demos!1!--basis-width!auto"
       "max_condition_one|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
+      "not_a_number|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"
       "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
     string(REPLACE "|" ";" parts "${case}")
     list(GET parts 0 name)
@@ -75,17 +79,28 @@ if(PRESCIENT_BUILD_TESTS)
     add_test(NAME eval.error.${name}
              COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
   endforeach()
-  # The demo's bad options: a clear error, a non-zero exit, before any work.
-  add_test(NAME demo.error.unknown_coupling
-           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling!banana"
-                   "-DEXPECT=--coupling: expected per-signal or full, got 'banana'" -P ${fail})
-  add_test(NAME demo.error.train_demos
-           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--train-demos!0"
-                   "-DEXPECT=need 1 <= --train-demos <= 100, got 0" -P ${fail})
-  add_test(NAME demo.error.timing
-           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--timing!exact"
-                   "-DEXPECT=--timing: expected likelihood, predictive or fit, got 'exact'" -P ${fail})
-  add_test(NAME demo.error.shrinkage_per_signal
-           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient> "-DARGS=--coupling-shrinkage!0.5"
-                   "-DEXPECT=--coupling-shrinkage needs a value in .0, 1. and --coupling full" -P ${fail})
+  # The demo's and promp_predict's bad options: a clear error, a non-zero exit, before any work.
+  # Each case: name, tool, expected stderr, then the arguments separated by '!'.
+  foreach(case
+      "demo.error.unknown_coupling|icub_prescient|--coupling: expected per-signal or full, got 'banana'|--coupling!banana"
+      "demo.error.train_demos|icub_prescient|--train-demos: expected an integer from 1 to 100, got '0'|--train-demos!0"
+      "demo.error.timing|icub_prescient|--timing: expected likelihood, predictive or fit, got 'exact'|--timing!exact"
+      "demo.error.shrinkage_per_signal|icub_prescient|--coupling-shrinkage needs --coupling full|--coupling-shrinkage!0.5"
+      "demo.error.trials_text|icub_prescient|--trials: expected an integer from 1 to 10000, got '5abc'|--trials!5abc"
+      "demo.error.seed_negative|icub_prescient|--seed: expected an integer from 0 to 1000000, got '-3'|--seed!-3"
+      "demo.error.jitter_negative|icub_prescient|--jitter: expected a number from 0 to 10, got '-1'|--jitter!-1"
+      "demo.error.delay_nan|icub_prescient|--delay: expected a number from 0 to 10, got 'nan'|--delay!nan"
+      "demo.error.missing_value|icub_prescient|--trials needs a value|--trials"
+      "promp_predict.error.train_text|promp_predict|--train: expected an integer from 1 to 100000, got 'abc'|--train!abc"
+      "promp_predict.error.train_zero|promp_predict|--train: expected an integer from 1 to 100000, got '0'|--train!0"
+      "promp_predict.error.missing_value|promp_predict|--data needs a value|--data"
+      "promp_predict.error.missing_folder|promp_predict|nope: not a folder|--data!${tiny}/nope")
+    string(REPLACE "|" ";" parts "${case}")
+    list(GET parts 0 name)
+    list(GET parts 1 tool)
+    list(GET parts 2 expect)
+    list(GET parts 3 args)
+    add_test(NAME ${name}
+             COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:${tool}> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
+  endforeach()
 endif()

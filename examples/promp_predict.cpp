@@ -9,6 +9,8 @@
 ///         Xsens put-aside-box joint angles in ../shared/data
 ///   N     how many demonstrations (in natural file order) to learn from; the rest are tested
 ///   FILE  where to save the learned model (default: promp_model.txt)
+#include "cli.hpp"
+
 #include <prescient/prescient.hpp>
 
 #include <chrono>
@@ -24,11 +26,14 @@ int main(int argc, char** argv) {
   std::size_t train_count = 6;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    if (arg == "--data" && i + 1 < argc) data = argv[++i];
-    else if (arg == "--train" && i + 1 < argc) train_count = std::stoul(argv[++i]);
-    else if (arg == "--model" && i + 1 < argc) model_path = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: %s [--data DIR] [--train N] [--model FILE]\n", argv[0]);
+    try {
+      if (i + 1 >= argc) throw Error(arg == "--data" || arg == "--train" || arg == "--model" ? arg + " needs a value" : "unknown option " + arg);
+      if (arg == "--data") data = argv[++i];
+      else if (arg == "--train") train_count = std::size_t(cli::parse_integer(arg, argv[++i], 1, 100000));
+      else if (arg == "--model") model_path = argv[++i];
+      else throw Error("unknown option " + arg);
+    } catch (const Error& e) {
+      std::fprintf(stderr, "promp_predict: %s\nusage: promp_predict [--data DIR] [--train N] [--model FILE]\n", e.what());
       return 2;
     }
   }

@@ -3,6 +3,7 @@
 /// @brief prescient-eval: the Table 1 / Table 2 evaluation of the prescient predictor on
 /// recorded demonstrations. Prints exactly one JSON object on stdout; errors go to stderr with a
 /// non-zero exit. See docs/evaluation.md for the protocols.
+#include "../cli.hpp"
 #include "table1.hpp"
 #include "table2.hpp"
 
@@ -66,11 +67,7 @@ std::vector<std::string> split(const std::string& s) {
 double number(const std::map<std::string, std::string>& a, const std::string& key) {
   const auto it = a.find(key);
   if (it == a.end()) throw Error("missing " + key);
-  char* end = nullptr;
-  const double v = std::strtod(it->second.c_str(), &end);
-  if (end == it->second.c_str() || *end != '\0' || !std::isfinite(v))
-    throw Error(key + ": '" + it->second + "' is not a number");
-  return v;
+  return cli::parse_real(key, it->second, -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
 }
 
 /// Keeps the demos listed in `list` (1-based items A or A-B, comma-separated, no repeats) of

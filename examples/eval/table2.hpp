@@ -9,6 +9,7 @@
 
 #include <prescient/pipeline/prescient_predictor.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -72,6 +73,9 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   ps.compensation = Compensation::forward;  // Table 2: forward delay only
   ps.period_s = period;
   ps.sample_spacing = s.sample_spacing;
+  // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
+  // reach mean + 2 jitter (6 σ) only once in about 10^9 packets.
+  ps.max_delay_s = std::max(ps.max_delay_s, o.delay_s + 2 * o.jitter_s + 1.0);
   PrescientPredictor<double> predictor(tasks, ps);
   Eigen::VectorXd y(d.signals()), truth(d.signals()), reference(d.signals());
   Eigen::ArrayXd comp = Eigen::ArrayXd::Zero(d.signals()), delayed = comp;

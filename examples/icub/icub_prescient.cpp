@@ -16,7 +16,9 @@
 ///   re-estimated by the ProMP's marginal likelihood (PredictorSettings::grid_timing with
 ///   MarginalTimingSettings{}; the operator's durations vary by ± 1 s, docs/icub.md), with
 ///   `--timing predictive` by the library's default predictive score, or with `--timing fit` by
-///   the fit to the prior mean alone.
+///   the fit to the prior mean alone. Ranges: 1 <= N trials <= 10000, 0 <= S <= 10 s, seed 0 to
+///   10^6, 1 <= training demonstrations <= 100, 0 <= L <= 1; anything else is an error.
+#include "../cli.hpp"
 #include "operator.hpp"
 
 #include "../../tests/support/allocation_counter.hpp"
@@ -274,17 +276,17 @@ int main(int argc, char** argv) {
     try {
       if (a == "--json") o.json = true;
       else if (a == "--out") o.out = value();
-      else if (a == "--trials") o.trials = std::stoi(value());
-      else if (a == "--delay") o.delay = std::stod(value());
-      else if (a == "--jitter") o.jitter = std::stod(value());
-      else if (a == "--seed") o.seed = unsigned(std::stoul(value()));
+      else if (a == "--trials") o.trials = int(cli::parse_integer(a, value(), 1, 10000));
+      else if (a == "--delay") o.delay = cli::parse_real(a, value(), 0, 10);
+      else if (a == "--jitter") o.jitter = cli::parse_real(a, value(), 0, 10);
+      else if (a == "--seed") o.seed = unsigned(cli::parse_integer(a, value(), 0, 1000000));
       else if (a == "--coupling") {
         const std::string c = value();
         if (c == "per-signal") o.coupling = Coupling::per_signal;
         else if (c == "full") o.coupling = Coupling::full;
         else throw Error("--coupling: expected per-signal or full, got '" + c + "'");
-      } else if (a == "--coupling-shrinkage") o.shrinkage = std::stod(value());
-      else if (a == "--train-demos") o.train_demos = std::stoi(value());
+      } else if (a == "--coupling-shrinkage") o.shrinkage = cli::parse_real(a, value(), 0, 1);
+      else if (a == "--train-demos") o.train_demos = int(cli::parse_integer(a, value(), 1, 100));
       else if (a == "--timing") {
         const std::string t = value();
         if (t != "likelihood" && t != "predictive" && t != "fit")
@@ -301,16 +303,9 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (o.trials < 1 || !(o.delay >= 0) || o.delay > 10) {
-    std::fprintf(stderr, "icub_prescient: need --trials >= 1 and 0 <= --delay <= 10 s\n");
-    return 2;
-  }
-  if (o.train_demos < 1 || o.train_demos > 100) {
-    std::fprintf(stderr, "icub_prescient: need 1 <= --train-demos <= 100, got %d\n", o.train_demos);
-    return 2;
-  }
-  if (!(o.shrinkage >= 0 && o.shrinkage <= 1) || (o.shrinkage != 0 && o.coupling != Coupling::full)) {
-    std::fprintf(stderr, "icub_prescient: --coupling-shrinkage needs a value in [0, 1] and --coupling full\n");
+  // The ranges of the numbers were checked while parsing; what is left is their combination.
+  if (o.shrinkage != 0 && o.coupling != Coupling::full) {
+    std::fprintf(stderr, "icub_prescient: --coupling-shrinkage needs --coupling full\n");
     return 2;
   }
   const auto wall0 = std::chrono::steady_clock::now();

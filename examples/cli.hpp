@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief Strict parsing of the examples' numeric command-line values.
+///
+/// The whole text must be the number ("5abc", "", "1e3" for an integer are errors), it must be
+/// finite and lie in the given closed range. Errors are prescient::Error with the flag, the
+/// expected range and the text given, e.g. "--trials: expected an integer from 1 to 1000000,
+/// got 'abc'".
+#pragma once
+
+#include <prescient/status.hpp>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+namespace prescient::cli {
+
+/// `v` as printf's %g: 10, 0.75, 1e+06.
+inline std::string shortest(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+/// `text` as a real number in [lo, hi]; throws Error naming `flag` otherwise.
+inline double parse_real(const std::string& flag, const std::string& text, double lo, double hi) {
+  const auto bad = [&] {
+    std::string range = "a number";
+    if (std::isfinite(lo) && std::isfinite(hi)) range = "a number from " + shortest(lo) + " to " + shortest(hi);
+    else if (std::isfinite(lo)) range = "a number >= " + shortest(lo);
+    else if (std::isfinite(hi)) range = "a number <= " + shortest(hi);
+    return Error(flag + ": expected " + range + ", got '" + text + "'");
+  };
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v)) throw bad();
+  if (!(v >= lo && v <= hi)) throw bad();
+  return v;
+}
+
+/// `text` as a base-10 integer in [lo, hi]; throws Error naming `flag` otherwise.
+inline long parse_integer(const std::string& flag, const std::string& text, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || v < lo || v > hi)
+    throw Error(flag + ": expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + text +
+                "'");
+  return v;
+}
+
+}  // namespace prescient::cli
