@@ -4,7 +4,7 @@
 ///
 /// The whole text must be the number ("5abc", "", "1e3" for an integer are errors), it must be
 /// finite and lie in the given closed range. Errors are prescient::Error with the flag, the
-/// expected range and the text given, e.g. "--trials: expected an integer from 1 to 1000000,
+/// expected range and the text given, e.g. "--trials: expected an integer from 1 to 10000,
 /// got 'abc'".
 #pragma once
 

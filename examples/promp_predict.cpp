@@ -27,11 +27,12 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     try {
-      if (i + 1 >= argc) throw Error(arg == "--data" || arg == "--train" || arg == "--model" ? arg + " needs a value" : "unknown option " + arg);
+      const bool known = arg == "--data" || arg == "--train" || arg == "--model";
+      if (!known) throw Error("unknown option " + arg);
+      if (i + 1 >= argc) throw Error(arg + " needs a value");
       if (arg == "--data") data = argv[++i];
       else if (arg == "--train") train_count = std::size_t(cli::parse_integer(arg, argv[++i], 1, 100000));
-      else if (arg == "--model") model_path = argv[++i];
-      else throw Error("unknown option " + arg);
+      else model_path = argv[++i];
     } catch (const Error& e) {
       std::fprintf(stderr, "promp_predict: %s\nusage: promp_predict [--data DIR] [--train N] [--model FILE]\n", e.what());
       return 2;
