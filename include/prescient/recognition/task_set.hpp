@@ -106,17 +106,25 @@ class TaskSet {
              Scalar& nsq, Scalar& msq) const noexcept {
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
+    // Local sums (the same operations in the same order as accumulating into the arguments):
+    // the compiler cannot keep sums that may alias the tables in registers.
+    Scalar s_l1 = l1, s_wl1 = wl1, s_loglik = loglik, s_nsq = nsq, s_msq = msq;
     for (Eigen::Index n = 0; n < y.size(); ++n) {
       const Scalar m = b * mean_(n, col) + a * mean_(n, col + 1);
       const Scalar v = b * var_(n, col) + a * var_(n, col + 1);
       const Scalar logv = b * logvar_(n, col) + a * logvar_(n, col + 1);  // tabulated: no log() per call
       const Scalar e = y(n) - m;
-      l1 += std::abs(e);
-      wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
-      nsq += e * e / v;
-      msq += e * e * inv_mean_var_(n, k);
-      loglik -= Scalar(0.5) * (e * e / v + logv);
+      s_l1 += std::abs(e);
+      s_wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
+      s_nsq += e * e / v;
+      s_msq += e * e * inv_mean_var_(n, k);
+      s_loglik -= Scalar(0.5) * (e * e / v + logv);
     }
+    l1 = s_l1;
+    wl1 = s_wl1;
+    loglik = s_loglik;
+    nsq = s_nsq;
+    msq = s_msq;
   }
 
  private:
