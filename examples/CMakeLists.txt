@@ -58,6 +58,7 @@ if(PRESCIENT_BUILD_TESTS)
       "missing_folder|does not exist|table1!--train!${tiny}/nope!--test!${tiny}"
       "task_without_demos|no .csv demonstration|table1!--train!${PROJECT_SOURCE_DIR}/tests/data/tiny_empty_task!--test!${tiny}"
       "unknown_signal|unknown signal 'z'|table1!--train!${tiny}!--test!${tiny}!--signals!x,z"
+      "signal_twice|signal 'x' is selected twice|table1!--train!${tiny}!--test!${tiny}!--signals!x,y,x"
       "negative_delay|--delay and --jitter must be >= 0|table2!--train!${tiny}!--test!${tiny}!--delay!-0.5!--jitter!0.1!--seed!1"
       "missing_seed|missing --seed|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1"
       "unknown_command|unknown command|table3!--train!${tiny}!--test!${tiny}"

@@ -65,6 +65,10 @@ TEST_CASE("every bad CSV gives an error naming file, line and problem", "[csv][e
   CHECK_THROWS_WITH(bad("t,x\n0,1\n1,2\n0.5,3\n"), Contains("demo.csv:4") && Contains("not greater"));
   CHECK_THROWS_WITH(parse_demonstration_csv("t,x\n0,1\n1,2\n", "demo.csv", {"y"}),
                     Contains("unknown signal 'y'") && Contains("the file has: x"));
+  // A signal selected twice would be learned as two perfectly correlated signals.
+  CHECK_THROWS_WITH(parse_demonstration_csv("t,x,y\n0,1,2\n1,2,3\n", "demo.csv", {"y", "x", "y"}),
+                    Contains("demo.csv:1") && Contains("signal 'y' is selected twice"));
+  CHECK(parse_demonstration_csv("t,x,y\n0,1,2\n1,2,3\n", "demo.csv", {"y", "x"}).names == std::vector<std::string>{"y", "x"});
 }
 
 TEST_CASE("task folders are read in natural order and checked for consistent signals", "[csv]") {

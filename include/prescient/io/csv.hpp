@@ -83,8 +83,8 @@ inline std::string join_names(const std::vector<std::string>& names) {
 /// Format: a header `t,<name>,...` (first column `t`, seconds), then one row per sample with the
 /// same number of numeric, finite cells and strictly increasing time; at least two rows. Blank
 /// lines are ignored; `\r\n` line ends and a leading UTF-8 byte order mark are accepted.
-/// `select` picks signal columns by name, in the given order (empty: all). Throws Error
-/// "source:line: problem" on any violation.
+/// `select` picks signal columns by name, in the given order (empty: all; each name at most
+/// once). Throws Error "source:line: problem" on any violation.
 [[nodiscard]] inline Demonstration parse_demonstration_csv(std::string_view text, const std::string& source,
                                                            const std::vector<std::string>& select = {}) {
   Demonstration demo;
@@ -125,7 +125,9 @@ inline std::string join_names(const std::vector<std::string>& names) {
       if (select.empty()) {
         for (std::size_t i = 1; i < header.size(); ++i) columns.push_back(Eigen::Index(i));
       } else {
-        for (const auto& s : select) {
+        for (auto s_it = select.begin(); s_it != select.end(); ++s_it) {
+          const std::string& s = *s_it;
+          if (std::find(select.begin(), s_it, s) != s_it) throw fail("signal '" + s + "' is selected twice");
           const auto it = std::find(header.begin() + 1, header.end(), s);
           if (it == header.end())
             throw fail("unknown signal '" + s + "' (the file has: " +
