@@ -92,6 +92,7 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.jitter_negative|icub_prescient|--jitter: expected a number from 0 to 10, got '-1'|--jitter!-1"
       "demo.error.delay_nan|icub_prescient|--delay: expected a number from 0 to 10, got 'nan'|--delay!nan"
       "demo.error.missing_value|icub_prescient|--trials needs a value|--trials"
+      "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "promp_predict.error.train_text|promp_predict|--train: expected an integer from 1 to 100000, got 'abc'|--train!abc"
       "promp_predict.error.train_zero|promp_predict|--train: expected an integer from 1 to 100000, got '0'|--train!0"
       "promp_predict.error.missing_value|promp_predict|--data needs a value|--data"

@@ -308,6 +308,16 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "icub_prescient: --coupling-shrinkage needs --coupling full\n");
     return 2;
   }
+  // The output folder first, so that a bad --out fails before the work, not after it.
+  {
+    std::error_code ec;
+    fs::create_directories(o.out, ec);
+    if (ec || !fs::is_directory(o.out)) {
+      std::fprintf(stderr, "icub_prescient: cannot create the output folder %s: %s\n", o.out.c_str(),
+                   ec ? ec.message().c_str() : "a file of that name exists");
+      return 1;
+    }
+  }
   const auto wall0 = std::chrono::steady_clock::now();
   const KinematicTree model = icub::model();
   const auto& tasks_list = demo::task_names();
@@ -332,7 +342,6 @@ int main(int argc, char** argv) {
     }
     promps.push_back(learn_promp<double, 20>(demos, learning));
   }
-  fs::create_directories(o.out);
   {
     std::ofstream csv(fs::path(o.out) / "tracking_error.csv");
     csv << "task,demo,right_hand_cm,left_hand_cm,com_cm,waist_cm,head_rad,torso_rad,arms_rad,feet_max_mm,"
@@ -381,7 +390,12 @@ int main(int argc, char** argv) {
         std::ofstream trace;
         if (mean == o.delay) {
           const char* kind = mode == Compensation::round_trip ? "_compensated" : mode == Compensation::forward ? "_forward" : "_delayed";
-          trace.open(fs::path(o.out) / ("trial" + std::to_string(trial) + kind + ".csv"));
+          const fs::path file = fs::path(o.out) / ("trial" + std::to_string(trial) + kind + ".csv");
+          trace.open(file);
+          if (!trace) {
+            std::fprintf(stderr, "icub_prescient: cannot write %s\n", file.string().c_str());
+            return 1;
+          }
           trace << "t";
           for (const char* what : {"command", "robot_reference", "operator_view"})
             for (const char* n : names()) trace << ',' << what << '_' << n;
