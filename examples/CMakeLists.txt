@@ -71,6 +71,8 @@ if(PRESCIENT_BUILD_TESTS)
       "basis_width_zero|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
       "auto_width_one_demo|--basis-width auto.: no task has two training demonstrations|table1!--train!${tiny}!--test!${tiny}!--train-demos!1!--basis-width!auto"
       "max_condition_one|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
+      "missing_value|--seed needs a value|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed"
+      "stray_argument|unexpected argument 'extra'|table1!--train!${tiny}!--test!${tiny}!extra"
       "not_a_number|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"
       "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
     string(REPLACE "|" ";" parts "${case}")

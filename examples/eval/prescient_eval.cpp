@@ -146,7 +146,8 @@ int main(int argc, char** argv) {
         per_trial = true;
         continue;
       }
-      if (a.rfind("--", 0) != 0 || i + 1 >= argc) throw Error("bad argument '" + a + "'");
+      if (a.rfind("--", 0) != 0) throw Error("unexpected argument '" + a + "' (options start with --)");
+      if (i + 1 >= argc) throw Error(a + " needs a value");
       args[a] = argv[++i];
     }
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
