@@ -53,38 +53,30 @@ if(PRESCIENT_BUILD_TESTS)
   set_tests_properties(demo.icub_json PROPERTIES FIXTURES_SETUP demo_out)
   set_tests_properties(demo.tracking_csv PROPERTIES FIXTURES_REQUIRED demo_out)
   set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
-  # Each case: name, expected stderr, then the arguments separated by '!'.
+  # Bad options of the three tools: a clear error on stderr, nothing on stdout, a non-zero exit,
+  # before any work. Each case: test name, tool, expected stderr, the arguments separated by '!'.
   foreach(case
-      "missing_folder|does not exist|table1!--train!${tiny}/nope!--test!${tiny}"
-      "task_without_demos|no .csv demonstration|table1!--train!${PROJECT_SOURCE_DIR}/tests/data/tiny_empty_task!--test!${tiny}"
-      "unknown_signal|unknown signal 'z'|table1!--train!${tiny}!--test!${tiny}!--signals!x,z"
-      "signal_twice|signal 'x' is selected twice|table1!--train!${tiny}!--test!${tiny}!--signals!x,y,x"
-      "negative_delay|--delay and --jitter must be >= 0|table2!--train!${tiny}!--test!${tiny}!--delay!-0.5!--jitter!0.1!--seed!1"
-      "missing_seed|missing --seed|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1"
-      "unknown_command|unknown command|table3!--train!${tiny}!--test!${tiny}"
-      "shrinkage_range|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
-      "shrinkage_per_signal|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
-      "unknown_coupling|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
-      "timing_value|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"
-      "amplitude_negative|--amplitude-sigma: expected a value >= 0|table1!--train!${tiny}!--test!${tiny}!--amplitude-sigma!-0.1"
-      "bases_one|--bases: expected an integer from 2 to 1000|table1!--train!${tiny}!--test!${tiny}!--bases!1"
-      "basis_width_zero|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
-      "auto_width_one_demo|--basis-width auto.: no task has two training demonstrations|table1!--train!${tiny}!--test!${tiny}!--train-demos!1!--basis-width!auto"
-      "max_condition_one|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
-      "missing_value|--seed needs a value|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed"
-      "stray_argument|unexpected argument 'extra'|table1!--train!${tiny}!--test!${tiny}!extra"
-      "not_a_number|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"
-      "timing_paper|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit")
-    string(REPLACE "|" ";" parts "${case}")
-    list(GET parts 0 name)
-    list(GET parts 1 expect)
-    list(GET parts 2 args)
-    add_test(NAME eval.error.${name}
-             COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
-  endforeach()
-  # The demo's and promp_predict's bad options: a clear error, a non-zero exit, before any work.
-  # Each case: name, tool, expected stderr, then the arguments separated by '!'.
-  foreach(case
+      "eval.error.missing_folder|prescient-eval|does not exist|table1!--train!${tiny}/nope!--test!${tiny}"
+      "eval.error.task_without_demos|prescient-eval|no .csv demonstration|table1!--train!${PROJECT_SOURCE_DIR}/tests/data/tiny_empty_task!--test!${tiny}"
+      "eval.error.unknown_signal|prescient-eval|unknown signal 'z'|table1!--train!${tiny}!--test!${tiny}!--signals!x,z"
+      "eval.error.signal_twice|prescient-eval|signal 'x' is selected twice|table1!--train!${tiny}!--test!${tiny}!--signals!x,y,x"
+      "eval.error.negative_delay|prescient-eval|--delay and --jitter must be >= 0|table2!--train!${tiny}!--test!${tiny}!--delay!-0.5!--jitter!0.1!--seed!1"
+      "eval.error.seed_fraction|prescient-eval|--seed: expected an integer from 0 to [0-9]+, got '1.5'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1.5"
+      "eval.error.missing_seed|prescient-eval|missing --seed|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1"
+      "eval.error.unknown_command|prescient-eval|unknown command|table3!--train!${tiny}!--test!${tiny}"
+      "eval.error.shrinkage_range|prescient-eval|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
+      "eval.error.shrinkage_per_signal|prescient-eval|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
+      "eval.error.unknown_coupling|prescient-eval|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
+      "eval.error.timing_value|prescient-eval|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"
+      "eval.error.amplitude_negative|prescient-eval|--amplitude-sigma: expected a value >= 0|table1!--train!${tiny}!--test!${tiny}!--amplitude-sigma!-0.1"
+      "eval.error.bases_one|prescient-eval|--bases: expected an integer from 2 to 1000|table1!--train!${tiny}!--test!${tiny}!--bases!1"
+      "eval.error.basis_width_zero|prescient-eval|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
+      "eval.error.auto_width_one_demo|prescient-eval|--basis-width auto.: no task has two training demonstrations|table1!--train!${tiny}!--test!${tiny}!--train-demos!1!--basis-width!auto"
+      "eval.error.max_condition_one|prescient-eval|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
+      "eval.error.missing_value|prescient-eval|--seed needs a value|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed"
+      "eval.error.stray_argument|prescient-eval|unexpected argument 'extra'|table1!--train!${tiny}!--test!${tiny}!extra"
+      "eval.error.not_a_number|prescient-eval|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"
+      "eval.error.timing_paper|prescient-eval|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit"
       "demo.error.unknown_coupling|icub_prescient|--coupling: expected per-signal or full, got 'banana'|--coupling!banana"
       "demo.error.train_demos|icub_prescient|--train-demos: expected an integer from 1 to 100, got '0'|--train-demos!0"
       "demo.error.timing|icub_prescient|--timing: expected likelihood, predictive or fit, got 'exact'|--timing!exact"

@@ -70,6 +70,12 @@ double number(const std::map<std::string, std::string>& a, const std::string& ke
   return cli::parse_real(key, it->second, -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
 }
 
+long integer(const std::map<std::string, std::string>& a, const std::string& key, long lo, long hi) {
+  const auto it = a.find(key);
+  if (it == a.end()) throw Error("missing " + key);
+  return cli::parse_integer(key, it->second, lo, hi);
+}
+
 /// Keeps the demos listed in `list` (1-based items A or A-B, comma-separated, no repeats) of
 /// every task, in file order.
 void select_demos(std::vector<Task>& tasks, const std::string& list, const char* flag) {
@@ -181,9 +187,7 @@ int main(int argc, char** argv) {
       settings.learning.amplitude_sigma = sigma;
     }
     if (args.count("--bases")) {
-      const double m = number(args, "--bases");
-      if (m < 2 || m > 1000 || m != std::floor(m)) throw Error("--bases: expected an integer from 2 to 1000");
-      settings.learning.bases = Eigen::Index(m);
+      settings.learning.bases = Eigen::Index(integer(args, "--bases", 2, 1000));
     }
     const bool auto_width = args.count("--basis-width") && args["--basis-width"] == "auto";
     if (args.count("--basis-width") && !auto_width) {
@@ -259,9 +263,7 @@ int main(int argc, char** argv) {
       eval::Table2Options o;
       o.delay_s = number(args, "--delay");
       o.jitter_s = number(args, "--jitter");
-      const double seed = number(args, "--seed");
-      if (seed < 0 || seed != std::floor(seed)) throw Error("--seed: expected a non-negative integer");
-      o.seed = std::uint64_t(seed);
+      o.seed = std::uint64_t(integer(args, "--seed", 0, std::numeric_limits<long>::max()));
       if (args.count("--loss")) o.loss = number(args, "--loss");
       if (args.count("--duplicates")) o.duplicates = number(args, "--duplicates");
       const auto r = eval::table2(train, test, settings, o);
