@@ -145,6 +145,32 @@ TEST_CASE("per-signal coupling is block-diagonal, full coupling is not", "[learn
   for (int n = 0; n < 3; ++n) CHECK(cf.block(6 * n, 6 * n, 6, 6).isApprox(cp.block(6 * n, 6 * n, 6, 6)));
 }
 
+TEST_CASE("the signal covariance from the factors of the weight covariance equals the dense product", "[learn]") {
+  const auto demos = test::correlated_demos(5, 4, 21);
+  struct Case {
+    Coupling coupling;
+    double shrinkage, phase_sigma, amplitude_sigma;
+  };
+  for (const Case c : {Case{Coupling::full, 0.0, 0.0, 0.0}, Case{Coupling::full, 0.0, 0.01, 0.1},
+                       Case{Coupling::full, 0.3, 0.01, 0.0}, Case{Coupling::per_signal, 0.0, 0.01, 0.1}}) {
+    LearningSettings s;
+    s.bases = 9;
+    s.coupling = c.coupling;
+    s.coupling_shrinkage = c.shrinkage;
+    s.phase_sigma = c.phase_sigma;
+    s.amplitude_sigma = c.amplitude_sigma;
+    const auto model = learn_promp(demos, s);
+    const auto dense = model.distribution();  // H(z) Σ_w H(z)ᵀ with the dense Σ_w
+    for (const double z : {0.0, 0.13, 0.5, 0.91, 1.0}) {
+      CAPTURE(int(c.coupling), c.shrinkage, c.phase_sigma, c.amplitude_sigma, z);
+      const Eigen::MatrixXd fast = model.covariance_at(z), slow = dense.covariance_at(z);
+      CHECK((fast - slow).cwiseAbs().maxCoeff() <= 1e-12 * slow.cwiseAbs().maxCoeff());
+      if (c.coupling == Coupling::per_signal) CHECK((fast - Eigen::MatrixXd(fast.diagonal().asDiagonal())).cwiseAbs().maxCoeff() == 0.0);
+      else CHECK(std::abs(fast(0, 3)) > 1e-6 * fast.diagonal().maxCoeff());
+    }
+  }
+}
+
 TEST_CASE("learning rejects bad demonstrations with a message naming them", "[learn][errors]") {
   auto demos = test::correlated_demos(3, 2, 1);
   SECTION("no demonstrations") { CHECK_THROWS_WITH(learn_promp({}), Catch::Contains("no demonstrations")); }

@@ -377,6 +377,30 @@ class ProMP {
     return out;
   }
 
+  /// N × N covariance of the signals at phase z (weight uncertainty only, no observation noise),
+  /// Φ(z) Σ_w Φ(z)ᵀ from the factors of Σ_w: with s_n = shared_nᵀ φ(z) (one value per latent
+  /// direction) and r_n = own_root_nᵀ φ(z), entry (n, n') is s_n · s_n' (n = n' only with
+  /// Coupling::per_signal) plus ‖r_n‖² on the diagonal. O(N m (L + m) + N² L) instead of the
+  /// dense O(N² m² (N + 1)) of distribution().covariance_at(z). Allocates (offline path).
+  [[nodiscard]] Matrix covariance_at(Scalar z) const {
+    const Eigen::Index m = bases(), n = signals();
+    const typename Basis::Vector phi = p_.basis(z);
+    Matrix s(shared_.cols(), n);  // column k: shared_kᵀ φ
+    Vector own(n);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      s.col(k).noalias() = shared_.middleRows(k * m, m).transpose() * phi;
+      own(k) = (own_root_.middleCols(k * m, m).transpose() * phi).squaredNorm();
+    }
+    Matrix out(n, n);
+    if (p_.coupling == Coupling::full) {
+      out.noalias() = s.transpose() * s;
+    } else {
+      out = s.colwise().squaredNorm().transpose().asDiagonal();
+    }
+    out.diagonal() += own;
+    return out;
+  }
+
   /// Phase of time t [s] since the motion start for a motion lasting `duration_s`,
   /// z = t / duration, clamped to [0, 1]. With duration = T̄ / α this is the time modulation
   /// of Eq. (10): z = α t / T̄.

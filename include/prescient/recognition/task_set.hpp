@@ -46,14 +46,14 @@ class TaskSet {
     effective_signals_.resize(models_.size());
     Matrix cov(n, n), sum(n, n);
     for (std::size_t k = 0; k < models_.size(); ++k) {
-      const auto dist = models_[k].distribution();
+      const Model& model = models_[k];
       sum.setZero();
       for (Eigen::Index g = 0; g < table_size; ++g) {
         const Scalar z = Scalar(g) / Scalar(table_size - 1);
         const Eigen::Index col = Eigen::Index(k) * table_size + g;
-        mean_.col(col) = dist.mean_at(z);
-        cov = dist.covariance_at(z);
-        cov.diagonal() += models_[k].noise_variance();
+        mean_.col(col) = model.mean_at(z);
+        cov = model.covariance_at(z);  // from the factors of Σ_w: O(N m (L + m)), not dense
+        cov.diagonal() += model.noise_variance();
         sum += cov;
         var_.col(col) = cov.diagonal();
         logvar_.col(col) = var_.col(col).array().log().matrix();
