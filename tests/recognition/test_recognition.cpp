@@ -80,6 +80,48 @@ TEST_CASE("the effective number of signals is 1 for signals that move together, 
   }
 }
 
+TEST_CASE("a hypothesis score equals the signal-by-signal sums of its definition, for any number of signals", "[recognition]") {
+  // The sums run over blocks of four signals plus a remainder: 2, 4, 7 and 13 signals cover a
+  // remainder alone, blocks alone, and both.
+  for (const int signals : {2, 4, 7, 13}) {
+    const TaskSet<double> tasks({learn_promp(test::correlated_demos(5, signals, 40 + signals)),
+                                 learn_promp(test::correlated_demos(5, signals, 80 + signals))},
+                                {"a", "b"}, 11);
+    std::mt19937 rng(signals);
+    std::normal_distribution<double> g(0.0, 1.0);
+    Eigen::VectorXd mean(signals), var(signals), y(signals);
+    for (Eigen::Index k = 0; k < 2; ++k) {
+      for (const double z : {0.0, 0.3, 0.37, 0.8, 1.0}) {
+        tasks.prior_at(k, z, mean, var);
+        for (Eigen::Index n = 0; n < signals; ++n) y(n) = mean(n) + 2.0 * std::sqrt(var(n)) * g(rng);
+        double l1 = 0, wl1 = 0, loglik = 0, nsq = 0, msq = 0, r_wl1 = 0, r_loglik = 0;
+        for (Eigen::Index n = 0; n < signals; ++n) {
+          const double e = y(n) - mean(n);
+          l1 -= std::abs(e);
+          nsq -= e * e / var(n);
+          msq -= e * e * tasks.inverse_mean_variance(k)(n);
+          r_wl1 += std::abs(e) / std::sqrt(var(n));
+          r_loglik -= 0.5 * (e * e / var(n) + std::log(var(n)));
+        }
+        // score() adds to its arguments: starting from minus the sums must give zero.
+        wl1 = 1.0;
+        loglik = -2.0;
+        tasks.score(k, z, y, l1, wl1, loglik, nsq, msq);
+        CAPTURE(signals, k, z);
+        CHECK(std::abs(l1) < 1e-12 * (1 + r_wl1));
+        CHECK(std::abs(nsq) < 1e-11 * signals);
+        CHECK(std::abs(msq) < 1e-11 * signals);
+        // log v and 1/√v are interpolated from their own tables: exact at the grid points (the
+        // table has 11), within the interpolation error between them.
+        const bool on_grid = std::abs(z * 10 - std::round(z * 10)) < 1e-12;
+        const double tol = on_grid ? 1e-10 : 0.02;
+        CHECK(wl1 - 1.0 == Approx(r_wl1).epsilon(tol));
+        CHECK(loglik + 2.0 == Approx(r_loglik).epsilon(tol).margin(on_grid ? 1e-9 : 0.02 * signals));
+      }
+    }
+  }
+}
+
 TEST_CASE("held-out demos of separable tasks are recognised at several speeds", "[recognition]") {
   const auto tasks = four_tasks();
   for (const auto score : {RecognitionSettings::Score::distance, RecognitionSettings::Score::likelihood}) {

@@ -101,30 +101,51 @@ class TaskSet {
   /// Σ_n |y_n − μ_n| / √v_n to `wl1`, the Gaussian log-likelihood −½ Σ_n ((y_n − μ_n)²/v_n + log v_n)
   /// to `loglik`, Σ_n (y_n − μ_n)²/v_n to `nsq` and Σ_n (y_n − μ_n)²/v̄_n to `msq`, with v̄_n the
   /// signal's variance averaged over the phase (a squared distance free of the phase-varying
-  /// variance, used for time modulation).
+  /// variance, used for time modulation). Between grid points μ_n and v_n are interpolated
+  /// linearly, and so are log v_n and 1/√v_n from their own tables. The sums are taken over
+  /// blocks of four signals, so they may differ from a signal-by-signal sum in the last bits.
   void score(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& l1, Scalar& wl1, Scalar& loglik,
              Scalar& nsq, Scalar& msq) const noexcept {
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
-    // Local sums (the same operations in the same order as accumulating into the arguments):
-    // the compiler cannot keep sums that may alias the tables in registers.
-    Scalar s_l1 = l1, s_wl1 = wl1, s_loglik = loglik, s_nsq = nsq, s_msq = msq;
-    for (Eigen::Index n = 0; n < y.size(); ++n) {
-      const Scalar m = b * mean_(n, col) + a * mean_(n, col + 1);
+    const Eigen::Index signals = y.size(), stride = mean_.rows();
+    // Column col of each table and the next one (the two grid points around z), and y: N
+    // contiguous values each. Blocks of 4 signals are summed lane by lane (one SIMD register
+    // with AVX), the remaining signals one by one; the lanes are added at the end.
+    using Block = Eigen::Array<Scalar, 4, 1>;
+    const auto at = [&](const Matrix& table, Eigen::Index n) {
+      return Eigen::Map<const Block>(table.data() + col * stride + n);
+    };
+    const auto next = [&](const Matrix& table, Eigen::Index n) {
+      return Eigen::Map<const Block>(table.data() + (col + 1) * stride + n);
+    };
+    Block b_l1 = Block::Zero(), b_wl1 = Block::Zero(), b_nsq = Block::Zero(), b_msq = Block::Zero(), b_logv = Block::Zero();
+    Eigen::Index n = 0;
+    for (; n + 4 <= signals; n += 4) {
+      const Block e = Eigen::Map<const Block>(y.data() + n) - (b * at(mean_, n) + a * next(mean_, n));
+      const Block v = b * at(var_, n) + a * next(var_, n);
+      const Block e2 = e * e;
+      b_l1 += e.abs();
+      b_wl1 += e.abs() * (b * at(invstd_, n) + a * next(invstd_, n));
+      b_nsq += e2 / v;
+      b_msq += e2 * Eigen::Map<const Block>(inv_mean_var_.data() + k * stride + n);
+      b_logv += b * at(logvar_, n) + a * next(logvar_, n);  // tabulated: no log() per call
+    }
+    Scalar s_l1 = b_l1.sum(), s_wl1 = b_wl1.sum(), s_nsq = b_nsq.sum(), s_msq = b_msq.sum(), s_logv = b_logv.sum();
+    for (; n < signals; ++n) {
+      const Scalar e = y(n) - (b * mean_(n, col) + a * mean_(n, col + 1));
       const Scalar v = b * var_(n, col) + a * var_(n, col + 1);
-      const Scalar logv = b * logvar_(n, col) + a * logvar_(n, col + 1);  // tabulated: no log() per call
-      const Scalar e = y(n) - m;
       s_l1 += std::abs(e);
       s_wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
       s_nsq += e * e / v;
       s_msq += e * e * inv_mean_var_(n, k);
-      s_loglik -= Scalar(0.5) * (e * e / v + logv);
+      s_logv += b * logvar_(n, col) + a * logvar_(n, col + 1);
     }
-    l1 = s_l1;
-    wl1 = s_wl1;
-    loglik = s_loglik;
-    nsq = s_nsq;
-    msq = s_msq;
+    l1 += s_l1;
+    wl1 += s_wl1;
+    nsq += s_nsq;
+    msq += s_msq;
+    loglik -= Scalar(0.5) * (s_nsq + s_logv);
   }
 
  private:
