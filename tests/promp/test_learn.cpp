@@ -160,11 +160,17 @@ TEST_CASE("the signal covariance from the factors of the weight covariance equal
     s.phase_sigma = c.phase_sigma;
     s.amplitude_sigma = c.amplitude_sigma;
     const auto model = learn_promp(demos, s);
-    const auto dense = model.distribution();  // H(z) Σ_w H(z)ᵀ with the dense Σ_w
+    const auto dense = model.distribution();
     for (const double z : {0.0, 0.13, 0.5, 0.91, 1.0}) {
       CAPTURE(int(c.coupling), c.shrinkage, c.phase_sigma, c.amplitude_sigma, z);
-      const Eigen::MatrixXd fast = model.covariance_at(z), slow = dense.covariance_at(z);
+      // The product with the dense H(z) and Σ_w, against the factors (ProMP) and the m × m
+      // blocks of Σ_w (TrajectoryDistribution).
+      const Eigen::MatrixXd h = dense.observation_matrix(z);
+      const Eigen::MatrixXd slow = h * dense.weight_covariance() * h.transpose();
+      const Eigen::MatrixXd fast = model.covariance_at(z), blocks = dense.covariance_at(z);
       CHECK((fast - slow).cwiseAbs().maxCoeff() <= 1e-12 * slow.cwiseAbs().maxCoeff());
+      CHECK((blocks - slow).cwiseAbs().maxCoeff() <= 1e-12 * slow.cwiseAbs().maxCoeff());
+      CHECK((dense.mean_at(z) - h * dense.mean_weights()).cwiseAbs().maxCoeff() <= 1e-12 * dense.mean_weights().cwiseAbs().maxCoeff());
       if (c.coupling == Coupling::per_signal) CHECK((fast - Eigen::MatrixXd(fast.diagonal().asDiagonal())).cwiseAbs().maxCoeff() == 0.0);
       else CHECK(std::abs(fast(0, 3)) > 1e-6 * fast.diagonal().maxCoeff());
     }

@@ -107,13 +107,26 @@ class TrajectoryDistribution {
     return h;
   }
 
-  /// Mean of the N signals at phase z.
-  [[nodiscard]] Vector mean_at(Scalar z) const { return observation_matrix(z) * mean_; }
+  /// Mean of the N signals at phase z: H(z) μ_w, block by block.
+  [[nodiscard]] Vector mean_at(Scalar z) const {
+    const Eigen::Index m = basis_.size();
+    const auto phi = basis_(z);
+    Vector out(signals_);
+    for (Eigen::Index n = 0; n < signals_; ++n) out(n) = phi.dot(mean_.segment(n * m, m));
+    return out;
+  }
 
-  /// N × N covariance of the signals at phase z (weight uncertainty only, no observation noise).
+  /// N × N covariance of the signals at phase z (weight uncertainty only, no observation noise):
+  /// H(z) Σ_w H(z)ᵀ, entry (n, n') = φᵀ Σ_w[n, n'] φ from the m × m blocks of Σ_w, O(N² m²)
+  /// instead of the O(N³ m²) of the product with the dense H(z).
   [[nodiscard]] Matrix covariance_at(Scalar z) const {
-    const Matrix h = observation_matrix(z);
-    return h * covariance_ * h.transpose();
+    const Eigen::Index m = basis_.size();
+    const auto phi = basis_(z);
+    Matrix right(signals_ * m, signals_);  // Σ_w H(z)ᵀ: column n' is Σ_w[:, n'] φ
+    for (Eigen::Index n = 0; n < signals_; ++n) right.col(n).noalias() = covariance_.middleCols(n * m, m) * phi;
+    Matrix out(signals_, signals_);
+    for (Eigen::Index n = 0; n < signals_; ++n) out.row(n).noalias() = phi.transpose() * right.middleRows(n * m, m);
+    return Scalar(0.5) * (out + out.transpose());
   }
 
   /// Posterior given observations, Eq. (11)–(14) in batch form with a Cholesky solve of the
