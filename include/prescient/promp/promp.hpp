@@ -391,10 +391,10 @@ class ProMP {
   }
 
   /// N × N covariance of the signals at phase z (weight uncertainty only, no observation noise),
-  /// Φ(z) Σ_w Φ(z)ᵀ from the factors of Σ_w: with s_n = shared_nᵀ φ(z) (one value per latent
+  /// H(z) Σ_w H(z)ᵀ from the factors of Σ_w: with s_n = shared_nᵀ φ(z) (one value per latent
   /// direction) and r_n = own_root_nᵀ φ(z), entry (n, n') is s_n · s_n' (n = n' only with
-  /// Coupling::per_signal) plus ‖r_n‖² on the diagonal. O(N m (L + m) + N² L) instead of the
-  /// dense O(N² m² (N + 1)) of distribution().covariance_at(z). Allocates (offline path).
+  /// Coupling::per_signal) plus ‖r_n‖² on the diagonal. O(N m (L + m) + N² L), where
+  /// distribution().covariance_at(z) needs the dense Σ_w and O(N² m²). Allocates (offline path).
   [[nodiscard]] Matrix covariance_at(Scalar z) const {
     const Eigen::Index m = bases(), n = signals();
     const typename Basis::Vector phi = p_.basis(z);

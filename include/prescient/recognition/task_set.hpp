@@ -108,6 +108,7 @@ class TaskSet {
              Scalar& nsq, Scalar& msq) const noexcept {
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
+    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score: y needs one value per signal");
     const Eigen::Index signals = y.size(), stride = mean_.rows();
     // Column col of each table and the next one (the two grid points around z), and y: N
     // contiguous values each. Blocks of 4 signals are summed lane by lane (one SIMD register
