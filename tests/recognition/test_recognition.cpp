@@ -117,7 +117,32 @@ TEST_CASE("a hypothesis score equals the signal-by-signal sums of its definition
         const double tol = on_grid ? 1e-10 : 0.02;
         CHECK(wl1 - 1.0 == Approx(r_wl1).epsilon(tol));
         CHECK(loglik + 2.0 == Approx(r_loglik).epsilon(tol).margin(on_grid ? 1e-9 : 0.02 * signals));
+        // The time modulation's cheaper sum of msq alone: the same figure.
+        double only = 0, full = 0, ignored[4] = {0, 0, 0, 0};
+        tasks.score_mean_variance_sq(k, z, y, only);
+        tasks.score(k, z, y, ignored[0], ignored[1], ignored[2], ignored[3], full);
+        CHECK(only == Approx(full).epsilon(1e-14));
       }
+    }
+    // Hypothesis scores that keep msq alone agree with those that keep every sum, and say NaN
+    // for the sums they do not keep.
+    using Scores = HypothesisScores<double>;
+    Scores all(tasks, 2), msq_only(tasks, 2, Scores::Sums::mean_variance_sq);
+    for (Scores* h : {&all, &msq_only}) {
+      REQUIRE(h->set(0, 0, 2.0) == Status::ok);
+      REQUIRE(h->set(1, 1, 3.0) == Status::ok);
+    }
+    for (int i = 0; i < 20; ++i) {
+      tasks.prior_at(i % 2, 0.05 * i, mean, var);
+      REQUIRE(all.add(0.1 * i, mean + var.cwiseSqrt()) == Status::ok);
+      REQUIRE(msq_only.add(0.1 * i, mean + var.cwiseSqrt()) == Status::ok);
+    }
+    for (std::size_t h = 0; h < 2; ++h) {
+      CHECK(msq_only.mean_variance_sq(h) == Approx(all.mean_variance_sq(h)).epsilon(1e-14));
+      CHECK(all.mean_variance_sq(h) > 0);
+      CHECK(std::isnan(msq_only.l1(h)));
+      CHECK(std::isnan(msq_only.loglik(h)));
+      CHECK(std::isfinite(all.l1(h)));
     }
   }
 }

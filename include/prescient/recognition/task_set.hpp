@@ -149,6 +149,30 @@ class TaskSet {
     loglik -= Scalar(0.5) * (s_nsq + s_logv);
   }
 
+  /// Adds Σ_n (y_n − μ_n)²/v̄_n to `msq` alone: score()'s `msq`, with the same operations in the
+  /// same order, for the time modulation's fit, which needs nothing else.
+  void score_mean_variance_sq(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& msq) const noexcept {
+    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score: y needs one value per signal");
+    const auto [col, a] = locate(k, z);
+    const Scalar b = Scalar(1) - a;
+    const Eigen::Index signals = y.size(), stride = mean_.rows();
+    using Block = Eigen::Array<Scalar, 4, 1>;
+    const auto at = [&](Eigen::Index c, Eigen::Index n) { return Eigen::Map<const Block>(mean_.data() + c * stride + n); };
+    Block b_msq = Block::Zero();
+    Eigen::Index n = 0;
+    for (; n + 4 <= signals; n += 4) {
+      const Block e = Eigen::Map<const Block>(y.data() + n) - (b * at(col, n) + a * at(col + 1, n));
+      const Block e2 = e * e;
+      b_msq += e2 * Eigen::Map<const Block>(inv_mean_var_.data() + k * stride + n);
+    }
+    Scalar s_msq = b_msq.sum();
+    for (; n < signals; ++n) {
+      const Scalar e = y(n) - (b * mean_(n, col) + a * mean_(n, col + 1));
+      s_msq += e * e * inv_mean_var_(n, k);
+    }
+    msq += s_msq;
+  }
+
  private:
   [[nodiscard]] std::pair<Eigen::Index, Scalar> locate(Eigen::Index k, Scalar z) const noexcept {
     z = std::isnan(z) ? Scalar(0) : std::clamp(z, Scalar(0), Scalar(1));
@@ -173,10 +197,15 @@ class HypothesisScores {
  public:
   using Tasks = TaskSet<Scalar, Bases>;
   using Vector = typename Tasks::Vector;
+  /// Which sums add() keeps: all of them (recognition), or mean_variance_sq() alone (the time
+  /// modulation's fit, about three times cheaper per hypothesis); the others are then NaN.
+  enum class Sums { all, mean_variance_sq };
 
-  HypothesisScores(const Tasks& tasks, std::size_t capacity)
+  HypothesisScores(const Tasks& tasks, std::size_t capacity, Sums sums = Sums::all)
       : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), wl1_(capacity), ll_(capacity), nsq_(capacity),
-        msq_(capacity) {}
+        msq_(capacity), sums_(sums) {
+    reset();
+  }
 
   /// Replaces the hypotheses (at most the capacity); scores restart from zero.
   [[nodiscard]] Status set(std::size_t index, Eigen::Index task, Scalar duration_s) noexcept {
@@ -188,10 +217,11 @@ class HypothesisScores {
   }
   void resize(std::size_t count) noexcept { count_ = std::min(count, task_.size()); }
   void reset() noexcept {
-    std::fill(l1_.begin(), l1_.end(), Scalar(0));
-    std::fill(wl1_.begin(), wl1_.end(), Scalar(0));
-    std::fill(ll_.begin(), ll_.end(), Scalar(0));
-    std::fill(nsq_.begin(), nsq_.end(), Scalar(0));
+    const Scalar other = sums_ == Sums::all ? Scalar(0) : std::numeric_limits<Scalar>::quiet_NaN();
+    std::fill(l1_.begin(), l1_.end(), other);
+    std::fill(wl1_.begin(), wl1_.end(), other);
+    std::fill(ll_.begin(), ll_.end(), other);
+    std::fill(nsq_.begin(), nsq_.end(), other);
     std::fill(msq_.begin(), msq_.end(), Scalar(0));
     observations_ = 0;
   }
@@ -201,7 +231,11 @@ class HypothesisScores {
     if (y.size() != tasks_->signals() || !std::isfinite(t_s)) return Status::invalid_input;
     for (Eigen::Index n = 0; n < y.size(); ++n)
       if (!std::isfinite(y(n))) return Status::invalid_input;
-    for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], wl1_[h], ll_[h], nsq_[h], msq_[h]);
+    if (sums_ == Sums::all) {
+      for (std::size_t h = 0; h < count_; ++h) tasks_->score(task_[h], t_s / duration_[h], y, l1_[h], wl1_[h], ll_[h], nsq_[h], msq_[h]);
+    } else {
+      for (std::size_t h = 0; h < count_; ++h) tasks_->score_mean_variance_sq(task_[h], t_s / duration_[h], y, msq_[h]);
+    }
     ++observations_;
     return Status::ok;
   }
@@ -231,6 +265,7 @@ class HypothesisScores {
   std::vector<Scalar> duration_, l1_, wl1_, ll_, nsq_, msq_;
   std::size_t count_ = 0;
   long observations_ = 0;
+  Sums sums_;
 };
 
 }  // namespace prescient

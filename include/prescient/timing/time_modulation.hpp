@@ -126,7 +126,10 @@ class ContinuousAlphaEstimator {
   using Vector = typename Tasks::Vector;
 
   ContinuousAlphaEstimator(const Tasks& tasks, TimeModulationSettings settings = {})
-      : tasks_(&tasks), s_(settings), scores_(tasks, std::size_t(std::max(settings.grid, 3))), objective_(std::size_t(std::max(settings.grid, 3))) {
+      : tasks_(&tasks),
+        s_(settings),
+        scores_(tasks, std::size_t(std::max(settings.grid, 3)), HypothesisScores<Scalar, Bases>::Sums::mean_variance_sq),
+        objective_(std::size_t(std::max(settings.grid, 3))) {
     if (settings.grid < 3 || !(settings.min_factor > 0) || !(settings.max_factor > settings.min_factor))
       throw Error("ContinuousAlphaEstimator: need grid >= 3 and 0 < min_factor < max_factor");
     if (!(settings.evidence >= 0) || !(settings.prior_floor > 0))
