@@ -152,7 +152,7 @@ class TaskSet {
   /// Adds Σ_n (y_n − μ_n)²/v̄_n to `msq` alone: score()'s `msq`, with the same operations in the
   /// same order, for the time modulation's fit, which needs nothing else.
   void score_mean_variance_sq(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& msq) const noexcept {
-    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score: y needs one value per signal");
+    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score_mean_variance_sq: y needs one value per signal");
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
     const Eigen::Index signals = y.size(), stride = mean_.rows();
