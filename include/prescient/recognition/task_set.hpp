@@ -106,9 +106,31 @@ class TaskSet {
   /// blocks of four signals, so they may differ from a signal-by-signal sum in the last bits.
   void score(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& l1, Scalar& wl1, Scalar& loglik,
              Scalar& nsq, Scalar& msq) const noexcept {
+    const Totals s = totals<true>(k, z, y);
+    l1 += s.l1;
+    wl1 += s.wl1;
+    nsq += s.nsq;
+    msq += s.msq;
+    loglik -= Scalar(0.5) * (s.nsq + s.logv);
+  }
+
+  /// Adds Σ_n (y_n − μ_n)²/v̄_n to `msq` alone: score()'s `msq` by the same code, for the time
+  /// modulation's fit, which needs nothing else.
+  void score_mean_variance_sq(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& msq) const noexcept {
+    msq += totals<false>(k, z, y).msq;
+  }
+
+ private:
+  struct Totals {
+    Scalar l1 = 0, wl1 = 0, nsq = 0, msq = 0, logv = 0;
+  };
+
+  /// The sums of score() for one observation; with Full = false only msq (the rest stay 0).
+  template <bool Full>
+  [[nodiscard]] Totals totals(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y) const noexcept {
+    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score: y needs one value per signal");
     const auto [col, a] = locate(k, z);
     const Scalar b = Scalar(1) - a;
-    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score: y needs one value per signal");
     const Eigen::Index signals = y.size(), stride = mean_.rows();
     // Column col of each table and the next one (the two grid points around z), and y: N
     // contiguous values each. Blocks of 4 signals are summed lane by lane (one SIMD register
@@ -124,56 +146,38 @@ class TaskSet {
     Eigen::Index n = 0;
     for (; n + 4 <= signals; n += 4) {
       const Block e = Eigen::Map<const Block>(y.data() + n) - (b * at(mean_, n) + a * next(mean_, n));
-      const Block v = b * at(var_, n) + a * next(var_, n);
-      const Block e2 = e * e;
-      b_l1 += e.abs();
-      b_wl1 += e.abs() * (b * at(invstd_, n) + a * next(invstd_, n));
-      b_nsq += e2 / v;
-      b_msq += e2 * Eigen::Map<const Block>(inv_mean_var_.data() + k * stride + n);
-      b_logv += b * at(logvar_, n) + a * next(logvar_, n);  // tabulated: no log() per call
-    }
-    Scalar s_l1 = b_l1.sum(), s_wl1 = b_wl1.sum(), s_nsq = b_nsq.sum(), s_msq = b_msq.sum(), s_logv = b_logv.sum();
-    for (; n < signals; ++n) {
-      const Scalar e = y(n) - (b * mean_(n, col) + a * mean_(n, col + 1));
-      const Scalar v = b * var_(n, col) + a * var_(n, col + 1);
-      s_l1 += std::abs(e);
-      s_wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
-      s_nsq += e * e / v;
-      s_msq += e * e * inv_mean_var_(n, k);
-      s_logv += b * logvar_(n, col) + a * logvar_(n, col + 1);
-    }
-    l1 += s_l1;
-    wl1 += s_wl1;
-    nsq += s_nsq;
-    msq += s_msq;
-    loglik -= Scalar(0.5) * (s_nsq + s_logv);
-  }
-
-  /// Adds Σ_n (y_n − μ_n)²/v̄_n to `msq` alone: score()'s `msq`, with the same operations in the
-  /// same order, for the time modulation's fit, which needs nothing else.
-  void score_mean_variance_sq(Eigen::Index k, Scalar z, const Eigen::Ref<const Vector>& y, Scalar& msq) const noexcept {
-    PRESCIENT_ASSERT(y.size() == mean_.rows(), "score_mean_variance_sq: y needs one value per signal");
-    const auto [col, a] = locate(k, z);
-    const Scalar b = Scalar(1) - a;
-    const Eigen::Index signals = y.size(), stride = mean_.rows();
-    using Block = Eigen::Array<Scalar, 4, 1>;
-    const auto at = [&](Eigen::Index c, Eigen::Index n) { return Eigen::Map<const Block>(mean_.data() + c * stride + n); };
-    Block b_msq = Block::Zero();
-    Eigen::Index n = 0;
-    for (; n + 4 <= signals; n += 4) {
-      const Block e = Eigen::Map<const Block>(y.data() + n) - (b * at(col, n) + a * at(col + 1, n));
       const Block e2 = e * e;
       b_msq += e2 * Eigen::Map<const Block>(inv_mean_var_.data() + k * stride + n);
+      if constexpr (Full) {
+        const Block v = b * at(var_, n) + a * next(var_, n);
+        b_l1 += e.abs();
+        b_wl1 += e.abs() * (b * at(invstd_, n) + a * next(invstd_, n));
+        b_nsq += e2 / v;
+        b_logv += b * at(logvar_, n) + a * next(logvar_, n);  // tabulated: no log() per call
+      }
     }
-    Scalar s_msq = b_msq.sum();
+    Totals s;
+    s.msq = b_msq.sum();
+    if constexpr (Full) {
+      s.l1 = b_l1.sum();
+      s.wl1 = b_wl1.sum();
+      s.nsq = b_nsq.sum();
+      s.logv = b_logv.sum();
+    }
     for (; n < signals; ++n) {
       const Scalar e = y(n) - (b * mean_(n, col) + a * mean_(n, col + 1));
-      s_msq += e * e * inv_mean_var_(n, k);
+      s.msq += e * e * inv_mean_var_(n, k);
+      if constexpr (Full) {
+        const Scalar v = b * var_(n, col) + a * var_(n, col + 1);
+        s.l1 += std::abs(e);
+        s.wl1 += std::abs(e) * (b * invstd_(n, col) + a * invstd_(n, col + 1));
+        s.nsq += e * e / v;
+        s.logv += b * logvar_(n, col) + a * logvar_(n, col + 1);
+      }
     }
-    msq += s_msq;
+    return s;
   }
 
- private:
   [[nodiscard]] std::pair<Eigen::Index, Scalar> locate(Eigen::Index k, Scalar z) const noexcept {
     z = std::isnan(z) ? Scalar(0) : std::clamp(z, Scalar(0), Scalar(1));
     const Scalar x = z * Scalar(grid_ - 1);
