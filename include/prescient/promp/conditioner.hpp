@@ -249,10 +249,12 @@ class ProMPConditioner {
   /// One scalar observation y of signal n at the phase whose basis values are in phi_.
   void fold(Eigen::Index n, Scalar y, Scalar r) noexcept {
     auto root = root_block(n);
-    x_.noalias() = root.transpose() * phi_;  // v = Rᵀ φ
-    s_.noalias() = root * x_;                // s = S_n φ = R v
-    const Scalar c = r + x_.squaredNorm();   // innovation variance of the e-part, φᵀ S φ + r
-    us_.noalias() = k_block(n).transpose() * phi_;  // q = K_nᵀ φ
+    // The small products are coefficient-based (lazyProduct): Eigen's general matrix–vector
+    // kernel costs more than the work at m = 20.
+    x_.noalias() = root.transpose().lazyProduct(phi_);          // v = Rᵀ φ
+    s_.noalias() = root.lazyProduct(x_);                        // s = S_n φ = R v
+    const Scalar c = r + x_.squaredNorm();                      // innovation variance of the e-part, φᵀ S φ + r
+    us_.noalias() = k_block(n).transpose().lazyProduct(phi_);  // q = K_nᵀ φ
     // Λ ← Λ + q qᵀ / c
     us_scaled_ = us_ * (Scalar(1) / c);
     lambda_.block(0, group(n) * d_, d_, d_).noalias() += us_scaled_ * us_.transpose();
@@ -276,7 +278,7 @@ class ProMPConditioner {
   [[nodiscard]] Status refresh() const noexcept {
     if (!dirty_) return valid_ ? Status::ok : Status::numerical_failure;
     latent_.setZero();
-    for (Eigen::Index n = 0; n < n_; ++n) latent_.col(group(n)).noalias() += k_block(n).transpose() * segment(g_, n);
+    for (Eigen::Index n = 0; n < n_; ++n) latent_.col(group(n)).noalias() += k_block(n).transpose().lazyProduct(segment(g_, n));
     lambda_chol_ = lambda_;
     for (Eigen::Index g = 0; g < groups_; ++g) {
       auto lc = lambda_chol_.block(0, g * d_, d_, d_);
@@ -301,13 +303,13 @@ class ProMPConditioner {
 
   /// φᵀ S_n φ for the phase in phi_.
   [[nodiscard]] Scalar own_variance(Eigen::Index n) const noexcept {
-    x_.noalias() = root_block(n).transpose() * phi_;
+    x_.noalias() = root_block(n).transpose().lazyProduct(phi_);
     return x_.squaredNorm();
   }
 
   /// L_Λ⁻¹ K_nᵀ φ for the phase in phi_ (its squared norm is the latent part of the variance).
   [[nodiscard]] const Vector& latent_column(Eigen::Index n) const noexcept {
-    us_.noalias() = k_block(n).transpose() * phi_;
+    us_.noalias() = k_block(n).transpose().lazyProduct(phi_);
     lambda_chol_.block(0, group(n) * d_, d_, d_).template triangularView<Eigen::Lower>().solveInPlace(us_);
     return us_;
   }
