@@ -66,6 +66,8 @@ if(PRESCIENT_BUILD_TESTS)
       "eval.error.unknown_command|prescient-eval|unknown command|table3!--train!${tiny}!--test!${tiny}"
       "eval.error.shrinkage_range|prescient-eval|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
       "eval.error.shrinkage_per_signal|prescient-eval|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
+      "eval.error.prediction_shrinkage_range|prescient-eval|--prediction-shrinkage: expected a value in .0, 1.|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--prediction-shrinkage!1.2"
+      "eval.error.prediction_shrinkage_paper|prescient-eval|--prediction-shrinkage: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--prediction-shrinkage!0.5"
       "eval.error.unknown_coupling|prescient-eval|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
       "eval.error.timing_value|prescient-eval|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"
       "eval.error.amplitude_negative|prescient-eval|--amplitude-sigma: expected a value >= 0|table1!--train!${tiny}!--test!${tiny}!--amplitude-sigma!-0.1"

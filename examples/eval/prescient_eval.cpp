@@ -43,6 +43,8 @@ const char* usage =
     "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
     "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
     "  --sample-spacing on|off               weigh samples as one per basis width (default off)\n"
+    "  --prediction-shrinkage L              predict the prior mean + L x the conditioning's update\n"
+    "                                        (PredictorSettings::prediction_shrinkage, L in [0, 1]; default 0.9)\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -159,7 +161,8 @@ int main(int argc, char** argv) {
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
-                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition"};
+                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
+                                  "--prediction-shrinkage"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -218,6 +221,12 @@ int main(int argc, char** argv) {
       const std::string v = args["--sample-spacing"];
       if (v != "on" && v != "off") throw Error("--sample-spacing: expected on or off, got '" + v + "'");
       settings.sample_spacing = v == "on";
+    }
+    if (args.count("--prediction-shrinkage")) {
+      const double l = number(args, "--prediction-shrinkage");
+      if (!(l >= 0 && l <= 1)) throw Error("--prediction-shrinkage: expected a value in [0, 1]");
+      if (method == "paper") throw Error("--prediction-shrinkage: --method paper predicts with the posterior mean");
+      settings.prediction_shrinkage = l;
     }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];

@@ -31,6 +31,8 @@ struct Settings {
   /// averaged over the duration posterior. The paper's method: the posterior mean at T̂.
   bool anchor = true;
   bool duration_averaging = true;
+  /// The prediction's shrinkage towards the prior (PredictorSettings::prediction_shrinkage).
+  double prediction_shrinkage = 0.9;
   /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
   /// as PredictorSettings::sample_spacing, and off by default like it).
   bool sample_spacing = false;
@@ -41,6 +43,7 @@ struct Settings {
     s.grid_timing = false;
     s.anchor = false;
     s.duration_averaging = false;
+    s.prediction_shrinkage = 1.0;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
     s.learning.amplitude_sigma = 0.0;
@@ -144,7 +147,9 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   // The posterior mean at time t, averaged over the duration posterior as PrescientPredictor does.
   Eigen::VectorXd other(d.signals()), offset = Eigen::VectorXd::Zero(d.signals());
   const auto mean_at = [&](double t, Eigen::VectorXd& out) {
-    const auto at = [&](double duration_s, Eigen::VectorXd& v) { return rt.mean_at(ProMP<double>::phase(t, duration_s), v); };
+    const auto at = [&](double duration_s, Eigen::VectorXd& v) {
+      return rt.mean_at(ProMP<double>::phase(t, duration_s), s.prediction_shrinkage, v);
+    };
     if (!duration_averaged(at, duration, s.duration_averaging ? log_sigma : 0.0, out, other)) throw Error("prediction failed");
   };
   if (s.anchor) {  // the predicted displacement from the last sample before the cut

@@ -322,8 +322,8 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
       Eigen::VectorXd disp = Eigen::VectorXd::Zero(2), central(2);
       const std::pair<double, double> nodes[3] = {{1.0, 2.0 / 3.0}, {spread, 1.0 / 6.0}, {1.0 / spread, 1.0 / 6.0}};
       for (const auto& [f, w] : nodes) {
-        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_ref, d * f), mean)));
-        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_new, d * f), other)));
+        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_ref, d * f), s.prediction_shrinkage, mean)));
+        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_new, d * f), s.prediction_shrinkage, other)));
         disp += w * (mean - other);
         if (f == 1.0) central = mean - other;
       }
@@ -337,6 +337,51 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
     CHECK(sigma > 0.005);              // the durations are uncertain …
     CHECK(worst_central > 1e-3);       // … so averaging changes the reference,
     CHECK(worst < 1e-9);               // and the predictor computes exactly the chosen rule
+  }
+}
+
+TEST_CASE("prediction shrinkage anticipates the prior mean plus lambda times the posterior's update", "[pipeline]") {
+  // With λ the reference is y_newest + d(t_ref) − d(t_newest), d = μ_prior + λ (μ_post − μ_prior),
+  // recomputed here from the posterior and the prior ProMP; λ = 1 is the posterior's displacement.
+  const auto tasks = TaskSet<double>({learn_promp(test::shape_demos(2, 6, 21, 2.5, 3.5))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 778, 3.0, 3.0)[0];
+  const auto& prior = tasks.model(0);
+  for (const double lambda : {1.0, 0.6, 0.0}) {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    s.duration_averaging = false;
+    s.prediction_shrinkage = lambda;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    Eigen::VectorXd y(2), ref(2), post_ref(2), post_new(2);
+    long checked = 0;
+    double worst = 0, update = 0;
+    for (long k = 0; k <= 400; ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
+      static_cast<void>(tick(p, ch, now, y, ref));
+      const auto& st = p.state();
+      if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
+      const double z_ref = ProMP<double>::phase(st.reference_time_s, st.duration_s);
+      const double z_new = ProMP<double>::phase(p.receiver().newest_send_time_s() - st.onset_s, st.duration_s);
+      REQUIRE(is_success(p.posterior().mean_at(z_ref, post_ref)));
+      REQUIRE(is_success(p.posterior().mean_at(z_new, post_new)));
+      const Eigen::VectorXd prior_disp = prior.mean_at(z_ref) - prior.mean_at(z_new);
+      const Eigen::VectorXd post_disp = post_ref - post_new;
+      const Eigen::VectorXd expected = p.receiver().newest() + prior_disp + lambda * (post_disp - prior_disp);
+      worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
+      update = std::max(update, (post_disp - prior_disp).cwiseAbs().maxCoeff());
+      ++checked;
+    }
+    CAPTURE(lambda, checked, worst, update);
+    REQUIRE(checked > 50);
+    CHECK(update > 1e-3);  // the observations move the posterior, so λ matters …
+    CHECK(worst < 1e-9);   // … and the predictor computes exactly the shrunk displacement
+  }
+  PredictorSettings bad;
+  for (const double l : {-0.1, 1.5, std::nan("")}) {
+    bad.prediction_shrinkage = l;
+    CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("prediction_shrinkage"));
   }
 }
 

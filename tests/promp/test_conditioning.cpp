@@ -374,3 +374,29 @@ TEST_CASE("bad observations are rejected and leave the posterior unchanged", "[c
   CHECK(rt.observations() == 0);
   CHECK(rt.mean_weights() == promp.mean_weights());
 }
+
+TEST_CASE("the shrunk prediction is the prior mean plus lambda times the dense posterior's update", "[condition]") {
+  const auto demos = test::correlated_demos(6, 3, 41);
+  const auto promp = learn_promp({demos.begin(), demos.begin() + 5}, LearningSettings{});
+  const auto obs = samples_from(demos[5], 12, 7, 1e-3);
+  ProMPConditioner<double> rt(promp);
+  fold(rt, obs);
+  const Eigen::VectorXd post = brute_force(promp, obs).first;  // a second method for E[w]
+  Eigen::VectorXd out(3), plain(3);
+  for (const double z : {0.0, 0.17, 0.5, 0.93, 1.0}) {
+    const Eigen::MatrixXd h = promp.distribution().observation_matrix(z);
+    for (const double lambda : {0.0, 0.3, 0.9, 1.0}) {
+      REQUIRE(rt.mean_at(z, lambda, out) == Status::ok);
+      const Eigen::VectorXd expected = h * (promp.mean_weights() + lambda * (post - promp.mean_weights()));
+      CHECK(max_rel(out, expected) < 1e-8);
+    }
+    REQUIRE(rt.mean_at(z, plain) == Status::ok);
+    REQUIRE(rt.mean_at(z, 1.0, out) == Status::ok);
+    CHECK(out == plain);  // λ = 1 is the posterior mean, bit for bit
+    REQUIRE(rt.mean_at(z, 0.0, out) == Status::ok);
+    CHECK(max_rel(out, promp.mean_at(z)) < 1e-12);  // λ = 0 ignores the observations
+  }
+  for (const double bad : {-0.1, 1.1, std::nan("")}) CHECK(rt.mean_at(0.5, bad, out) == Status::invalid_input);
+  Eigen::VectorXd wrong(2);
+  CHECK(rt.mean_at(0.5, 0.5, wrong) == Status::invalid_input);
+}

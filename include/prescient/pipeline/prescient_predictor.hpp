@@ -78,6 +78,12 @@ struct PredictorSettings {
   /// log_duration_sigma(), i.e. the expected reference under the duration posterior instead of
   /// the reference at the most likely duration. false: T̂ only.
   bool duration_averaging = true;
+  /// λ in [0, 1]: anticipate with the prior mean plus λ times the conditioning's update,
+  /// μ_prior + λ (μ_posterior − μ_prior) (ProMPConditioner::mean_at(z, λ, out)). A ProMP learned
+  /// from a few demonstrations predicts the rest of a motion from its beginning through
+  /// correlations estimated from those few; like any regression fitted to few samples, its
+  /// predictions gain from being shrunk towards the mean. 1: the posterior mean.
+  double prediction_shrinkage = 0.9;
   /// true: weigh the received samples as one per basis width (ProMPConditioner::
   /// set_sample_spacing()), with the spacing the mean interval between the stored samples' send
   /// times, so that the posterior does not depend on the operator's sending rate. Off by
@@ -163,6 +169,8 @@ class PrescientPredictor {
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
       throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
+    if (!(s_.prediction_shrinkage >= 0 && s_.prediction_shrinkage <= 1))
+      throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
@@ -604,7 +612,7 @@ class PrescientPredictor {
         auto& c = active();
         const Scalar dur = duration_;
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
-          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), col));
+          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), Scalar(s_.prediction_shrinkage), col));
           col += anchor_;
         });
       }
@@ -615,11 +623,13 @@ class PrescientPredictor {
     }
   }
 
-  /// The posterior mean at time t since the onset into `out`: at T̂, or averaged over the
-  /// duration posterior (PredictorSettings::duration_averaging). False if the posterior cannot
+  /// The posterior mean (shrunk, PredictorSettings::prediction_shrinkage) at time t since the onset into
+  /// `out`: at T̂, or averaged over the duration posterior (PredictorSettings::duration_averaging). False if the posterior cannot
   /// be queried.
   bool averaged_mean(Scalar t, Vector& out) noexcept {
-    const auto at = [&](Scalar duration, Vector& v) { return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), v); };
+    const auto at = [&](Scalar duration, Vector& v) {
+      return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), Scalar(s_.prediction_shrinkage), v);
+    };
     return duration_averaged(at, duration_, s_.duration_averaging ? log_sigma_ : Scalar(0), out, mean_);
   }
 

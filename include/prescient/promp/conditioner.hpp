@@ -177,6 +177,22 @@ class ProMPConditioner {
     return Status::ok;
   }
 
+  /// The prior mean plus `shrinkage` λ times the conditioning's update, at phase z (clamped to
+  /// [0, 1]): H(z) (μ_w + λ (E[w] − μ_w)). λ = 1 is mean_at(z, out) exactly, λ = 0 the prior
+  /// mean. λ < 1 shrinks the update as a prediction from a regression fitted to few samples is
+  /// shrunk (PredictorSettings::prediction_shrinkage). invalid_input for λ outside [0, 1].
+  [[nodiscard]] Status mean_at(Scalar z, Scalar shrinkage, Eigen::Ref<Vector> out) const noexcept {
+    if (!(shrinkage >= 0 && shrinkage <= 1)) return Status::invalid_input;
+    if (shrinkage == 1) return mean_at(z, out);
+    if (out.size() != n_ || std::isnan(z)) return Status::invalid_input;
+    if (const Status s = refresh(); is_error(s)) return s;
+    model_->basis().evaluate(z, phi_);
+    const Vector& prior = model_->mean_weights();
+    for (Eigen::Index n = 0; n < n_; ++n)
+      out(n) = shrinkage * phi_.dot(segment(wmean_, n)) + (1 - shrinkage) * phi_.dot(segment(prior, n));
+    return Status::ok;
+  }
+
   /// Posterior variance of each signal at phase z (weight uncertainty, no observation noise).
   [[nodiscard]] Status variance_at(Scalar z, Eigen::Ref<Vector> out) const noexcept {
     if (out.size() != n_ || std::isnan(z)) return Status::invalid_input;
