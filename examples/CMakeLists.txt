@@ -32,7 +32,11 @@ if(PRESCIENT_BUILD_TESTS)
   # The basis width chosen on the training demos (leave-one-out): the smallest candidate, and
   # the same table as the width given explicitly. 3 tasks x 4 training demos = 12 trials.
   add_test(NAME eval.auto_width COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
-           -DTRIALS=12 -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_width.cmake)
+           -DTRIALS=12 -DOPTION=--basis-width -DKEY=basis_width -DSEL=width -DCOUNT=4
+           -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_choice.cmake)
+  add_test(NAME eval.auto_shrinkage COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
+           -DTRIALS=12 -DOPTION=--prediction-shrinkage -DKEY=prediction_shrinkage -DSEL=shrinkage -DCOUNT=6
+           -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_choice.cmake)
   # A wide basis under the condition limit.
   add_test(NAME eval.wide_basis_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --bases 12 --basis-width 0.2)
@@ -67,6 +71,7 @@ if(PRESCIENT_BUILD_TESTS)
       "eval.error.shrinkage_range|prescient-eval|--coupling-shrinkage: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--coupling-shrinkage!2"
       "eval.error.shrinkage_per_signal|prescient-eval|--coupling-shrinkage: needs full coupling|table1!--train!${tiny}!--test!${tiny}!--coupling!per-signal!--coupling-shrinkage!0.5"
       "eval.error.prediction_shrinkage_range|prescient-eval|--prediction-shrinkage: expected a value in .0, 1.|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--prediction-shrinkage!1.2"
+      "eval.error.prediction_shrinkage_auto_paper|prescient-eval|--prediction-shrinkage: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--prediction-shrinkage!auto"
       "eval.error.prediction_shrinkage_paper|prescient-eval|--prediction-shrinkage: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--prediction-shrinkage!0.5"
       "eval.error.unknown_coupling|prescient-eval|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
       "eval.error.timing_value|prescient-eval|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"

@@ -43,8 +43,11 @@ const char* usage =
     "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
     "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
     "  --sample-spacing on|off               weigh samples as one per basis width (default off)\n"
-    "  --prediction-shrinkage L              predict the prior mean + L x the conditioning's update\n"
-    "                                        (PredictorSettings::prediction_shrinkage, L in [0, 1]; default 0.9)\n"
+    "  --prediction-shrinkage L|auto         predict the prior mean + L x the conditioning's update\n"
+    "                                        (PredictorSettings::prediction_shrinkage, L in [0, 1]; default\n"
+    "                                        0.9); auto: chosen among 1, 0.9, ..., 0.5 by leave-one-out\n"
+    "                                        table1 on the --train demos alone, reported as\n"
+    "                                        \"prediction_shrinkage\" and \"shrinkage_selection\"\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -222,7 +225,9 @@ int main(int argc, char** argv) {
       if (v != "on" && v != "off") throw Error("--sample-spacing: expected on or off, got '" + v + "'");
       settings.sample_spacing = v == "on";
     }
-    if (args.count("--prediction-shrinkage")) {
+    const bool auto_shrinkage = args.count("--prediction-shrinkage") && args["--prediction-shrinkage"] == "auto";
+    if (auto_shrinkage && method == "paper") throw Error("--prediction-shrinkage: --method paper predicts with the posterior mean");
+    if (args.count("--prediction-shrinkage") && !auto_shrinkage) {
       const double l = number(args, "--prediction-shrinkage");
       if (!(l >= 0 && l <= 1)) throw Error("--prediction-shrinkage: expected a value in [0, 1]");
       if (method == "paper") throw Error("--prediction-shrinkage: --method paper predicts with the posterior mean");
@@ -236,19 +241,28 @@ int main(int argc, char** argv) {
       settings.grid_timing = v != "fit";
       settings.marginal_timing = v == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
     }
-    // The width chosen on the training demos alone; the test demos play no part in it.
-    std::string width_json;
+    // Settings chosen on the training demos alone (the width first, then the shrinkage at that
+    // width); the test demos play no part in them.
+    std::string chosen_json;
+    const auto selection = [](const char* key, const eval::FoldChoice& choice) {
+      std::string j = std::string(", \"") + key + "_selection\": [";
+      for (std::size_t i = 0; i < choice.candidates.size(); ++i) {
+        const auto& [v, r] = choice.candidates[i];
+        j += std::string(i ? ", " : "") + "{\"" + key + "\": " + json_number(v) + ", \"recognition\": " +
+             json_number(r.recognition) + ", \"quarter\": " + json_number(r.quarter) + ", \"half\": " +
+             json_number(r.half) + ", \"trials\": " + std::to_string(r.trials) + "}";
+      }
+      return j + "]";
+    };
     if (auto_width) {
       const auto choice = eval::choose_basis_width(train, settings);
-      settings.learning.width = choice.width;
-      width_json = ", \"basis_width\": " + json_number(choice.width) + ", \"width_selection\": [";
-      for (std::size_t i = 0; i < choice.candidates.size(); ++i) {
-        const auto& [h, r] = choice.candidates[i];
-        width_json += std::string(i ? ", " : "") + "{\"width\": " + json_number(h) + ", \"recognition\": " +
-                      json_number(r.recognition) + ", \"quarter\": " + json_number(r.quarter) + ", \"half\": " +
-                      json_number(r.half) + ", \"trials\": " + std::to_string(r.trials) + "}";
-      }
-      width_json += "]";
+      settings.learning.width = choice.value;
+      chosen_json += ", \"basis_width\": " + json_number(choice.value) + selection("width", choice);
+    }
+    if (auto_shrinkage) {
+      const auto choice = eval::choose_prediction_shrinkage(train, settings);
+      settings.prediction_shrinkage = choice.value;
+      chosen_json += ", \"prediction_shrinkage\": " + json_number(choice.value) + selection("shrinkage", choice);
     }
     std::string json;
     if (command == "table1") {
@@ -267,7 +281,7 @@ int main(int argc, char** argv) {
         }
         json += "]";
       }
-      json += width_json + "}";
+      json += chosen_json + "}";
     } else {
       eval::Table2Options o;
       o.delay_s = number(args, "--delay");
@@ -288,7 +302,7 @@ int main(int argc, char** argv) {
         }
         json += "]";
       }
-      json += width_json + "}";
+      json += chosen_json + "}";
     }
     std::printf("%s\n", json.c_str());
     return 0;

@@ -236,30 +236,45 @@ inline Table1 table1_leave_one_out(const std::vector<Task>& train, const Setting
   return summarised(std::move(out));
 }
 
-/// The basis width chosen from the training demos alone (`--basis-width auto`): among
-/// `factors` × the spacing 1/(m − 1), the one whose leave-one-out Table 1 error, the mean of
-/// the recognition, 1/4 and 1/2 cuts, is smallest (the first on a tie).
-struct WidthChoice {
-  double width = 0;
-  std::vector<std::pair<double, Table1>> candidates;  ///< (width, leave-one-out Table 1)
+/// A setting chosen from the training demos alone: among `values`, the one whose leave-one-out
+/// Table 1 error, the mean of the recognition, 1/4 and 1/2 cuts, is smallest (the first on a
+/// tie). `set(settings, value)` applies a candidate.
+struct FoldChoice {
+  double value = 0;
+  std::vector<std::pair<double, Table1>> candidates;  ///< (value, leave-one-out Table 1)
 };
 
-inline WidthChoice choose_basis_width(const std::vector<Task>& train, const Settings& s,
-                                      const std::vector<double>& factors = {1.0, 1.5, 2.0, 2.5}) {
-  WidthChoice out;
+template <typename Set>
+FoldChoice choose_by_folds(const std::vector<Task>& train, const Settings& s, const std::vector<double>& values, Set&& set) {
+  FoldChoice out;
   double best = std::numeric_limits<double>::infinity();
-  for (const double f : factors) {
+  for (const double v : values) {
     Settings c = s;
-    c.learning.width = f / double(s.learning.bases - 1);
+    set(c, v);
     const Table1 r = table1_leave_one_out(train, c);
     const double score = (r.recognition + r.quarter + r.half) / 3;
     if (score < best) {
       best = score;
-      out.width = c.learning.width;
+      out.value = v;
     }
-    out.candidates.emplace_back(c.learning.width, r);
+    out.candidates.emplace_back(v, r);
   }
   return out;
+}
+
+/// The basis width chosen from the training demos (`--basis-width auto`): among `factors` × the
+/// spacing 1/(m − 1).
+inline FoldChoice choose_basis_width(const std::vector<Task>& train, const Settings& s,
+                                     const std::vector<double>& factors = {1.0, 1.5, 2.0, 2.5}) {
+  std::vector<double> widths;
+  for (const double f : factors) widths.push_back(f / double(s.learning.bases - 1));
+  return choose_by_folds(train, s, widths, [](Settings& c, double h) { c.learning.width = h; });
+}
+
+/// The prediction's shrinkage chosen from the training demos (`--prediction-shrinkage auto`).
+inline FoldChoice choose_prediction_shrinkage(const std::vector<Task>& train, const Settings& s,
+                                              const std::vector<double>& values = {1.0, 0.9, 0.8, 0.7, 0.6, 0.5}) {
+  return choose_by_folds(train, s, values, [](Settings& c, double l) { c.prediction_shrinkage = l; });
 }
 
 }  // namespace prescient::eval
