@@ -82,6 +82,21 @@ TaskSet<double> exact_task(const std::function<void(double, Eigen::VectorXd&)>& 
   return TaskSet<double>({learn_promp(demos)}, {"exact"});
 }
 
+/// Streams `demo` for 4 s at 100 Hz through a constant 0.5 s forward delay into `p`, and calls
+/// `check(state, reference)` on every tick in the predicting mode whose reference came from the
+/// posterior (not from the buffer of following samples).
+void on_predicting_ticks(PrescientPredictor<double>& p, const Demonstration& demo,
+                         const std::function<void(const PredictorState&, const Eigen::VectorXd&)>& check) {
+  DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+  Eigen::VectorXd y(2), ref(2);
+  for (long k = 0; k <= 400; ++k) {
+    const double now = 0.01 * double(k);
+    y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
+    static_cast<void>(tick(p, ch, now, y, ref));
+    if (p.state().mode == PredictorMode::predicting && !p.state().used_buffer) check(p.state(), ref);
+  }
+}
+
 void smooth_motion(double t, Eigen::VectorXd& y) {
   const double s = std::clamp(t / 3.0, 0.0, 1.0);
   const double e = s * s * (3 - 2 * s);  // smoothstep: starts and ends at rest
@@ -305,16 +320,10 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
     s.compensation = Compensation::forward;
     s.duration_averaging = averaging;
     PrescientPredictor<double> p(tasks, s);
-    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-    Eigen::VectorXd y(2), ref(2), mean(2), other(2);
+    Eigen::VectorXd mean(2), other(2);
     long checked = 0;
     double worst = 0, worst_central = 0, sigma = 0;
-    for (long k = 0; k <= 400; ++k) {
-      const double now = 0.01 * double(k);
-      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
-      static_cast<void>(tick(p, ch, now, y, ref));
-      const auto& st = p.state();
-      if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
+    on_predicting_ticks(p, demo, [&](const PredictorState& st, const Eigen::VectorXd& ref) {
       const double t_ref = st.reference_time_s, t_new = p.receiver().newest_send_time_s() - st.onset_s;
       const double d = st.duration_s, spread = std::exp(std::sqrt(3.0) * st.duration_log_sigma);
       sigma = std::max(sigma, st.duration_log_sigma);
@@ -331,7 +340,7 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
       worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
       worst_central = std::max(worst_central, (disp - central).cwiseAbs().maxCoeff());
       ++checked;
-    }
+    });
     CAPTURE(averaging, checked, worst, worst_central, sigma);
     REQUIRE(checked > 50);
     CHECK(sigma > 0.005);              // the durations are uncertain …
@@ -352,16 +361,10 @@ TEST_CASE("prediction shrinkage anticipates the prior mean plus lambda times the
     s.duration_averaging = false;
     s.prediction_shrinkage = lambda;
     PrescientPredictor<double> p(tasks, s);
-    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-    Eigen::VectorXd y(2), ref(2), post_ref(2), post_new(2);
+    Eigen::VectorXd post_ref(2), post_new(2);
     long checked = 0;
     double worst = 0, update = 0;
-    for (long k = 0; k <= 400; ++k) {
-      const double now = 0.01 * double(k);
-      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
-      static_cast<void>(tick(p, ch, now, y, ref));
-      const auto& st = p.state();
-      if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
+    on_predicting_ticks(p, demo, [&](const PredictorState& st, const Eigen::VectorXd& ref) {
       const double z_ref = ProMP<double>::phase(st.reference_time_s, st.duration_s);
       const double z_new = ProMP<double>::phase(p.receiver().newest_send_time_s() - st.onset_s, st.duration_s);
       REQUIRE(is_success(p.posterior().mean_at(z_ref, post_ref)));
@@ -372,7 +375,7 @@ TEST_CASE("prediction shrinkage anticipates the prior mean plus lambda times the
       worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
       update = std::max(update, (post_disp - prior_disp).cwiseAbs().maxCoeff());
       ++checked;
-    }
+    });
     CAPTURE(lambda, checked, worst, update);
     REQUIRE(checked > 50);
     CHECK(update > 1e-3);  // the observations move the posterior, so λ matters …
