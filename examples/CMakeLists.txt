@@ -29,8 +29,9 @@ if(PRESCIENT_BUILD_TESTS)
   # With the amplitude variability on.
   add_test(NAME eval.amplitude_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --amplitude-sigma 0.1)
-  # The basis width chosen on the training demos (leave-one-out): the smallest candidate, and
-  # the same table as the width given explicitly. 3 tasks x 4 training demos = 12 trials.
+  # The basis width and the prediction's shrinkage chosen on the training demos (leave-one-out):
+  # the smallest candidate, and the same table as the value given explicitly. 3 tasks x 4
+  # training demos = 12 trials.
   add_test(NAME eval.auto_width COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
            -DTRIALS=12 -DOPTION=--basis-width -DKEY=basis_width -DSEL=width -DCOUNT=4
            -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_choice.cmake)

@@ -610,9 +610,9 @@ class PrescientPredictor {
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
         auto& c = active();
-        const Scalar dur = duration_;
+        const Scalar dur = duration_, shrinkage = Scalar(s_.prediction_shrinkage);
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
-          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), Scalar(s_.prediction_shrinkage), col));
+          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), shrinkage, col));
           col += anchor_;
         });
       }
@@ -623,9 +623,9 @@ class PrescientPredictor {
     }
   }
 
-  /// The posterior mean (shrunk, PredictorSettings::prediction_shrinkage) at time t since the onset into
-  /// `out`: at T̂, or averaged over the duration posterior (PredictorSettings::duration_averaging). False if the posterior cannot
-  /// be queried.
+  /// The posterior mean, shrunk by PredictorSettings::prediction_shrinkage, at time t since the
+  /// onset into `out`: at T̂, or averaged over the duration posterior
+  /// (PredictorSettings::duration_averaging). False if the posterior cannot be queried.
   bool averaged_mean(Scalar t, Vector& out) noexcept {
     const auto at = [&](Scalar duration, Vector& v) {
       return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), Scalar(s_.prediction_shrinkage), v);
