@@ -226,12 +226,13 @@ int main(int argc, char** argv) {
       settings.sample_spacing = v == "on";
     }
     const bool auto_shrinkage = args.count("--prediction-shrinkage") && args["--prediction-shrinkage"] == "auto";
-    if (auto_shrinkage && method == "paper") throw Error("--prediction-shrinkage: --method paper predicts with the posterior mean");
-    if (args.count("--prediction-shrinkage") && !auto_shrinkage) {
-      const double l = number(args, "--prediction-shrinkage");
-      if (!(l >= 0 && l <= 1)) throw Error("--prediction-shrinkage: expected a value in [0, 1]");
+    if (args.count("--prediction-shrinkage")) {
       if (method == "paper") throw Error("--prediction-shrinkage: --method paper predicts with the posterior mean");
-      settings.prediction_shrinkage = l;
+      if (!auto_shrinkage) {
+        const double l = number(args, "--prediction-shrinkage");
+        if (!(l >= 0 && l <= 1)) throw Error("--prediction-shrinkage: expected a value in [0, 1]");
+        settings.prediction_shrinkage = l;
+      }
     }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];

@@ -31,8 +31,9 @@ struct Settings {
   /// averaged over the duration posterior. The paper's method: the posterior mean at T̂.
   bool anchor = true;
   bool duration_averaging = true;
-  /// The prediction's shrinkage towards the prior (PredictorSettings::prediction_shrinkage).
-  double prediction_shrinkage = 0.9;
+  /// The prediction's shrinkage towards the prior, the library default
+  /// (PredictorSettings::prediction_shrinkage).
+  double prediction_shrinkage = PredictorSettings{}.prediction_shrinkage;
   /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
   /// as PredictorSettings::sample_spacing, and off by default like it).
   bool sample_spacing = false;

@@ -188,8 +188,8 @@ class ProMPConditioner {
     if (const Status s = refresh(); is_error(s)) return s;
     model_->basis().evaluate(z, phi_);
     const Vector& prior = model_->mean_weights();
-    for (Eigen::Index n = 0; n < n_; ++n)
-      out(n) = shrinkage * phi_.dot(segment(wmean_, n)) + (1 - shrinkage) * phi_.dot(segment(prior, n));
+    const Scalar keep = 1 - shrinkage;
+    for (Eigen::Index n = 0; n < n_; ++n) out(n) = shrinkage * phi_.dot(segment(wmean_, n)) + keep * phi_.dot(segment(prior, n));
     return Status::ok;
   }
 
