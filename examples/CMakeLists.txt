@@ -84,6 +84,7 @@ if(PRESCIENT_BUILD_TESTS)
       "eval.error.missing_value|prescient-eval|--seed needs a value|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed"
       "eval.error.stray_argument|prescient-eval|unexpected argument 'extra'|table1!--train!${tiny}!--test!${tiny}!extra"
       "eval.error.not_a_number|prescient-eval|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"
+      "eval.error.table2_option|prescient-eval|--seed is an option of table2 only|table1!--train!${tiny}!--test!${tiny}!--seed!1"
       "eval.error.timing_paper|prescient-eval|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit"
       "demo.error.unknown_coupling|icub_prescient|--coupling: expected per-signal or full, got 'banana'|--coupling!banana"
       "demo.error.train_demos|icub_prescient|--train-demos: expected an integer from 1 to 100, got '0'|--train-demos!0"
@@ -107,4 +108,13 @@ if(PRESCIENT_BUILD_TESTS)
     add_test(NAME ${name}
              COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:${tool}> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
   endforeach()
+  # prescient-eval: a bad command line gets the usage and exit code 2, and is found before any
+  # data is read (here the training folder does not exist); bad data gets its message alone and
+  # exit code 1.
+  add_test(NAME eval.error.usage_on_bad_option
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> "-DARGS=table1!--train!${tiny}/nope!--test!${tiny}!--bases!1"
+           "-DEXPECT=--bases: expected an integer from 2 to 1000.*usage:" -DEXIT=2 "-DNOT_EXPECT=does not exist" -P ${fail})
+  add_test(NAME eval.error.no_usage_on_bad_data
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> "-DARGS=table1!--train!${tiny}/nope!--test!${tiny}"
+           "-DEXPECT=does not exist" -DEXIT=1 "-DNOT_EXPECT=usage:" -P ${fail})
 endif()

@@ -141,6 +141,7 @@ std::string json_string(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bool reading_arguments = true;
   try {
     if (argc < 2) throw Error("missing command (table1 or table2)");
     const std::string command = argv[1];
@@ -173,11 +174,6 @@ int main(int argc, char** argv) {
     }
     if (!args.count("--train")) throw Error("missing --train DIR");
     if (!args.count("--test")) throw Error("missing --test DIR");
-    const std::vector<std::string> signals = args.count("--signals") ? split(args["--signals"]) : std::vector<std::string>{};
-    auto train = read_task_set(args["--train"], signals);
-    auto test = read_task_set(args["--test"], signals);
-    if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
-    if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
     const std::string method = args.count("--method") ? args["--method"] : "prescient";
     if (method != "prescient" && method != "paper") throw Error("--method: expected prescient or paper, got '" + method + "'");
     if (method == "paper" && command == "table2") throw Error("--method paper is only available for table1");
@@ -242,6 +238,25 @@ int main(int argc, char** argv) {
       settings.grid_timing = v != "fit";
       settings.marginal_timing = v == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
     }
+    eval::Table2Options table2_options;
+    if (command == "table1")
+      for (const char* only : {"--delay", "--jitter", "--seed", "--loss", "--duplicates"})
+        if (args.count(only)) throw Error(std::string(only) + " is an option of table2 only");
+    if (command == "table2") {
+      table2_options.delay_s = number(args, "--delay");
+      table2_options.jitter_s = number(args, "--jitter");
+      table2_options.seed = std::uint64_t(integer(args, "--seed", 0, std::numeric_limits<long>::max()));
+      if (args.count("--loss")) table2_options.loss = number(args, "--loss");
+      if (args.count("--duplicates")) table2_options.duplicates = number(args, "--duplicates");
+      eval::check(table2_options);
+    }
+    // Every option is read and checked: from here on, errors are about the data.
+    reading_arguments = false;
+    const std::vector<std::string> signals = args.count("--signals") ? split(args["--signals"]) : std::vector<std::string>{};
+    auto train = read_task_set(args["--train"], signals);
+    auto test = read_task_set(args["--test"], signals);
+    if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
+    if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
     // Settings chosen on the training demos alone (the width first, then the shrinkage at that
     // width); the test demos play no part in them.
     std::string chosen_json;
@@ -284,13 +299,7 @@ int main(int argc, char** argv) {
       }
       json += chosen_json + "}";
     } else {
-      eval::Table2Options o;
-      o.delay_s = number(args, "--delay");
-      o.jitter_s = number(args, "--jitter");
-      o.seed = std::uint64_t(integer(args, "--seed", 0, std::numeric_limits<long>::max()));
-      if (args.count("--loss")) o.loss = number(args, "--loss");
-      if (args.count("--duplicates")) o.duplicates = number(args, "--duplicates");
-      const auto r = eval::table2(train, test, settings, o);
+      const auto r = eval::table2(train, test, settings, table2_options);
       json = "{\"compensation\": " + json_number(r.compensation) + ", \"no_compensation\": " + json_number(r.no_compensation) +
              ", \"ratio\": " + json_number(r.ratio) + ", \"trials\": " + std::to_string(r.trials);
       if (per_trial) {
@@ -308,7 +317,13 @@ int main(int argc, char** argv) {
     std::printf("%s\n", json.c_str());
     return 0;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "prescient-eval: %s\n%s", e.what(), usage);
+    // A bad command line gets the usage and exit code 2, bad data or a failed run only its
+    // message and exit code 1.
+    if (reading_arguments) {
+      std::fprintf(stderr, "prescient-eval: %s\n%s", e.what(), usage);
+      return 2;
+    }
+    std::fprintf(stderr, "prescient-eval: %s\n", e.what());
     return 1;
   }
 }

@@ -111,13 +111,18 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   return r;
 }
 
-/// The Table 2 protocol over every demonstration of `test`.
-inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s,
-                     const Table2Options& o) {
+/// Throws Error if the options are not a channel the protocol can stream through.
+inline void check(const Table2Options& o) {
   if (!(o.delay_s >= 0) || !(o.jitter_s >= 0)) throw Error("--delay and --jitter must be >= 0 (seconds)");
   if (o.delay_s > 60 || o.jitter_s > 60) throw Error("--delay and --jitter above 60 s are not a teleoperation channel");
   if (!(o.loss >= 0 && o.loss < 1) || !(o.duplicates >= 0 && o.duplicates < 1))
     throw Error("--loss and --duplicates must be probabilities in [0, 1)");
+}
+
+/// The Table 2 protocol over every demonstration of `test`.
+inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s,
+                     const Table2Options& o) {
+  check(o);
   const auto tasks = learn_tasks(train, s);
   Table2 out;
   std::uint64_t index = 0;
