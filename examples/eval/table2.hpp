@@ -37,24 +37,6 @@ struct Table2 {
   std::vector<Table2Trial> per_trial;
 };
 
-/// Linear interpolation of a demonstration at time t since its start (held at the ends).
-inline void sample_at(const Demonstration& d, double t, Eigen::VectorXd& out) {
-  const double abs_t = d.time_s(0) + t;
-  if (abs_t <= d.time_s(0)) {
-    out = d.values.row(0).transpose();
-    return;
-  }
-  const Eigen::Index last = d.samples() - 1;
-  if (abs_t >= d.time_s(last)) {
-    out = d.values.row(last).transpose();
-    return;
-  }
-  const auto it = std::upper_bound(d.time_s.data(), d.time_s.data() + d.samples(), abs_t);
-  const Eigen::Index i = Eigen::Index(it - d.time_s.data()) - 1;
-  const double a = (abs_t - d.time_s(i)) / (d.time_s(i + 1) - d.time_s(i));
-  out = ((1 - a) * d.values.row(i) + a * d.values.row(i + 1)).transpose();
-}
-
 /// Streams one demonstration; returns the two RMS errors and the compensated fraction.
 inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s, const Table2Options& o,
                                 const Demonstration& d, std::uint64_t seed) {
@@ -86,14 +68,14 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   for (long k = 0;; ++k) {
     const double now = double(k) * period;
     if (k < sends) {
-      sample_at(d, now, y);
+      d.value_at(now, y);
       if (is_error(channel.send(now, y))) throw Error("channel capacity exceeded");
     }
     channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
     const Status st = predictor.tick(now, reference);
     if (predictor.receiver().has_sample()) {
       any_arrived = true;
-      sample_at(d, now, truth);  // the operator's current sample (held after the end)
+      d.value_at(now, truth);  // the operator's current sample (held after the end)
       comp += (reference - truth).array().square();
       delayed += (predictor.receiver().newest() - truth).array().square();
       compensated += st == Status::ok;

@@ -106,3 +106,26 @@ TEST_CASE("task folders are read in natural order and checked for consistent sig
   CHECK(xs[1].demonstrations[0].names == std::vector<std::string>{"y"});
   CHECK_THROWS_WITH(read_task_set(dir.path / "set", {"w"}), Contains("unknown signal 'w'"));
 }
+
+TEST_CASE("a demonstration replays its samples by linear interpolation, held at both ends", "[csv]") {
+  // Uneven times from t = 0.5 s, two signals: x = 2 t', y = t'^2 with t' the time since start.
+  const Demonstration d = parse_demonstration_csv("t,x,y\n0.5,0,0\n0.6,0.2,0.01\n0.9,0.8,0.16\n1.5,2,1\n", "replay");
+  Eigen::VectorXd v(2);
+  for (Eigen::Index k = 0; k < d.samples(); ++k) {  // exact at every recorded sample
+    d.value_at(d.time_s(k) - d.time_s(0), v);
+    CHECK(v(0) == d.values(k, 0));
+    CHECK(v(1) == d.values(k, 1));
+  }
+  // Between samples: x is linear, so interpolation is exact; y is the chord of the parabola.
+  d.value_at(0.25, v);  // between 0.1 s and 0.4 s
+  CHECK(v(0) == Approx(0.5).margin(1e-12));
+  CHECK(v(1) == Approx(0.01 + (0.25 - 0.1) / 0.3 * (0.16 - 0.01)).margin(1e-12));
+  d.value_at(-3.0, v);  // before the start: the first sample
+  CHECK(v(0) == 0.0);
+  d.value_at(7.0, v);  // after the end: the last sample
+  CHECK(v(0) == 2.0);
+  CHECK(v(1) == 1.0);
+  Eigen::VectorXd wrong(3);
+  CHECK_THROWS_WITH(d.value_at(0.1, wrong), Catch::Contains("needs 2 entries"));
+  CHECK_THROWS_WITH(d.value_at(std::nan(""), v), Catch::Contains("not finite"));
+}
