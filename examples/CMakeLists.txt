@@ -6,6 +6,11 @@ add_executable(promp_predict promp_predict.cpp)
 target_compile_definitions(promp_predict PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 target_link_libraries(promp_predict PRIVATE prescient::prescient prescient_dev_flags)
 
+# The prescient predictor in a control loop, on a folder of demonstrations (README).
+add_executable(predictor_loop predictor_loop.cpp)
+target_compile_definitions(predictor_loop PRIVATE PRESCIENT_TINY_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data/tiny")
+target_link_libraries(predictor_loop PRIVATE prescient::prescient prescient_dev_flags)
+
 # The Table 1 / Table 2 evaluation tool.
 add_executable(prescient-eval eval/prescient_eval.cpp)
 target_link_libraries(prescient-eval PRIVATE prescient::prescient prescient_dev_flags)
@@ -47,6 +52,11 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME eval.long_delay_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --delay 40 --jitter 0.1 --seed 1)
   set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
+  # The control-loop example on the tiny set: every task recognised, and every trial's error
+  # with the predictor below the delayed command's.
+  add_test(NAME example.predictor_loop COMMAND predictor_loop)
+  set_tests_properties(example.predictor_loop PROPERTIES
+    PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-9]+ " FAIL_REGULAR_EXPRESSION "ratio [1-9]")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
@@ -96,6 +106,9 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.delay_nan|icub_prescient|--delay: expected a number from 0 to 10, got 'nan'|--delay!nan"
       "demo.error.missing_value|icub_prescient|--trials needs a value|--trials"
       "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
+      "predictor_loop.error.unknown_option|predictor_loop|unknown option --speed|--speed!2"
+      "predictor_loop.error.test_demo|predictor_loop|--test-demo 9: task 'task0' has 5|--test-demo!9"
+      "predictor_loop.error.missing_folder|predictor_loop|does not exist|--data!${tiny}/nope"
       "promp_predict.error.train_text|promp_predict|--train: expected an integer from 1 to 100000, got 'abc'|--train!abc"
       "promp_predict.error.train_zero|promp_predict|--train: expected an integer from 1 to 100000, got '0'|--train!0"
       "promp_predict.error.missing_value|promp_predict|--data needs a value|--data"
