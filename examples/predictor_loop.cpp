@@ -79,21 +79,17 @@ int main(int argc, char** argv) {
   }
   try {
     // Offline: one ProMP per task from all its demonstrations but the held-out one.
-    std::vector<Task> tasks_read = read_task_set(o.data, o.signals);
-    std::vector<ProMP<double>> models;
-    std::vector<std::string> names;
+    std::vector<Task> training = read_task_set(o.data, o.signals);
     std::vector<Demonstration> operators;  // the held-out demonstration of each task
-    for (Task& task : tasks_read) {
+    for (Task& task : training) {
       const long n = long(task.demonstrations.size());
       if (n < 2) throw Error("task '" + task.name + "' needs two demonstrations: one to learn from, one to stream");
       const long held = o.test_demo > 0 ? o.test_demo : n;
       if (held > n) throw Error("--test-demo " + std::to_string(held) + ": task '" + task.name + "' has " + std::to_string(n));
       operators.push_back(task.demonstrations[std::size_t(held - 1)]);
       task.demonstrations.erase(task.demonstrations.begin() + (held - 1));
-      models.push_back(learn_promp(task.demonstrations));
-      names.push_back(task.name);
     }
-    const TaskSet<double> tasks(std::move(models), std::move(names));
+    const TaskSet<double> tasks = learn_task_set(training);
     const Eigen::Index signals = tasks.signals();
 
     // Setup: everything the loop uses is allocated here.

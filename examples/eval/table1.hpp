@@ -60,14 +60,7 @@ struct Settings {
 
 /// The learned task set of a training folder.
 inline TaskSet<double> learn_tasks(const std::vector<Task>& train, const Settings& s) {
-  std::vector<ProMP<double>> models;
-  std::vector<std::string> names;
-  for (const auto& t : train) {
-    if (t.demonstrations.empty()) throw Error("task '" + t.name + "' has no demonstration");
-    models.push_back(learn_promp(t.demonstrations, s.learning));
-    names.push_back(t.name);
-  }
-  return TaskSet<double>(std::move(models), std::move(names));
+  return learn_task_set(train, s.learning);
 }
 
 /// Index of the training task a test task is scored against; throws if there is none.

@@ -292,3 +292,23 @@ TEST_CASE("the default basis on even samples is below the condition limit: learn
     CHECK(a.deviations() == b.deviations());
   }
 }
+
+TEST_CASE("a task set learned from tasks holds each task's ProMP under its name", "[learn]") {
+  std::vector<Task> tasks;
+  for (int k = 0; k < 3; ++k) tasks.push_back({"shape" + std::to_string(k), test::shape_demos(k, 4, 70 + k, 2.0, 3.0)});
+  LearningSettings settings;
+  settings.bases = 12;
+  const TaskSet<double> set = learn_task_set(tasks, settings, 101);
+  REQUIRE(set.tasks() == 3);
+  for (Eigen::Index k = 0; k < 3; ++k) {
+    CHECK(set.name(k) == tasks[std::size_t(k)].name);
+    const ProMP<double> alone = learn_promp(tasks[std::size_t(k)].demonstrations, settings);
+    CHECK(set.model(k).bases() == 12);
+    CHECK(set.model(k).mean_weights() == alone.mean_weights());  // the same learning, bit for bit
+    CHECK(set.model(k).deviations() == alone.deviations());
+    CHECK(set.model(k).mean_duration_s() == alone.mean_duration_s());
+  }
+  CHECK_THROWS_WITH(learn_task_set(std::vector<Task>{}), Catch::Contains("no task"));
+  tasks[1].demonstrations.clear();
+  CHECK_THROWS_WITH(learn_task_set(tasks), Catch::Contains("task 'shape1' has no demonstration"));
+}

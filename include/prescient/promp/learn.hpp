@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Offline learning of a ProMP from demonstrations (ridge regression Eq. (7), MLE Eq. (8)).
+/// @brief Offline learning of a ProMP from demonstrations (ridge regression Eq. (7), MLE Eq. (8)),
+/// and of a task set, one ProMP per task.
 #pragma once
 
 #include <prescient/promp/demonstration.hpp>
 #include <prescient/promp/promp.hpp>
+#include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
 
 #include <Eigen/Cholesky>
@@ -182,6 +184,25 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
                                Scalar(settings.coupling_shrinkage),
                                Scalar(settings.amplitude_sigma)};
   return Model(std::move(p));
+}
+
+/// Learns one ProMP per task (learn_promp() with `settings`) and tabulates them into the
+/// TaskSet that recognition, time modulation and the predictor use, with the tasks' names in
+/// their order (read_task_set() gives them in natural folder order). Throws Error for an empty
+/// list, a task without demonstrations, tasks with different signals, or a bad demonstration.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] TaskSet<Scalar, Bases> learn_task_set(const std::vector<Task>& tasks, const LearningSettings& settings = {},
+                                                    Eigen::Index table_size = 1001) {
+  if (tasks.empty()) throw Error("learn_task_set: no task");
+  std::vector<ProMP<Scalar, Bases>> models;
+  std::vector<std::string> names;
+  models.reserve(tasks.size());
+  for (const Task& t : tasks) {
+    if (t.demonstrations.empty()) throw Error("task '" + t.name + "' has no demonstration");
+    models.push_back(learn_promp<Scalar, Bases>(t.demonstrations, settings));
+    names.push_back(t.name);
+  }
+  return TaskSet<Scalar, Bases>(std::move(models), std::move(names), table_size);
 }
 
 }  // namespace prescient
