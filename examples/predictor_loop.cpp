@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
         // Operator side: send the current sample, stamped with its time.
         if (i < sends) {
           op.value_at(now, command);
-          static_cast<void>(channel.send(now, command));
+          if (is_error(channel.send(now, command))) throw Error("the simulated network is full");
         }
         // Robot side, once per control period: take in every packet that has arrived, then tick.
         channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
