@@ -6,8 +6,8 @@
 /// demonstration of each task out. Each held-out demonstration then plays the operator: it is
 /// sent at 100 Hz through a simulated delayed network, and the robot side receives what has
 /// arrived and ticks the predictor. The program prints what the predictor does (recognition,
-/// blending in, falling back) and how far the robot's command is from what the operator does
-/// now, with the predictor and with the newest received sample alone.
+/// blending in, falling back), how far the robot's command is from what the operator does now,
+/// with the predictor and with the newest received sample alone, and what a tick costs.
 ///
 ///     predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S] [--seed N]
 ///
@@ -19,6 +19,7 @@
 #include <prescient/prescient.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -102,7 +103,8 @@ int main(int argc, char** argv) {
     Eigen::VectorXd command(signals), reference(signals), now_value(signals);
 
     int recognised = 0;
-    double sum_ratio = 0;
+    double sum_ratio = 0, tick_sum_us = 0, tick_max_us = 0;
+    long timed = 0;
     for (std::size_t k = 0; k < operators.size(); ++k) {
       const Demonstration& op = operators[k];
       DelayedChannel<double> channel(network, std::uint64_t(o.seed) * 1000 + k, capacity, signals);
@@ -122,8 +124,13 @@ int main(int argc, char** argv) {
           if (is_error(channel.send(now, command))) throw Error("the simulated network is full");
         }
         // Robot side, once per control period: take in every packet that has arrived, then tick.
+        const auto start = std::chrono::steady_clock::now();
         channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
         const Status status = predictor.tick(now, reference);
+        const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+        tick_sum_us += us;
+        tick_max_us = std::max(tick_max_us, us);
+        ++timed;
         if (status == Status::warming_up) continue;  // nothing has arrived yet: hold the robot still
         // ... send `reference` to the whole-body controller here ...
 
@@ -153,6 +160,9 @@ int main(int argc, char** argv) {
     }
     std::printf("%d of %zu recognised, mean ratio %.3f (%.2f s mean forward delay, jitter %.2f s)\n", recognised,
                 operators.size(), sum_ratio / double(operators.size()), network.mean_s, 3 * network.sigma_s);
+    std::printf("receive + tick: mean %.1f us, worst %.1f us over %ld ticks (%zu tasks, %td signals, %td basis functions)\n",
+                tick_sum_us / double(std::max<long>(1, timed)), tick_max_us, timed, operators.size(), signals,
+                tasks.model(0).bases());
   } catch (const Error& e) {
     std::fprintf(stderr, "predictor_loop: %s\n", e.what());
     return 1;
