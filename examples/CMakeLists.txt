@@ -108,6 +108,8 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "predictor_loop.error.unknown_option|predictor_loop|unknown option --speed|--speed!2"
       "predictor_loop.error.test_demo|predictor_loop|--test-demo 9: task 'task0' has 5|--test-demo!9"
+      "predictor_loop.error.empty_signal|predictor_loop|--signals: empty name in 'x,'|--signals!x,"
+      "eval.error.empty_signal|prescient-eval|--signals: empty name in .x,,y.*usage:|table1!--train!${tiny}!--test!${tiny}!--signals!x,,y"
       "predictor_loop.error.missing_folder|predictor_loop|does not exist|--data!${tiny}/nope"
       "promp_predict.error.train_text|promp_predict|--train: expected an integer from 1 to 100000, got 'abc'|--train!abc"
       "promp_predict.error.train_zero|promp_predict|--train: expected an integer from 1 to 100000, got '0'|--train!0"

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Strict parsing of the examples' numeric command-line values.
+/// @brief Strict parsing of the examples' command-line values: numbers and name lists.
 ///
 /// The whole text must be the number ("5abc", "", "1e3" for an integer are errors), it must be
 /// finite and lie in the given closed range. Errors are prescient::Error with the flag, the
@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 namespace prescient::cli {
 
@@ -51,6 +52,19 @@ inline long parse_integer(const std::string& flag, const std::string& text, long
     throw Error(flag + ": expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + text +
                 "'");
   return v;
+}
+
+/// `text` split at commas into names ("x,y" → {"x", "y"}); throws Error naming `flag` for an
+/// empty name ("x,,y", "x,", "").
+inline std::vector<std::string> parse_names(const std::string& flag, const std::string& text) {
+  std::vector<std::string> out;
+  for (std::size_t start = 0;;) {
+    const std::size_t comma = text.find(',', start);
+    out.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (out.back().empty()) throw Error(flag + ": empty name in '" + text + "'");
+    if (comma == std::string::npos) return out;
+    start = comma + 1;
+  }
 }
 
 }  // namespace prescient::cli

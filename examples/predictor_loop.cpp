@@ -61,13 +61,7 @@ int main(int argc, char** argv) {
       if (i + 1 >= argc) throw Error(a + " needs a value");
       const std::string v = argv[++i];
       if (a == "--data") o.data = v;
-      else if (a == "--signals") {
-        o.signals.clear();
-        for (std::size_t b = 0, e; b <= v.size(); b = e + 1) {
-          e = std::min(v.find(',', b), v.size());
-          o.signals.push_back(v.substr(b, e - b));
-        }
-      }
+      else if (a == "--signals") o.signals = cli::parse_names(a, v);
       else if (a == "--test-demo") o.test_demo = cli::parse_integer(a, v, 1, 100000);
       else if (a == "--delay") o.delay_s = cli::parse_real(a, v, 0, 10);
       else o.seed = cli::parse_integer(a, v, 0, 1000000);

@@ -55,20 +55,6 @@ const char* usage =
     "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
     "DIR holds one folder per task, each with one CSV per demonstration (header t,<signal>,...).\n";
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start <= s.size()) {
-    const std::size_t c = s.find(',', start);
-    out.push_back(s.substr(start, c == std::string::npos ? std::string::npos : c - start));
-    if (c == std::string::npos) break;
-    start = c + 1;
-  }
-  for (const auto& x : out)
-    if (x.empty()) throw Error("--signals: empty signal name in '" + s + "'");
-  return out;
-}
-
 double number(const std::map<std::string, std::string>& a, const std::string& key) {
   const auto it = a.find(key);
   if (it == a.end()) throw Error("missing " + key);
@@ -250,9 +236,10 @@ int main(int argc, char** argv) {
       if (args.count("--duplicates")) table2_options.duplicates = number(args, "--duplicates");
       eval::check(table2_options);
     }
+    const std::vector<std::string> signals =
+        args.count("--signals") ? cli::parse_names("--signals", args["--signals"]) : std::vector<std::string>{};
     // Every option is read and checked: from here on, errors are about the data.
     reading_arguments = false;
-    const std::vector<std::string> signals = args.count("--signals") ? split(args["--signals"]) : std::vector<std::string>{};
     auto train = read_task_set(args["--train"], signals);
     auto test = read_task_set(args["--test"], signals);
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");

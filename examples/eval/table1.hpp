@@ -58,11 +58,6 @@ struct Settings {
   }
 };
 
-/// The learned task set of a training folder.
-inline TaskSet<double> learn_tasks(const std::vector<Task>& train, const Settings& s) {
-  return learn_task_set(train, s.learning);
-}
-
 /// Index of the training task a test task is scored against; throws if there is none.
 inline Eigen::Index training_index(const TaskSet<double>& tasks, const std::string& name) {
   for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
@@ -179,7 +174,7 @@ inline Table1 summarised(Table1 t) {
 
 /// The Table 1 protocol over every demonstration of `test` (task names must match `train`'s).
 inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s) {
-  const auto tasks = learn_tasks(train, s);
+  const auto tasks = learn_task_set(train, s.learning);
   Table1 out;
   for (const auto& task : test) {
     const Eigen::Index truth = training_index(tasks, task.name);

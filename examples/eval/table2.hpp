@@ -105,7 +105,7 @@ inline void check(const Table2Options& o) {
 inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s,
                      const Table2Options& o) {
   check(o);
-  const auto tasks = learn_tasks(train, s);
+  const auto tasks = learn_task_set(train, s.learning);
   Table2 out;
   std::uint64_t index = 0;
   for (const auto& task : test) {
