@@ -19,6 +19,7 @@ add_executable(prescient_tests
   io/test_model_file.cpp
   channel/test_delayed_channel.cpp
   anticipation/test_blender.cpp
+  anticipation/test_continuation.cpp
   recognition/test_recognition.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp

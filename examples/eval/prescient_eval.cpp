@@ -48,6 +48,9 @@ const char* usage =
     "                                        0.9); auto: chosen among 1, 0.9, ..., 0.5 by leave-one-out\n"
     "                                        table1 on the --train demos alone, reported as\n"
     "                                        \"prediction_shrinkage\" and \"shrinkage_selection\"\n"
+    "  --continuation-weight B               blend the demonstrations' continuation into the prediction\n"
+    "                                        with weight B in [0, 1] (PredictorSettings::\n"
+    "                                        continuation_weight, default 0.4; 0: the ProMP's alone)\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -152,7 +155,7 @@ int main(int argc, char** argv) {
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
-                                  "--prediction-shrinkage"};
+                                  "--prediction-shrinkage", "--continuation-weight"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -215,6 +218,12 @@ int main(int argc, char** argv) {
         if (!(l >= 0 && l <= 1)) throw Error("--prediction-shrinkage: expected a value in [0, 1]");
         settings.prediction_shrinkage = l;
       }
+    }
+    if (args.count("--continuation-weight")) {
+      if (method == "paper") throw Error("--continuation-weight: --method paper predicts with the posterior mean");
+      const double b = number(args, "--continuation-weight");
+      if (!(b >= 0 && b <= 1)) throw Error("--continuation-weight: expected a value in [0, 1]");
+      settings.continuation_weight = b;
     }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];

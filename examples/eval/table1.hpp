@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,10 @@ struct Settings {
   /// The prediction's shrinkage towards the prior, the library default
   /// (PredictorSettings::prediction_shrinkage).
   double prediction_shrinkage = PredictorSettings{}.prediction_shrinkage;
+  /// The weight β of the demonstrations' continuation in the prediction, and its settings, the
+  /// library defaults (PredictorSettings::continuation_weight and continuation).
+  double continuation_weight = PredictorSettings{}.continuation_weight;
+  ContinuationSettings continuation = PredictorSettings{}.continuation;
   /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
   /// as PredictorSettings::sample_spacing, and off by default like it).
   bool sample_spacing = false;
@@ -45,6 +50,7 @@ struct Settings {
     s.anchor = false;
     s.duration_averaging = false;
     s.prediction_shrinkage = 1.0;
+    s.continuation_weight = 0.0;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
     s.learning.amplitude_sigma = 0.0;
@@ -145,9 +151,28 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     mean_at(d.time_s(cut - 1) - d.time_s(0), offset);
     offset = d.values.row(cut - 1).transpose() - offset;
   }
+  // The continuation of the demonstrations, blended in as the predictor does: from the last sample
+  // before the cut, y + d(t) − d(t_last).
+  const double beta = s.continuation_weight;
+  std::optional<DemonstrationContinuation<double>> continued;
+  Eigen::VectorXd at_cut = Eigen::VectorXd::Zero(d.signals()), displacement(d.signals());
+  const Eigen::VectorXd last = d.values.row(cut - 1).transpose();
+  const double t_last = d.time_s(cut - 1) - d.time_s(0);
+  if (beta > 0) {
+    continued.emplace(tasks, s.continuation);
+    static_cast<void>(continued->set_task(task));
+    for (Eigen::Index k = 0; k < cut; ++k)
+      if (continued->observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()) != Status::ok)
+        throw Error(d.source + ": observation rejected by the continuation");
+    static_cast<void>(continued->displacement_at(t_last, at_cut));
+  }
   return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
     mean_at(t, out);
     out += offset;
+    if (beta > 0) {
+      static_cast<void>(continued->displacement_at(t, displacement));
+      out = (1 - beta) * out + beta * (last + displacement - at_cut);
+    }
   });
 }
 

@@ -56,6 +56,8 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   ps.period_s = period;
   ps.sample_spacing = s.sample_spacing;
   ps.prediction_shrinkage = s.prediction_shrinkage;
+  ps.continuation_weight = s.continuation_weight;
+  ps.continuation = s.continuation;
   // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
   // reach mean + 2 jitter (6 σ) only once in about 10^9 packets.
   ps.max_delay_s = std::max(ps.max_delay_s, o.delay_s + 2 * o.jitter_s + 1.0);

@@ -5,6 +5,7 @@
 
 #include <prescient/anticipation/anticipation.hpp>
 #include <prescient/anticipation/blender.hpp>
+#include <prescient/anticipation/continuation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/io/csv.hpp>

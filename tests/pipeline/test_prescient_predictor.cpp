@@ -319,6 +319,7 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
     PredictorSettings s;
     s.compensation = Compensation::forward;
     s.duration_averaging = averaging;
+    s.continuation_weight = 0;  // the ProMP's prediction alone (the blend has its own test)
     PrescientPredictor<double> p(tasks, s);
     Eigen::VectorXd mean(2), other(2);
     long checked = 0;
@@ -360,6 +361,7 @@ TEST_CASE("prediction shrinkage anticipates the prior mean plus lambda times the
     s.compensation = Compensation::forward;
     s.duration_averaging = false;
     s.prediction_shrinkage = lambda;
+    s.continuation_weight = 0;
     PrescientPredictor<double> p(tasks, s);
     Eigen::VectorXd post_ref(2), post_new(2);
     long checked = 0;
@@ -385,6 +387,74 @@ TEST_CASE("prediction shrinkage anticipates the prior mean plus lambda times the
   for (const double l : {-0.1, 1.5, std::nan("")}) {
     bad.prediction_shrinkage = l;
     CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("prediction_shrinkage"));
+  }
+}
+
+TEST_CASE("the demonstrations' continuation is blended into the prediction with weight beta", "[pipeline]") {
+  // The reference is (1 − β) (y_newest + m(t_ref) − m(t_newest)) + β (y_newest + d(t_ref) − d(t_newest)),
+  // m the shrunk posterior mean and d the continuation, recomputed here; and the predictor's
+  // continuation is the one a DemonstrationContinuation fed the received samples gives.
+  const auto tasks = TaskSet<double>({learn_promp(test::shape_demos(2, 6, 21, 2.5, 3.5))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 779, 3.0, 3.0)[0];
+  for (const double beta : {0.4, 1.0}) {
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    s.duration_averaging = false;
+    s.continuation_weight = beta;
+    PrescientPredictor<double> p(tasks, s);
+    REQUIRE(p.continuation() != nullptr);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    std::vector<std::pair<double, Eigen::VectorXd>> received;
+    Eigen::VectorXd y(2), ref(2), m_ref(2), m_new(2), d_ref(2), d_new(2);
+    long checked = 0;
+    double worst = 0, gap = 0;
+    for (long k = 0; k <= 400; ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) {
+        static_cast<void>(p.receive(pk, now));
+        received.emplace_back(pk.send_time_s, pk.values);
+      });
+      static_cast<void>(p.tick(now, ref));
+      const auto& st = p.state();
+      if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
+      const double t_ref = st.reference_time_s, t_new = p.receiver().newest_send_time_s() - st.onset_s;
+      const double lambda = s.prediction_shrinkage;
+      REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_ref, st.duration_s), lambda, m_ref)));
+      REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_new, st.duration_s), lambda, m_new)));
+      const auto* c = p.continuation();
+      REQUIRE(c->aligned() > 0);
+      REQUIRE(is_success(c->displacement_at(t_ref, d_ref)));
+      REQUIRE(is_success(c->displacement_at(t_new, d_new)));
+      const Eigen::VectorXd promp = p.receiver().newest() + m_ref - m_new;
+      const Eigen::VectorXd continued = p.receiver().newest() + d_ref - d_new;
+      const Eigen::VectorXd expected = (1 - beta) * promp + beta * continued;
+      worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
+      gap = std::max(gap, (promp - continued).cwiseAbs().maxCoeff());
+      if (checked++ == 0 || k == 300) {  // the same alignment from the received samples
+        DemonstrationContinuation<double> again(tasks);
+        for (const auto& [sent, values] : received)
+          if (sent >= st.onset_s) static_cast<void>(again.observe(sent - st.onset_s, values));
+        CHECK(again.aligned() == c->aligned());
+        for (Eigen::Index i = 0; i < again.demonstrations(); ++i) {
+          CHECK(again.weight(i) == Approx(c->weight(i)));
+          CHECK(again.reached_time_s(i) == Approx(c->reached_time_s(i)));
+        }
+      }
+    }
+    CAPTURE(beta, checked, worst, gap);
+    REQUIRE(checked > 50);
+    CHECK(gap > 1e-3);    // the two predictions differ, so β matters …
+    CHECK(worst < 1e-9);  // … and the predictor computes exactly the blend
+  }
+  PredictorSettings off;
+  off.continuation_weight = 0;
+  CHECK(PrescientPredictor<double>(tasks, off).continuation() == nullptr);
+  PredictorSettings bad;
+  for (const double b : {-0.1, 1.5, std::nan("")}) {
+    bad.continuation_weight = b;
+    CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("continuation_weight"));
   }
 }
 

@@ -82,7 +82,9 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   const TaskSet<double> tasks(std::move(models), names);
   const bool spaced = GENERATE(false, true);
   const int timing = GENERATE(0, 1, 2);  // the fit, the predictive score (default), the likelihood
+  const double continuation = GENERATE(0.0, 0.4);  // off, the default blend
   PredictorSettings ps;
+  ps.continuation_weight = continuation;
   ps.sample_spacing = spaced;
   ps.grid_timing = timing > 0;
   if (timing == 2) ps.marginal_timing = MarginalTimingSettings{};
@@ -103,8 +105,31 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
       predicting += predictor.tick(now, reference) == Status::ok;
     }
   });
-  CAPTURE(spaced, timing);
+  CAPTURE(spaced, timing, continuation);
   CHECK(predicting > 50);  // the loop really recognised and predicted
+  CHECK(count == 0);
+}
+
+TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks({learn_promp(test::correlated_demos(6, 12, 5)), learn_promp(test::correlated_demos(4, 12, 6))},
+                              {"a", "b"});
+  DemonstrationContinuation<double> c(tasks);
+  const auto demo = test::correlated_demos(1, 12, 77)[0];
+  Eigen::VectorXd y(12), d(12);
+  bool all_ok = true;
+  const long count = allocations_in([&] {
+    for (const Eigen::Index task : {Eigen::Index(0), Eigen::Index(1)}) {
+      all_ok &= c.set_task(task) == Status::ok;
+      for (Eigen::Index k = 0; k < demo.samples(); ++k) {
+        y = demo.values.row(k).transpose();
+        all_ok &= c.observe(demo.time_s(k) - demo.time_s(0), y) == Status::ok;
+        all_ok &= c.displacement_at(demo.time_s(k) - demo.time_s(0) + 0.3, d) == Status::ok;
+      }
+      c.reset();
+    }
+  });
+  CHECK(all_ok);
+  CHECK(c.aligned() == 0);
   CHECK(count == 0);
 }
 

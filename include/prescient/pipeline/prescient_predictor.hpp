@@ -7,6 +7,7 @@
 
 #include <prescient/anticipation/anticipation.hpp>
 #include <prescient/anticipation/blender.hpp>
+#include <prescient/anticipation/continuation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/promp/conditioner.hpp>
@@ -84,6 +85,15 @@ struct PredictorSettings {
   /// correlations estimated from those few; like any regression fitted to few samples, its
   /// predictions gain from being shrunk towards the mean. 1: the posterior mean.
   double prediction_shrinkage = 0.9;
+  /// β in [0, 1]: the anticipated prediction is (1 − β) times the ProMP's (above) plus β times
+  /// the continuation of the decided task's demonstrations, y_newest + d(t_ref) − d(t_newest)
+  /// (DemonstrationContinuation: each demonstration aligned to the received samples by open-end
+  /// dynamic time warping, continued from where it matched at its own pace). The ProMP predicts
+  /// through a single linear phase and the correlations of a few demonstrations; the
+  /// demonstrations' own continuations keep their pace and shape, and the two err differently.
+  /// 0: the ProMP's alone.
+  double continuation_weight = 0.4;
+  ContinuationSettings continuation;
   /// true: weigh the received samples as one per basis width (ProMPConditioner::
   /// set_sample_spacing()), with the spacing the mean interval between the stored samples' send
   /// times, so that the posterior does not depend on the operator's sending rate. Off by
@@ -128,7 +138,8 @@ struct PredictorState {
 ///
 /// Per control tick: receive() every packet that arrived, then tick() once. Everything is
 /// preallocated at construction (two conditioners per task, with grid_timing the time
-/// modulation's grid of conditioners per task, the sample history, the buffers);
+/// modulation's grid of conditioners per task, with continuation_weight > 0 the tables of every
+/// demonstration, the sample history, the buffers);
 /// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 class PrescientPredictor {
@@ -161,6 +172,8 @@ class PrescientPredictor {
         soft_(Vector::Zero(tasks.signals())),
         soft_ref_(Vector::Zero(tasks.signals())),
         soft_disp_(Vector::Zero(tasks.signals())),
+        cont_now_(Vector::Zero(tasks.signals())),
+        cont_at_(Vector::Zero(tasks.signals())),
         task_loglik_(std::size_t(tasks.tasks())),
         task_duration_(std::size_t(tasks.tasks())),
         order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
@@ -171,6 +184,9 @@ class PrescientPredictor {
       throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
     if (!(s_.prediction_shrinkage >= 0 && s_.prediction_shrinkage <= 1))
       throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
+    if (!(s_.continuation_weight >= 0 && s_.continuation_weight <= 1))
+      throw Error("PrescientPredictor: continuation_weight must be in [0, 1]");
+    if (s_.continuation_weight > 0) continuation_.emplace(tasks, s_.continuation);
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
@@ -226,6 +242,10 @@ class PrescientPredictor {
         static_cast<void>(marginal_->observe(t, p.values));
         ++marginal_fed_;
       }
+      if (continuation_ && continuation_fed_ == stored_ - 1) {  // a stale sample is not aligned
+        static_cast<void>(continuation_->observe(t, p.values));
+        ++continuation_fed_;
+      }
     }
     return Status::ok;
   }
@@ -262,7 +282,8 @@ class PrescientPredictor {
     if (task_ >= 0) {
       build(active(), active_built_, duration_);
       feed_marginal();
-      if (mode_ == PredictorMode::preparing && active_built_ == stored_) {
+      feed_continuation();
+      if (mode_ == PredictorMode::preparing && active_built_ == stored_ && (!continuation_ || continuation_fed_ == stored_)) {
         predict(now_s);
         static_cast<void>(blender_.start(Scalar(1), from, predicted_));
         mode_ = PredictorMode::blending_in;
@@ -310,6 +331,11 @@ class PrescientPredictor {
   [[nodiscard]] const TaskRecognizer<Scalar, Bases>& recognizer() const noexcept { return recognizer_; }
   [[nodiscard]] const PolicyBlender<Scalar>& blender() const noexcept { return blender_; }
   [[nodiscard]] const PredictorSettings& settings() const noexcept { return s_; }
+  /// The continuation of the demonstrations (nullptr with continuation_weight 0); it follows the
+  /// decided task.
+  [[nodiscard]] const DemonstrationContinuation<Scalar, Bases>* continuation() const noexcept {
+    return continuation_ ? &*continuation_ : nullptr;
+  }
   /// The posterior of the recognised task (valid when state().task >= 0).
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
@@ -336,7 +362,7 @@ class PrescientPredictor {
     buffer_.invalidate();
     stored_ = 0;
     task_ = -1;
-    active_built_ = shadow_built_ = marginal_fed_ = 0;
+    active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = 0;
     rebuilding_ = false;
     retry_ = false;
     divergence_ = 0;
@@ -448,6 +474,8 @@ class PrescientPredictor {
     feed_history(timing_);
     if (marginal_) static_cast<void>(marginal_->set_task(task_));
     marginal_fed_ = 0;
+    if (continuation_) static_cast<void>(continuation_->set_task(task_));
+    continuation_fed_ = 0;
     const auto e = timing_.estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
@@ -538,6 +566,16 @@ class PrescientPredictor {
     }
   }
 
+  /// Feeds the continuation from the stored samples until it has caught up (at most
+  /// refold_per_tick per tick). Samples older than its newest aligned one are skipped.
+  void feed_continuation() noexcept {
+    if (!continuation_) return;
+    for (int n = 0; n < s_.refold_per_tick && continuation_fed_ < stored_; ++n, ++continuation_fed_) {
+      const Scalar t = history_time_(continuation_fed_) - onset_.onset_time_s();
+      if (t >= 0) static_cast<void>(continuation_->observe(t, history_values_.col(continuation_fed_)));
+    }
+  }
+
   void retime(Scalar now_s) noexcept {
     if (rebuilding_) {
       build(shadow(), shadow_built_, shadow_duration_);
@@ -606,6 +644,13 @@ class PrescientPredictor {
         else anchor_.setZero();
       }
       predicted_ += anchor_;
+      // The continuation of the demonstrations, from the newest received sample.
+      const Scalar beta = continued() ? Scalar(s_.continuation_weight) : Scalar(0);
+      if (beta > 0) {
+        static_cast<void>(continuation_->displacement_at(receiver_.newest_send_time_s() - onset_.onset_time_s(), cont_now_));
+        static_cast<void>(continuation_->displacement_at(t_ref, cont_at_));
+        predicted_ = (Scalar(1) - beta) * predicted_ + beta * (delayed_ + cont_at_ - cont_now_);
+      }
       // Refresh the following samples every half horizon: buffer time 0 is this tick.
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
@@ -614,6 +659,10 @@ class PrescientPredictor {
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
           static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), shrinkage, col));
           col += anchor_;
+          if (beta > 0) {
+            static_cast<void>(continuation_->displacement_at(t_ref + dt, cont_at_));
+            col = (Scalar(1) - beta) * col + beta * (delayed_ + cont_at_ - cont_now_);
+          }
         });
       }
     } else if (is_success(buffer_.at(now_s - buffer_filled_at_, predicted_))) {
@@ -621,6 +670,11 @@ class PrescientPredictor {
     } else {
       predicted_ = delayed_;
     }
+  }
+
+  /// True when the continuation is on, has caught up with the stored samples and has aligned one.
+  [[nodiscard]] bool continued() const noexcept {
+    return continuation_ && continuation_fed_ == stored_ && continuation_->aligned() > 0;
   }
 
   /// The posterior mean, shrunk by PredictorSettings::prediction_shrinkage, at time t since the
@@ -641,17 +695,18 @@ class PrescientPredictor {
   TaskRecognizer<Scalar, Bases> recognizer_;
   ContinuousAlphaEstimator<Scalar, Bases> timing_;
   std::optional<MarginalAlphaEstimator<Scalar, Bases>> marginal_;  // only with grid_timing
+  std::optional<DemonstrationContinuation<Scalar, Bases>> continuation_;  // only with continuation_weight > 0
   PolicyBlender<Scalar> blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;
   Vector history_time_;
-  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_;
+  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_;
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
-  Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0;
+  Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
   std::size_t active_index_ = 0;
   Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
