@@ -7,7 +7,7 @@
 ///
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
-///                       [--timing likelihood|predictive|fit]
+///                       [--timing likelihood|predictive|fit] [--continuation-weight B]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
@@ -16,8 +16,12 @@
 ///   re-estimated by the ProMP's marginal likelihood (PredictorSettings::grid_timing with
 ///   MarginalTimingSettings{}; the operator's durations vary by ± 1 s, docs/icub.md), with
 ///   `--timing predictive` by the library's default predictive score, or with `--timing fit` by
-///   the fit to the prior mean alone. Ranges: 1 <= N trials <= 10000, 0 <= S <= 10 s, seed 0 to
-///   10^6, 1 <= training demonstrations <= 100, 0 <= L <= 1; anything else is an error.
+///   the fit to the prior mean alone. The demonstrations' continuation is off
+///   (PredictorSettings::continuation_weight = 0; `--continuation-weight B` blends it in, the
+///   library's default is 0.4): this operator scales the pace of a whole motion, which the
+///   demonstrations' own paces do not follow (docs/icub.md). Ranges: 1 <= N trials <= 10000,
+///   0 <= S <= 10 s, seed 0 to 10^6, 1 <= training demonstrations <= 100, 0 <= L, B <= 1;
+///   anything else is an error.
 #include "../cli.hpp"
 #include "operator.hpp"
 
@@ -57,6 +61,9 @@ struct Options {
   int train_demos = 6;
   /// The duration estimate after the decision: "likelihood", "predictive" or "fit".
   std::string timing = "likelihood";
+  /// PredictorSettings::continuation_weight: 0 here, not the library's 0.4. This operator scales
+  /// the pace of a whole motion (5–7 s), which the demonstrations' own paces do not follow.
+  double continuation = 0;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -150,7 +157,8 @@ Spread spread(std::vector<double> v) {
 /// with none the newest received command does.
 TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
                         const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
-                        std::ofstream* trace, const std::string& timing_mode) {
+                        std::ofstream* trace, const Options& o) {
+  const std::string& timing_mode = o.timing;
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
@@ -160,6 +168,7 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
   ps.grid_timing = timing_mode != "fit";
   // The library's default grid score is the predictive one; this demo's default is the likelihood.
   ps.marginal_timing = timing_mode == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
+  ps.continuation_weight = o.continuation;  // this demo's default: 0 (docs/icub.md)
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
   PrescientPredictor<double, 20> predictor(tasks, ps);
@@ -292,13 +301,14 @@ int main(int argc, char** argv) {
         if (t != "likelihood" && t != "predictive" && t != "fit")
           throw Error("--timing: expected likelihood, predictive or fit, got '" + t + "'");
         o.timing = t;
-      }
+      } else if (a == "--continuation-weight") o.continuation = cli::parse_real(a, value(), 0, 1);
       else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
                    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
-                   "                      [--train-demos N] [--timing likelihood|predictive|fit]\n",
+                   "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
+                   "                      [--continuation-weight B]\n",
                    e.what());
       return 2;
     }
@@ -377,7 +387,7 @@ int main(int argc, char** argv) {
   for (int trial = 0; trial < o.trials; ++trial) {
     Timing untimed;
     tracking.push_back(teleoperate(model, tasks, trial_operator(trial), DelayModel::with_jitter(0, 0), channel_seed(trial),
-                                   Compensation::none, untimed, allocations, nullptr, o.timing));
+                                   Compensation::none, untimed, allocations, nullptr, o));
     qp_failures += tracking.back().qp_failures;
   }
   for (double mean : delays) {
@@ -402,7 +412,7 @@ int main(int argc, char** argv) {
           trace << '\n';
         }
         const auto r = teleoperate(model, tasks, op, dm, channel_seed(trial), mode, timing, allocations,
-                                   trace.is_open() ? &trace : nullptr, o.timing);
+                                   trace.is_open() ? &trace : nullptr, o);
         qp_failures += r.qp_failures;
         (mode == Compensation::round_trip ? row.comp : mode == Compensation::forward ? row.forward : row.plain).push_back(r);
       }

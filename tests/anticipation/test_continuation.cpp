@@ -199,3 +199,56 @@ TEST_CASE("the continuation rejects bad input and settings", "[continuation][err
   s.temperature = -1;
   CHECK_THROWS_AS(DemonstrationContinuation<double>(tasks, s), Error);
 }
+
+TEST_CASE("with per-signal ProMPs each signal is aligned on its own, as a one-signal task", "[continuation]") {
+  // A task learned with Coupling::per_signal says its signals vary independently; its
+  // continuation aligns and weighs each signal alone. Signal n of the 3-signal task must then
+  // behave exactly as the one-signal task learned from signal n alone.
+  const auto demos = test::correlated_demos(5, 3, 41);
+  LearningSettings s;
+  s.bases = 12;
+  s.coupling = Coupling::per_signal;
+  const TaskSet<double> three({learn_promp(demos, s)}, {"three"});
+  DemonstrationContinuation<double> all(three);
+  REQUIRE(all.per_signal());
+  const auto perf = test::correlated_demos(1, 3, 4242)[0];
+  Eigen::VectorXd d3(3), d1(1), y1(1);
+  for (Eigen::Index n = 0; n < 3; ++n) {
+    std::vector<Demonstration> alone = demos;
+    for (auto& d : alone) {
+      d.values = Eigen::MatrixXd(d.values.col(n));
+      d.names = {d.names[std::size_t(n)]};
+    }
+    const TaskSet<double> one({learn_promp(alone, s)}, {"one"});
+    DemonstrationContinuation<double> single(one);
+    all.reset();
+    double moved = 0;
+    for (Eigen::Index k = 0; k < perf.samples() * 3 / 5; ++k) {
+      const double t = perf.time_s(k) - perf.time_s(0);
+      y1(0) = perf.values(k, n);
+      REQUIRE(all.observe(t, perf.values.row(k).transpose()) == Status::ok);
+      REQUIRE(single.observe(t, y1) == Status::ok);
+    }
+    REQUIRE(all.aligned() == single.aligned());
+    for (Eigen::Index i = 0; i < 5; ++i) {
+      CAPTURE(n, i);
+      CHECK(all.weight(i, n) == Approx(single.weight(i)).margin(1e-12));
+      CHECK(all.reached_time_s(i, n) == Approx(single.reached_time_s(i)));
+      moved = std::max(moved, std::abs(all.reached_time_s(i, n) - all.reached_time_s(i, (n + 1) % 3)));
+    }
+    for (const double ahead : {0.2, 1.0}) {
+      REQUIRE(all.displacement_at(all.newest_time_s() + ahead, d3) == Status::ok);
+      REQUIRE(single.displacement_at(single.newest_time_s() + ahead, d1) == Status::ok);
+      CHECK(d3(n) == Approx(d1(0)).margin(1e-9));
+    }
+    CHECK(moved > 0);  // the signals' alignments differ: they are not one joint alignment
+  }
+  // Full coupling aligns all signals together: one alignment for every signal.
+  s.coupling = Coupling::full;
+  const TaskSet<double> joint({learn_promp(demos, s)}, {"joint"});
+  DemonstrationContinuation<double> together(joint);
+  CHECK_FALSE(together.per_signal());
+  for (Eigen::Index k = 0; k < perf.samples() / 2; ++k)
+    REQUIRE(together.observe(perf.time_s(k) - perf.time_s(0), perf.values.row(k).transpose()) == Status::ok);
+  for (Eigen::Index i = 0; i < 5; ++i) CHECK(together.weight(i, 0) == together.weight(i, 2));
+}

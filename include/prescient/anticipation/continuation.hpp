@@ -83,10 +83,10 @@ class DemonstrationContinuation {
     }
     Eigen::Index widest = 0;
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) widest = std::max(widest, tasks.model(k).demonstrations());
-    cost_.resize(g, widest);
-    reached_.resize(widest);
-    mean_cost_.resize(widest);
-    weight_.resize(widest);
+    cost_.resize(g, widest * n);
+    reached_.resize(widest * n);
+    mean_cost_.resize(widest * n);
+    weight_.resize(widest * n);
     sorted_.resize(std::size_t(widest));
     diff_.resize(n);
     static_cast<void>(set_task(0));
@@ -97,6 +97,7 @@ class DemonstrationContinuation {
     if (k < 0 || k >= tasks_->tasks()) return Status::invalid_input;
     task_ = k;
     demos_ = tasks_->model(k).demonstrations();
+    groups_ = tasks_->model(k).coupling() == Coupling::per_signal ? tasks_->signals() : 1;
     mean_duration_ = tasks_->model(k).mean_duration_s();
     reset();
     return Status::ok;
@@ -117,10 +118,15 @@ class DemonstrationContinuation {
     if (aligned_ > 0 && t_s < newest_ + Scalar(s_.spacing) * mean_duration_) return Status::ok;
     const auto inv_var = tasks_->inverse_mean_variance(task_);
     const Eigen::Index g = s_.grid, base = Eigen::Index(first_[std::size_t(task_)]);
-    for (Eigen::Index i = 0; i < demos_; ++i) {
-      auto row = cost_.col(i);
+    for (Eigen::Index col = 0; col < demos_ * groups_; ++col) {
+      const Eigen::Index i = col / groups_, q = col % groups_;  // demonstration, signal group
+      auto row = cost_.col(col);
       const auto x = samples_.middleCols((base + i) * g, g);
-      const auto cost = [&](Eigen::Index j) {
+      const auto cost = [&](Eigen::Index j) -> Scalar {
+        if (groups_ > 1) {  // per signal: signal q alone
+          const Scalar e = y(q) - x(q, j);
+          return e * e * inv_var(q);
+        }
         diff_ = y - x.col(j);
         return diff_.cwiseAbs2().dot(inv_var);
       };
@@ -137,13 +143,13 @@ class DemonstrationContinuation {
         }
       }
       Eigen::Index best = 0;
-      mean_cost_(i) = row.minCoeff(&best);
-      reached_(i) = best;
+      mean_cost_(col) = row.minCoeff(&best);
+      reached_(col) = best;
     }
     ++aligned_;
     newest_ = t_s;
-    mean_cost_.head(demos_) /= Scalar(aligned_);
-    update_weights();
+    mean_cost_.head(demos_ * groups_) /= Scalar(aligned_);
+    for (Eigen::Index q = 0; q < groups_; ++q) update_weights(q);
     return Status::ok;
   }
 
@@ -155,14 +161,18 @@ class DemonstrationContinuation {
     out.setZero();
     if (aligned_ == 0) return Status::warming_up;
     const Eigen::Index g = s_.grid, base = Eigen::Index(first_[std::size_t(task_)]);
-    for (Eigen::Index i = 0; i < demos_; ++i) {
+    for (Eigen::Index col = 0; col < demos_ * groups_; ++col) {
+      const Eigen::Index i = col / groups_, q = col % groups_;
       const auto x = samples_.middleCols((base + i) * g, g);
       const Scalar T = duration_(base + i);
-      const Scalar from = Scalar(reached_(i)) / Scalar(g - 1);
+      const Scalar from = Scalar(reached_(col)) / Scalar(g - 1);
       const Scalar u = std::clamp(from + (t_s - newest_) / T, Scalar(0), Scalar(1)) * Scalar(g - 1);
       const Eigen::Index j = std::min<Eigen::Index>(Eigen::Index(u), g - 2);
       const Scalar a = u - Scalar(j);
-      out += weight_(i) * ((Scalar(1) - a) * x.col(j) + a * x.col(j + 1) - x.col(reached_(i)));
+      if (groups_ > 1)
+        out(q) += weight_(col) * ((Scalar(1) - a) * x(q, j) + a * x(q, j + 1) - x(q, reached_(col)));
+      else
+        out += weight_(col) * ((Scalar(1) - a) * x.col(j) + a * x.col(j + 1) - x.col(reached_(col)));
     }
     return Status::ok;
   }
@@ -173,34 +183,52 @@ class DemonstrationContinuation {
   [[nodiscard]] Eigen::Index aligned() const noexcept { return aligned_; }
   /// t_a, the time of the newest aligned observation (−∞ before any).
   [[nodiscard]] Scalar newest_time_s() const noexcept { return newest_; }
-  /// s_i, the time demonstration i has reached (0 before any observation).
-  [[nodiscard]] Scalar reached_time_s(Eigen::Index i) const noexcept {
-    if (aligned_ == 0 || i < 0 || i >= demos_) return Scalar(0);
-    return Scalar(reached_(i)) / Scalar(s_.grid - 1) * duration_(Eigen::Index(first_[std::size_t(task_)]) + i);
+  /// True when each signal is aligned on its own (the task's ProMP has Coupling::per_signal).
+  [[nodiscard]] bool per_signal() const noexcept { return groups_ > 1; }
+  /// s_i, the time demonstration i has reached (0 before any observation); with per_signal(),
+  /// signal n's alignment (else n is ignored).
+  [[nodiscard]] Scalar reached_time_s(Eigen::Index i, Eigen::Index n = 0) const noexcept {
+    const Eigen::Index c = column(i, n);
+    if (c < 0) return Scalar(0);
+    return Scalar(reached_(c)) / Scalar(s_.grid - 1) * duration_(Eigen::Index(first_[std::size_t(task_)]) + i);
   }
   /// c_i, demonstration i's alignment cost per aligned observation (0 before any).
-  [[nodiscard]] Scalar cost(Eigen::Index i) const noexcept {
-    return aligned_ == 0 || i < 0 || i >= demos_ ? Scalar(0) : mean_cost_(i);
+  [[nodiscard]] Scalar cost(Eigen::Index i, Eigen::Index n = 0) const noexcept {
+    const Eigen::Index c = column(i, n);
+    return c < 0 ? Scalar(0) : mean_cost_(c);
   }
   /// π_i, the weight of demonstration i (they sum to 1; 0 before any observation).
-  [[nodiscard]] Scalar weight(Eigen::Index i) const noexcept {
-    return aligned_ == 0 || i < 0 || i >= demos_ ? Scalar(0) : weight_(i);
+  [[nodiscard]] Scalar weight(Eigen::Index i, Eigen::Index n = 0) const noexcept {
+    const Eigen::Index c = column(i, n);
+    return c < 0 ? Scalar(0) : weight_(c);
   }
   [[nodiscard]] const ContinuationSettings& settings() const noexcept { return s_; }
 
  private:
-  void update_weights() noexcept {
-    const auto c = mean_cost_.head(demos_);
-    std::copy(c.data(), c.data() + demos_, sorted_.begin());
+  /// The column of demonstration i, signal n; −1 if out of range or nothing is aligned.
+  [[nodiscard]] Eigen::Index column(Eigen::Index i, Eigen::Index n) const noexcept {
+    if (aligned_ == 0 || i < 0 || i >= demos_ || n < 0 || n >= tasks_->signals()) return -1;
+    return i * groups_ + (groups_ > 1 ? n : 0);
+  }
+  /// The weights of signal group q's alignments (columns i · groups + q) from their costs.
+  void update_weights(Eigen::Index q) noexcept {
+    Scalar least = std::numeric_limits<Scalar>::infinity();
+    for (Eigen::Index i = 0; i < demos_; ++i) {
+      sorted_[std::size_t(i)] = mean_cost_(i * groups_ + q);
+      least = std::min(least, sorted_[std::size_t(i)]);
+    }
     const auto middle = sorted_.begin() + demos_ / 2;
     std::nth_element(sorted_.begin(), middle, sorted_.begin() + demos_);
     const Scalar scale = Scalar(s_.temperature) * *middle;
-    const Scalar least = c.minCoeff();
+    Scalar total = 0;
     for (Eigen::Index i = 0; i < demos_; ++i) {
+      const Scalar c = mean_cost_(i * groups_ + q);
       // A perfect match of at least half the demonstrations (median 0): those alone, equally.
-      weight_(i) = scale > 0 ? std::exp(-(c(i) - least) / scale) : (c(i) <= least ? Scalar(1) : Scalar(0));
+      Scalar& w = weight_(i * groups_ + q);
+      w = scale > 0 ? std::exp(-(c - least) / scale) : (c <= least ? Scalar(1) : Scalar(0));
+      total += w;
     }
-    weight_.head(demos_) /= weight_.head(demos_).sum();
+    for (Eigen::Index i = 0; i < demos_; ++i) weight_(i * groups_ + q) /= total;
   }
 
   const Tasks* tasks_;
@@ -213,6 +241,7 @@ class DemonstrationContinuation {
   Vector mean_cost_, weight_, diff_;
   std::vector<Scalar> sorted_;
   Eigen::Index task_ = 0, demos_ = 0, aligned_ = 0;
+  Eigen::Index groups_ = 1;         // signal groups aligned on their own: 1, or N (Coupling::per_signal)
   Scalar mean_duration_ = 1, newest_ = 0;
 };
 
