@@ -2,7 +2,8 @@
 /// @file
 /// @brief Pipeline benchmark: one prescient-predictor tick (receive the arrived packets,
 /// recognise, time-modulate, condition, anticipate, blend) with 10 tasks of 20 signals × 20
-/// basis functions, streamed through a 0.75 s ± 0.3 s channel at 100 Hz.
+/// basis functions, streamed through a 0.75 s ± 0.3 s channel at 100 Hz; and the same tick
+/// with other duration estimates, or without the demonstrations' continuation.
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
@@ -46,13 +47,15 @@ int main() {
     names.push_back("task" + std::to_string(k));
   }
   const TaskSet<double, 20> tasks(std::move(models), names);
-  // The library default (the predictive score), then the marginal likelihood, then the fit alone.
-  std::vector<double> us[3];
+  // The library default (the predictive score, the demonstrations' continuation blended in), then
+  // the marginal likelihood, then the fit alone, then the default without the continuation.
+  std::vector<double> us[4];
   long predicting = 0, ticks = 0;
-  for (const int timing : {0, 1, 2}) {
+  for (const int timing : {0, 1, 2, 3}) {
     PredictorSettings ps;
     if (timing == 1) ps.marginal_timing = MarginalTimingSettings{};
     if (timing == 2) ps.grid_timing = false;
+    if (timing == 3) ps.continuation_weight = 0;
     PrescientPredictor<double, 20> predictor(tasks, ps);
     DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
     Eigen::VectorXd y(20), reference(20);
@@ -84,5 +87,6 @@ int main() {
   bench::print_row("tick: receive + recognise + time-modulate + condition + blend", bench::summarise(us[0]));
   bench::print_row("tick, duration by the marginal likelihood instead", bench::summarise(us[1]));
   bench::print_row("tick, duration by the fit alone (grid_timing off)", bench::summarise(us[2]));
+  bench::print_row("tick, without the demonstrations' continuation", bench::summarise(us[3]));
   return 0;
 }
