@@ -17,6 +17,7 @@
 
 namespace prescient {
 
+/// Settings of DemonstrationContinuation (chosen on leave-one-out folds, docs/promp.md).
 struct ContinuationSettings {
   /// Phases at which each demonstration is tabulated (its own reconstruction from the ProMP's
   /// weights w_i, Eq. (7), at its own duration); the alignment's resolution. ≥ 2.
@@ -41,7 +42,10 @@ struct ContinuationSettings {
 ///
 /// the displacement each demonstration made from where it matched, at its own pace, with c_i its
 /// alignment cost per aligned observation. x_i is held at its end. Tables for every task are
-/// built at construction; set_task(), reset(), observe() and displacement_at() allocate nothing.
+/// built at construction (N × grid values per demonstration of every task: 1.9 MB for 10 tasks of
+/// 6 demonstrations of 20 signals in double); set_task(), reset(), observe() and
+/// displacement_at() allocate nothing. With Coupling::per_signal each signal is aligned and
+/// weighted on its own (the signals vary independently); the formula above then holds per signal.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 class DemonstrationContinuation {
  public:
