@@ -18,8 +18,8 @@
 ///   `--timing predictive` by the library's default predictive score, or with `--timing fit` by
 ///   the fit to the prior mean alone. The demonstrations' continuation is off
 ///   (PredictorSettings::continuation_weight = 0; `--continuation-weight B` blends it in, the
-///   library's default is 0.4): this operator scales the pace of a whole motion, which the
-///   demonstrations' own paces do not follow (docs/icub.md). Ranges: 1 <= N trials <= 10000,
+///   library's default is 0.4): on this synthetic operator it raises the error (docs/promp.md,
+///   where the causes ruled out are). Ranges: 1 <= N trials <= 10000,
 ///   0 <= S <= 10 s, seed 0 to 10^6, 1 <= training demonstrations <= 100, 0 <= L, B <= 1;
 ///   anything else is an error.
 #include "../cli.hpp"
@@ -61,8 +61,8 @@ struct Options {
   int train_demos = 6;
   /// The duration estimate after the decision: "likelihood", "predictive" or "fit".
   std::string timing = "likelihood";
-  /// PredictorSettings::continuation_weight: 0 here, not the library's 0.4. This operator scales
-  /// the pace of a whole motion (5–7 s), which the demonstrations' own paces do not follow.
+  /// PredictorSettings::continuation_weight: 0 here, not the library's 0.4, which raises this
+  /// operator's error (docs/promp.md).
   double continuation = 0;
 };
 
