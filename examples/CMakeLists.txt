@@ -43,6 +43,9 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME eval.auto_shrinkage COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
            -DTRIALS=12 -DOPTION=--prediction-shrinkage -DKEY=prediction_shrinkage -DSEL=shrinkage -DCOUNT=6
            -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_choice.cmake)
+  add_test(NAME eval.auto_continuation COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
+           -DTRIALS=12 -DOPTION=--continuation-weight -DKEY=continuation_weight -DSEL=continuation -DCOUNT=6
+           -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_choice.cmake)
   # A wide basis under the condition limit.
   add_test(NAME eval.wide_basis_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --bases 12 --basis-width 0.2)
@@ -85,6 +88,7 @@ if(PRESCIENT_BUILD_TESTS)
       "eval.error.prediction_shrinkage_auto_paper|prescient-eval|--prediction-shrinkage: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--prediction-shrinkage!auto"
       "eval.error.prediction_shrinkage_paper|prescient-eval|--prediction-shrinkage: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--prediction-shrinkage!0.5"
       "eval.error.continuation_range|prescient-eval|--continuation-weight: expected a value in .0, 1.|table1!--train!${tiny}!--test!${tiny}!--continuation-weight!1.5"
+      "eval.error.continuation_auto_paper|prescient-eval|--continuation-weight: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--continuation-weight!auto"
       "eval.error.continuation_paper|prescient-eval|--continuation-weight: --method paper predicts with the posterior mean|table1!--train!${tiny}!--test!${tiny}!--method!paper!--continuation-weight!0.5"
       "eval.error.unknown_coupling|prescient-eval|--coupling: expected full or per-signal, got 'some'|table1!--train!${tiny}!--test!${tiny}!--coupling!some"
       "eval.error.timing_value|prescient-eval|--timing: expected fit, likelihood or predictive, got 'yes'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--timing!yes"

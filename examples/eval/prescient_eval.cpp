@@ -48,9 +48,13 @@ const char* usage =
     "                                        0.9); auto: chosen among 1, 0.9, ..., 0.5 by leave-one-out\n"
     "                                        table1 on the --train demos alone, reported as\n"
     "                                        \"prediction_shrinkage\" and \"shrinkage_selection\"\n"
-    "  --continuation-weight B               blend the demonstrations' continuation into the prediction\n"
+    "  --continuation-weight B|auto          blend the demonstrations' continuation into the prediction\n"
     "                                        with weight B in [0, 1] (PredictorSettings::\n"
-    "                                        continuation_weight, default 0.4; 0: the ProMP's alone)\n"
+    "                                        continuation_weight, default 0.4; 0: the ProMP's alone);\n"
+    "                                        auto: chosen among 0, 0.2, ..., 1 by leave-one-out table1\n"
+    "                                        on the --train demos alone (after the width and the\n"
+    "                                        shrinkage), reported as \"continuation_weight\" and\n"
+    "                                        \"continuation_selection\"\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -219,11 +223,14 @@ int main(int argc, char** argv) {
         settings.prediction_shrinkage = l;
       }
     }
+    const bool auto_continuation = args.count("--continuation-weight") && args["--continuation-weight"] == "auto";
     if (args.count("--continuation-weight")) {
       if (method == "paper") throw Error("--continuation-weight: --method paper predicts with the posterior mean");
-      const double b = number(args, "--continuation-weight");
-      if (!(b >= 0 && b <= 1)) throw Error("--continuation-weight: expected a value in [0, 1]");
-      settings.continuation_weight = b;
+      if (!auto_continuation) {
+        const double b = number(args, "--continuation-weight");
+        if (!(b >= 0 && b <= 1)) throw Error("--continuation-weight: expected a value in [0, 1]");
+        settings.continuation_weight = b;
+      }
     }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];
@@ -254,7 +261,7 @@ int main(int argc, char** argv) {
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
     if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
     // Settings chosen on the training demos alone (the width first, then the shrinkage at that
-    // width); the test demos play no part in them.
+    // width, then the continuation's weight); the test demos play no part in them.
     std::string chosen_json;
     const auto selection = [](const char* key, const eval::FoldChoice& choice) {
       std::string j = std::string(", \"") + key + "_selection\": [";
@@ -275,6 +282,11 @@ int main(int argc, char** argv) {
       const auto choice = eval::choose_prediction_shrinkage(train, settings);
       settings.prediction_shrinkage = choice.value;
       chosen_json += ", \"prediction_shrinkage\": " + json_number(choice.value) + selection("shrinkage", choice);
+    }
+    if (auto_continuation) {
+      const auto choice = eval::choose_continuation_weight(train, settings);
+      settings.continuation_weight = choice.value;
+      chosen_json += ", \"continuation_weight\": " + json_number(choice.value) + selection("continuation", choice);
     }
     std::string json;
     if (command == "table1") {

@@ -291,4 +291,11 @@ inline FoldChoice choose_prediction_shrinkage(const std::vector<Task>& train, co
   return choose_by_folds(train, s, values, [](Settings& c, double l) { c.prediction_shrinkage = l; });
 }
 
+/// The weight of the demonstrations' continuation chosen from the training demos
+/// (`--continuation-weight auto`).
+inline FoldChoice choose_continuation_weight(const std::vector<Task>& train, const Settings& s,
+                                             const std::vector<double>& values = {0.0, 0.2, 0.4, 0.6, 0.8, 1.0}) {
+  return choose_by_folds(train, s, values, [](Settings& c, double b) { c.continuation_weight = b; });
+}
+
 }  // namespace prescient::eval

@@ -1,7 +1,8 @@
-# `prescient-eval table1 ... OPTION auto` on DATA (OPTION --basis-width or --prediction-shrinkage,
-# reported as KEY with the candidates in SEL_selection, COUNT of them): passes only if the
-# reported value is the candidate with the smallest mean of the three leave-one-out cuts, every
-# candidate has TRIALS leave-one-out trials, and the table equals a run given that value explicitly.
+# `prescient-eval table1 ... OPTION auto` on DATA (OPTION --basis-width, --prediction-shrinkage or
+# --continuation-weight, reported as KEY with the candidates in SEL_selection, COUNT of them):
+# passes only if the reported value is the candidate with the smallest mean of the three
+# leave-one-out cuts, every candidate has TRIALS leave-one-out trials, and the table equals a run
+# given that value explicitly.
 set(common table1 --train ${DATA} --test ${DATA} --train-demos 1-4 --test-demos 5-5)
 execute_process(COMMAND ${TOOL} ${common} ${OPTION} auto RESULT_VARIABLE rc OUTPUT_VARIABLE auto ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
