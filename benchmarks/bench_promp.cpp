@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
 /// @brief ProMP benchmark: the real-time update at full coupling (66 signals × 20 basis
-/// functions), the per-signal (paper) mode, a dense Eq. (12)–(14) update for contrast, and
-/// learning from 54 demonstrations.
+/// functions), the per-signal (paper) mode, a dense Eq. (12)–(14) update for contrast, the
+/// demonstrations' continuation (one aligned sample), and learning from 54 demonstrations.
 ///
 /// Uses the Xsens put-aside-box data (66 joint angles) when present, else synthetic data of the
 /// same shape. Prints a Markdown table; run it on an idle machine.
+#include <prescient/anticipation/continuation.hpp>
 #include <prescient/io/csv.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
@@ -45,6 +46,27 @@ std::vector<Demonstration> box_demos(const std::filesystem::path& data, bool& re
     out.push_back(d);
   }
   return out;
+}
+
+/// Align one 66-dim sample to the demonstrations (DemonstrationContinuation::observe) and predict
+/// the displacement 0.5 s ahead; a new motion every pass over the stream.
+bench::Timing continuation_update(const TaskSet<double, 20>& tasks, const Demonstration& stream, std::size_t calls) {
+  DemonstrationContinuation<double, 20> c(tasks);
+  Eigen::VectorXd y(tasks.signals()), ahead(tasks.signals());
+  const Eigen::Index t = stream.samples();
+  long skipped = 0;
+  const auto timing = bench::time_each(calls, [&](std::size_t i) {
+    const Eigen::Index k = Eigen::Index(i) % t;
+    if (k == 0) c.reset();
+    const long before = c.aligned();
+    y = stream.values.row(k).transpose();
+    static_cast<void>(c.observe(stream.time_s(k) - stream.time_s(0), y));
+    skipped += c.aligned() == before;
+    static_cast<void>(c.displacement_at(c.newest_time_s() + 0.5, ahead));
+    bench::keep(ahead);
+  });
+  if (skipped > 0) std::printf("(continuation: %ld of %zu samples closer than the spacing, not aligned)\n", skipped, calls);
+  return timing;
 }
 
 /// Observe one 66-dim sample, predict the current and the next sample: the real-time update.
@@ -120,6 +142,10 @@ int main(int argc, char** argv) {
     bench::print_row("update, per-signal (paper), 66 sig x 20 bf, D=" + std::to_string(d) + " (fixed m)",
                      realtime_update<20>(per, stream, 20000));
     if (d == 6) bench::print_row("dense Eq. (12)-(14) update, " + shape, dense_update(dyn, stream, 200));
+    if (d == 6) {
+      const TaskSet<double, 20> one({fixed}, {"box"});
+      bench::print_row("continuation: align to D=6 demonstrations + predict 0.5 s ahead", continuation_update(one, stream, 20000));
+    }
   }
   // Learning from 54 demonstrations (the size of the paper's training set): the recorded demos
   // repeated with a little noise.
