@@ -214,24 +214,19 @@ int main(int argc, char** argv) {
       if (v != "on" && v != "off") throw Error("--sample-spacing: expected on or off, got '" + v + "'");
       settings.sample_spacing = v == "on";
     }
-    const bool auto_shrinkage = args.count("--prediction-shrinkage") && args["--prediction-shrinkage"] == "auto";
-    if (args.count("--prediction-shrinkage")) {
-      if (method == "paper") throw Error("--prediction-shrinkage: --method paper predicts with the posterior mean");
-      if (!auto_shrinkage) {
-        const double l = number(args, "--prediction-shrinkage");
-        if (!(l >= 0 && l <= 1)) throw Error("--prediction-shrinkage: expected a value in [0, 1]");
-        settings.prediction_shrinkage = l;
-      }
-    }
-    const bool auto_continuation = args.count("--continuation-weight") && args["--continuation-weight"] == "auto";
-    if (args.count("--continuation-weight")) {
-      if (method == "paper") throw Error("--continuation-weight: --method paper predicts with the posterior mean");
-      if (!auto_continuation) {
-        const double b = number(args, "--continuation-weight");
-        if (!(b >= 0 && b <= 1)) throw Error("--continuation-weight: expected a value in [0, 1]");
-        settings.continuation_weight = b;
-      }
-    }
+    // An option of this library's prediction that --method paper does not take: a value in
+    // [0, 1] into `out`, or "auto" (true: chosen later on the training demos).
+    const auto fraction_or_auto = [&](const std::string& key, double& out) {
+      if (!args.count(key)) return false;
+      if (method == "paper") throw Error(key + ": --method paper predicts with the posterior mean");
+      if (args[key] == "auto") return true;
+      const double v = number(args, key);
+      if (!(v >= 0 && v <= 1)) throw Error(key + ": expected a value in [0, 1]");
+      out = v;
+      return false;
+    };
+    const bool auto_shrinkage = fraction_or_auto("--prediction-shrinkage", settings.prediction_shrinkage);
+    const bool auto_continuation = fraction_or_auto("--continuation-weight", settings.continuation_weight);
     if (args.count("--timing")) {
       const std::string v = args["--timing"];
       if (v != "fit" && v != "likelihood" && v != "predictive")
