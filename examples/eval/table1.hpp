@@ -100,8 +100,10 @@ struct Table1 {
 
 /// Recognises, time-modulates and conditions on the samples before `cut` (index), then returns
 /// the RMS error of the prediction of the remaining samples; `task_out` gets the recognised task.
+/// `continued` (the continuation of the task set's demonstrations, nullptr without it) is reset
+/// and fed the samples before the cut.
 inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s, const Demonstration& d, Eigen::Index cut,
-                                Eigen::Index& task_out) {
+                                Eigen::Index& task_out, DemonstrationContinuation<double>* continued) {
   // Table 1 recognises from every sample before the cut: no early decision.
   RecognitionSettings rs = s.recognition;
   rs.early_margin = std::numeric_limits<double>::infinity();
@@ -153,14 +155,12 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   }
   // The continuation of the demonstrations, blended in as the predictor does: from the last sample
   // before the cut, y + d(t) − d(t_last).
-  const double beta = s.continuation_weight;
-  std::optional<DemonstrationContinuation<double>> continued;
+  const double beta = continued ? s.continuation_weight : 0.0;
   Eigen::VectorXd at_cut = Eigen::VectorXd::Zero(d.signals()), displacement(d.signals());
   const Eigen::VectorXd last = d.values.row(cut - 1).transpose();
   const double t_last = d.time_s(cut - 1) - d.time_s(0);
   if (beta > 0) {
-    continued.emplace(tasks, s.continuation);
-    static_cast<void>(continued->set_task(task));
+    static_cast<void>(continued->set_task(task));  // and reset
     for (Eigen::Index k = 0; k < cut; ++k)
       if (continued->observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()) != Status::ok)
         throw Error(d.source + ": observation rejected by the continuation");
@@ -200,6 +200,9 @@ inline Table1 summarised(Table1 t) {
 /// The Table 1 protocol over every demonstration of `test` (task names must match `train`'s).
 inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s) {
   const auto tasks = learn_task_set(train, s.learning);
+  // One continuation for every cut of every trial: its tables of every demonstration are built once.
+  std::optional<DemonstrationContinuation<double>> continued;
+  if (s.continuation_weight > 0) continued.emplace(tasks, s.continuation);
   Table1 out;
   for (const auto& task : test) {
     const Eigen::Index truth = training_index(tasks, task.name);
@@ -215,7 +218,7 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
       double* errs[3] = {&r.recognition, &r.quarter, &r.half};
       for (int c = 0; c < 3; ++c) {
         Eigen::Index k = -1;
-        *errs[c] = predict_after_cut(tasks, s, d, std::max<Eigen::Index>(cuts[c], 2), k);
+        *errs[c] = predict_after_cut(tasks, s, d, std::max<Eigen::Index>(cuts[c], 2), k, continued ? &*continued : nullptr);
         if (c == 0) {
           r.recognised_task = k;
           r.recognised = k == truth;

@@ -554,26 +554,27 @@ class PrescientPredictor {
     }
   }
 
-  /// Feeds the grid time modulation (MarginalAlphaEstimator) from the stored samples until it has
-  /// caught up: at most refold_per_tick samples and one accepted sample (grid conditioner
-  /// updates) per tick.
-  void feed_marginal() noexcept {
-    if (!marginal_) return;
-    const long before = marginal_->accepted();
-    for (int n = 0; n < s_.refold_per_tick && marginal_fed_ < stored_ && marginal_->accepted() == before; ++n, ++marginal_fed_) {
-      const Scalar t = history_time_(marginal_fed_) - onset_.onset_time_s();
-      if (t >= 0) static_cast<void>(marginal_->observe(t, history_values_.col(marginal_fed_)));
+  /// Feeds `o` the stored samples from index `fed` on, at their time since the onset, until it
+  /// has caught up: at most refold_per_tick samples per tick, fewer once `more()` is false.
+  template <typename Observer, typename More>
+  void feed_stored(Observer& o, Eigen::Index& fed, More&& more) noexcept {
+    for (int n = 0; n < s_.refold_per_tick && fed < stored_ && more(); ++n, ++fed) {
+      const Scalar t = history_time_(fed) - onset_.onset_time_s();
+      if (t >= 0) static_cast<void>(o.observe(t, history_values_.col(fed)));
     }
   }
 
-  /// Feeds the continuation from the stored samples until it has caught up (at most
-  /// refold_per_tick per tick). Samples older than its newest aligned one are skipped.
+  /// The grid time modulation (MarginalAlphaEstimator): also at most one accepted sample (grid
+  /// conditioner updates) per tick.
+  void feed_marginal() noexcept {
+    if (!marginal_) return;
+    const long before = marginal_->accepted();
+    feed_stored(*marginal_, marginal_fed_, [&] { return marginal_->accepted() == before; });
+  }
+
+  /// The continuation; samples older than its newest aligned one are skipped.
   void feed_continuation() noexcept {
-    if (!continuation_) return;
-    for (int n = 0; n < s_.refold_per_tick && continuation_fed_ < stored_; ++n, ++continuation_fed_) {
-      const Scalar t = history_time_(continuation_fed_) - onset_.onset_time_s();
-      if (t >= 0) static_cast<void>(continuation_->observe(t, history_values_.col(continuation_fed_)));
-    }
+    if (continuation_) feed_stored(*continuation_, continuation_fed_, [] { return true; });
   }
 
   void retime(Scalar now_s) noexcept {
