@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 using namespace prescient;
@@ -25,6 +26,29 @@ inline Eigen::VectorXd demo_at(const ProMP<double>& model, Eigen::Index i, doubl
   p.basis.evaluate(z, phi);
   for (Eigen::Index n = 0; n < model.signals(); ++n) out(n) = phi.dot(p.demo_weights.col(i).segment(n * m, m));
   return out;
+}
+
+/// The full open-end dynamic-time-warping table of the observations `seen` against demonstration
+/// i on a grid of G phases, D(a, j) = c(a, j) + min(D(a−1, j), D(a−1, j−1), D(a, j−1)),
+/// D(0, 0) = c(0, 0), with the local cost `local(y, x)`: {the least D of the last row divided by
+/// the observations, its phase index}.
+template <typename Local>
+std::pair<double, Eigen::Index> full_alignment(const std::vector<Eigen::VectorXd>& seen, const ProMP<double>& model,
+                                               Eigen::Index i, Eigen::Index G, Local&& local) {
+  const auto n = seen.size();
+  Eigen::MatrixXd table(Eigen::Index(n), G);
+  for (std::size_t a = 0; a < n; ++a)
+    for (Eigen::Index j = 0; j < G; ++j) {
+      double best = std::numeric_limits<double>::infinity();
+      if (a == 0 && j == 0) best = 0;
+      if (a > 0) best = std::min(best, table(Eigen::Index(a - 1), j));
+      if (a > 0 && j > 0) best = std::min(best, table(Eigen::Index(a - 1), j - 1));
+      if (j > 0) best = std::min(best, table(Eigen::Index(a), j - 1));
+      table(Eigen::Index(a), j) = local(seen[a], demo_at(model, i, double(j) / double(G - 1))) + best;
+    }
+  Eigen::Index end = 0;
+  const double total = table.row(Eigen::Index(n - 1)).minCoeff(&end);
+  return {total / double(n), end};
 }
 
 inline TaskSet<double> two_tasks() {
@@ -55,25 +79,12 @@ TEST_CASE("the incremental alignment equals a full dynamic-time-warping table", 
     REQUIRE(c.observe(t, perf.values.row(k).transpose()) == Status::ok);
     if (c.aligned() == before) continue;  // closer than the spacing: not aligned
     seen.push_back(perf.values.row(k).transpose());
-    // The full table: D(a, j) = c(a, j) + min(D(a−1, j), D(a−1, j−1), D(a, j−1)), D(0, 0) = c(0, 0).
     std::vector<double> cost(static_cast<std::size_t>(D));
     for (Eigen::Index i = 0; i < D; ++i) {
-      const auto n = seen.size();
-      Eigen::MatrixXd table(Eigen::Index(n), G);
-      for (std::size_t a = 0; a < n; ++a)
-        for (Eigen::Index j = 0; j < G; ++j) {
-          const Eigen::VectorXd diff = seen[a] - demo_at(model, i, double(j) / double(G - 1));
-          const double local = diff.cwiseAbs2().dot(inv_var);
-          double best = std::numeric_limits<double>::infinity();
-          if (a == 0 && j == 0) best = 0;
-          if (a > 0) best = std::min(best, table(Eigen::Index(a - 1), j));
-          if (a > 0 && j > 0) best = std::min(best, table(Eigen::Index(a - 1), j - 1));
-          if (j > 0) best = std::min(best, table(Eigen::Index(a), j - 1));
-          table(Eigen::Index(a), j) = local + best;
-        }
-      Eigen::Index end = 0;
-      const double total = table.row(Eigen::Index(n - 1)).minCoeff(&end);
-      cost[std::size_t(i)] = total / double(n);
+      const auto [mean, end] = full_alignment(seen, model, i, G, [&](const Eigen::VectorXd& y, const Eigen::VectorXd& x) {
+        return (y - x).cwiseAbs2().dot(inv_var);
+      });
+      cost[std::size_t(i)] = mean;
       CHECK(c.cost(i) == Approx(cost[std::size_t(i)]).epsilon(1e-10));
       CHECK(c.reached_time_s(i) == Approx(double(end) / double(G - 1) * model.durations_s()[std::size_t(i)]));
     }
@@ -198,18 +209,25 @@ TEST_CASE("the continuation rejects bad input and settings", "[continuation][err
   s = {};
   s.temperature = -1;
   CHECK_THROWS_AS(DemonstrationContinuation<double>(tasks, s), Error);
+  for (const double kappa : {-0.5, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    s = {};
+    s.joint_cost = kappa;
+    CHECK_THROWS_WITH(DemonstrationContinuation<double>(tasks, s), Catch::Contains("joint_cost"));
+  }
 }
 
 TEST_CASE("with per-signal ProMPs each signal is aligned on its own, as a one-signal task", "[continuation]") {
-  // A task learned with Coupling::per_signal says its signals vary independently; its
-  // continuation aligns and weighs each signal alone. Signal n of the 3-signal task must then
-  // behave exactly as the one-signal task learned from signal n alone.
+  // A task learned with Coupling::per_signal says its signals vary independently; with
+  // joint_cost 0 its continuation aligns and weighs each signal alone. Signal n of the 3-signal
+  // task must then behave exactly as the one-signal task learned from signal n alone.
   const auto demos = test::correlated_demos(5, 3, 41);
   LearningSettings s;
   s.bases = 12;
   s.coupling = Coupling::per_signal;
   const TaskSet<double> three({learn_promp(demos, s)}, {"three"});
-  DemonstrationContinuation<double> all(three);
+  ContinuationSettings alone_settings;
+  alone_settings.joint_cost = 0;
+  DemonstrationContinuation<double> all(three, alone_settings);
   REQUIRE(all.per_signal());
   const auto perf = test::correlated_demos(1, 3, 4242)[0];
   Eigen::VectorXd d3(3), d1(1), y1(1);
@@ -220,7 +238,7 @@ TEST_CASE("with per-signal ProMPs each signal is aligned on its own, as a one-si
       d.names = {d.names[std::size_t(n)]};
     }
     const TaskSet<double> one({learn_promp(alone, s)}, {"one"});
-    DemonstrationContinuation<double> single(one);
+    DemonstrationContinuation<double> single(one, alone_settings);
     all.reset();
     double moved = 0;
     for (Eigen::Index k = 0; k < perf.samples() * 3 / 5; ++k) {
@@ -251,4 +269,63 @@ TEST_CASE("with per-signal ProMPs each signal is aligned on its own, as a one-si
   for (Eigen::Index k = 0; k < perf.samples() / 2; ++k)
     REQUIRE(together.observe(perf.time_s(k) - perf.time_s(0), perf.values.row(k).transpose()) == Status::ok);
   for (Eigen::Index i = 0; i < 5; ++i) CHECK(together.weight(i, 0) == together.weight(i, 2));
+}
+
+TEST_CASE("per-signal alignment adds joint_cost times the mean cost of all signals", "[continuation]") {
+  // Signal n's alignment is the full table of (y_n − x_n)² / v̄_n + κ mean_m (y_m − x_m)² / v̄_m,
+  // for κ = 1 (the default) and 3; and a signal that does not move at all is placed with the
+  // others, where alone (κ = 0) it stays at its demonstrations' start.
+  auto demos = test::correlated_demos(4, 3, 43);
+  for (auto& d : demos) d.values.col(2).setConstant(1.5);  // signal 2 never moves
+  LearningSettings s;
+  s.bases = 12;
+  s.coupling = Coupling::per_signal;
+  const TaskSet<double> tasks({learn_promp(demos, s)}, {"task"});
+  const auto& model = tasks.model(0);
+  const Eigen::VectorXd inv_var = tasks.inverse_mean_variance(0);
+  auto perf = test::correlated_demos(1, 3, 4343)[0];
+  perf.values.col(2).setConstant(1.5);
+  for (const double kappa : {1.0, 3.0}) {
+    ContinuationSettings cs;
+    cs.grid = 31;
+    cs.joint_cost = kappa;
+    DemonstrationContinuation<double> c(tasks, cs);
+    std::vector<Eigen::VectorXd> seen;
+    for (Eigen::Index k = 0; k < perf.samples() * 2 / 3; k += 3) {
+      const Eigen::Index before = c.aligned();
+      REQUIRE(c.observe(perf.time_s(k) - perf.time_s(0), perf.values.row(k).transpose()) == Status::ok);
+      if (c.aligned() > before) seen.push_back(perf.values.row(k).transpose());
+    }
+    REQUIRE(seen.size() > 10);
+    for (Eigen::Index n = 0; n < 3; ++n)
+      for (Eigen::Index i = 0; i < model.demonstrations(); ++i) {
+        const auto [mean, end] = full_alignment(seen, model, i, cs.grid, [&](const Eigen::VectorXd& y, const Eigen::VectorXd& x) {
+          const Eigen::ArrayXd e = (y - x).array().square() * inv_var.array();
+          return e(n) + kappa * e.mean();
+        });
+        CAPTURE(kappa, n, i);
+        CHECK(c.cost(i, n) == Approx(mean).epsilon(1e-10));
+        CHECK(c.reached_time_s(i, n) == Approx(double(end) / double(cs.grid - 1) * model.durations_s()[std::size_t(i)]));
+      }
+  }
+  // The still signal: alone it matches every sample equally and stays at the start; with the
+  // joint cost it reaches where the moving signals do.
+  ContinuationSettings alone, joined;
+  alone.joint_cost = 0;
+  DemonstrationContinuation<double> a(tasks, alone), b(tasks, joined);
+  for (Eigen::Index k = 0; k < perf.samples() * 2 / 3; ++k) {
+    const double t = perf.time_s(k) - perf.time_s(0);
+    REQUIRE(a.observe(t, perf.values.row(k).transpose()) == Status::ok);
+    REQUIRE(b.observe(t, perf.values.row(k).transpose()) == Status::ok);
+  }
+  long far = 0;
+  for (Eigen::Index i = 0; i < model.demonstrations(); ++i) {
+    const double T = model.durations_s()[std::size_t(i)], still = b.reached_time_s(i, 2);
+    const double m0 = b.reached_time_s(i, 0), m1 = b.reached_time_s(i, 1);
+    CAPTURE(i, T, a.reached_time_s(i, 2), still, m0, m1);
+    CHECK(a.reached_time_s(i, 2) < 0.1 * T);  // alone: at the start
+    CHECK(std::min(std::abs(still - m0), std::abs(still - m1)) < 0.1 * T);  // joined: with a moving signal
+    far += std::min(m0, m1) > 0.3 * T;
+  }
+  CHECK(far >= 2);  // the moving signals got well past the start in most demonstrations
 }

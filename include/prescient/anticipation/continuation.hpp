@@ -28,6 +28,12 @@ struct ContinuationSettings {
   /// τ > 0 of the weights: demonstration i with mean alignment cost c_i weighs
   /// exp(−(c_i − min c) / (τ · median c)).
   double temperature = 0.5;
+  /// κ ≥ 0, with Coupling::per_signal (each signal aligned on its own): signal n's local cost is
+  /// (y_n − x_n)² / v̄_n + κ · (1/N) Σ_m (y_m − x_m)² / v̄_m. A signal that hardly moves matches a
+  /// whole stretch of a demonstration about equally well; alone it is placed at the stretch's
+  /// start, behind the motion. The mean cost of all signals places it with the others. 0: each
+  /// signal alone.
+  double joint_cost = 1.0;
 };
 
 /// Aligns the demonstrations of one task to the observations of a new performance and continues
@@ -45,7 +51,9 @@ struct ContinuationSettings {
 /// built at construction (N × grid values per demonstration of every task: 1.9 MB for 10 tasks of
 /// 6 demonstrations of 20 signals in double); set_task(), reset(), observe() and
 /// displacement_at() allocate nothing. With Coupling::per_signal each signal is aligned and
-/// weighted on its own (the signals vary independently); the formula above then holds per signal.
+/// weighted on its own (the signals vary independently), its cost, and so its weights, joined by
+/// ContinuationSettings::joint_cost times the mean cost of all signals; the formula above then
+/// holds per signal.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 class DemonstrationContinuation {
  public:
@@ -60,6 +68,8 @@ class DemonstrationContinuation {
       throw Error("DemonstrationContinuation: spacing must be finite and > 0");
     if (!(settings.temperature > 0) || !std::isfinite(settings.temperature))
       throw Error("DemonstrationContinuation: temperature must be finite and > 0");
+    if (!(settings.joint_cost >= 0) || !std::isfinite(settings.joint_cost))
+      throw Error("DemonstrationContinuation: joint_cost must be finite and >= 0");
     const Eigen::Index n = tasks.signals(), g = settings.grid;
     Eigen::Index most = 0;
     first_.resize(std::size_t(tasks.tasks()) + 1);
@@ -93,6 +103,7 @@ class DemonstrationContinuation {
     weight_.resize(widest * n);
     sorted_.resize(std::size_t(widest));
     diff_.resize(n);
+    joint_.resize(g);
     static_cast<void>(set_task(0));
   }
 
@@ -126,10 +137,15 @@ class DemonstrationContinuation {
       const Eigen::Index i = col / groups_, q = col % groups_;  // demonstration, signal group
       auto row = cost_.col(col);
       const auto x = samples_.middleCols((base + i) * g, g);
+      if (groups_ > 1 && q == 0 && s_.joint_cost > 0)  // κ times the mean cost over signals, per sample
+        for (Eigen::Index j = 0; j < g; ++j) {
+          diff_ = y - x.col(j);
+          joint_(j) = Scalar(s_.joint_cost) * diff_.cwiseAbs2().dot(inv_var) / Scalar(groups_);
+        }
       const auto cost = [&](Eigen::Index j) -> Scalar {
-        if (groups_ > 1) {  // per signal: signal q alone
+        if (groups_ > 1) {  // per signal: signal q, plus κ times the mean over signals
           const Scalar e = y(q) - x(q, j);
-          return e * e * inv_var(q);
+          return e * e * inv_var(q) + (s_.joint_cost > 0 ? joint_(j) : Scalar(0));
         }
         diff_ = y - x.col(j);
         return diff_.cwiseAbs2().dot(inv_var);
@@ -242,7 +258,7 @@ class DemonstrationContinuation {
   Vector duration_;                 // T_i of every tabulated demonstration
   Matrix cost_;                     // grid × D: the alignment's accumulated cost, one column a demo
   Eigen::Matrix<Eigen::Index, Eigen::Dynamic, 1> reached_;
-  Vector mean_cost_, weight_, diff_;
+  Vector mean_cost_, weight_, diff_, joint_;
   std::vector<Scalar> sorted_;
   Eigen::Index task_ = 0, demos_ = 0, aligned_ = 0;
   Eigen::Index groups_ = 1;         // signal groups aligned on their own: 1, or N (Coupling::per_signal)
