@@ -3,7 +3,8 @@
 /// @brief Pipeline benchmark: one prescient-predictor tick (receive the arrived packets,
 /// recognise, time-modulate, condition, anticipate, blend) with 10 tasks of 20 signals × 20
 /// basis functions, streamed through a 0.75 s ± 0.3 s channel at 100 Hz; and the same tick
-/// with other duration estimates, or without the demonstrations' continuation.
+/// with other duration estimates, without the demonstrations' continuation, or without velocity
+/// matching.
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
@@ -48,14 +49,16 @@ int main() {
   }
   const TaskSet<double, 20> tasks(std::move(models), names);
   // The library default (the predictive score, the demonstrations' continuation blended in), then
-  // the marginal likelihood, then the fit alone, then the default without the continuation.
-  std::vector<double> us[4];
+  // the marginal likelihood, then the fit alone, then the default without the continuation, then
+  // without velocity matching.
+  std::vector<double> us[5];
   long predicting = 0, ticks = 0;
-  for (const int timing : {0, 1, 2, 3}) {
+  for (const int timing : {0, 1, 2, 3, 4}) {
     PredictorSettings ps;
     if (timing == 1) ps.marginal_timing = MarginalTimingSettings{};
     if (timing == 2) ps.grid_timing = false;
     if (timing == 3) ps.continuation_weight = 0;
+    if (timing == 4) ps.velocity_horizon_s = 0;
     PrescientPredictor<double, 20> predictor(tasks, ps);
     DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
     Eigen::VectorXd y(20), reference(20);
@@ -88,5 +91,6 @@ int main() {
   bench::print_row("tick, duration by the marginal likelihood instead", bench::summarise(us[1]));
   bench::print_row("tick, duration by the fit alone (grid_timing off)", bench::summarise(us[2]));
   bench::print_row("tick, without the demonstrations' continuation", bench::summarise(us[3]));
+  bench::print_row("tick, without velocity matching", bench::summarise(us[4]));
   return 0;
 }

@@ -55,6 +55,9 @@ const char* usage =
     "                                        on the --train demos alone (after the width and the\n"
     "                                        shrinkage), reported as \"continuation_weight\" and\n"
     "                                        \"continuation_selection\"\n"
+    "  --velocity-horizon S                  velocity matching's time constant in seconds\n"
+    "                                        (PredictorSettings::velocity_horizon_s, default 0.25;\n"
+    "                                        0: off), S in [0, 10]\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -159,7 +162,7 @@ int main(int argc, char** argv) {
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
-                                  "--prediction-shrinkage", "--continuation-weight"};
+                                  "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -227,6 +230,12 @@ int main(int argc, char** argv) {
     };
     const bool auto_shrinkage = fraction_or_auto("--prediction-shrinkage", settings.prediction_shrinkage);
     const bool auto_continuation = fraction_or_auto("--continuation-weight", settings.continuation_weight);
+    if (args.count("--velocity-horizon")) {
+      if (method == "paper") throw Error("--velocity-horizon: --method paper predicts with the posterior mean");
+      const double h = number(args, "--velocity-horizon");
+      if (!(h >= 0 && h <= 10)) throw Error("--velocity-horizon: expected a value in [0, 10] (seconds)");
+      settings.velocity_horizon_s = h;
+    }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];
       if (v != "fit" && v != "likelihood" && v != "predictive")

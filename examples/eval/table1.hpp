@@ -39,6 +39,10 @@ struct Settings {
   /// library defaults (PredictorSettings::continuation_weight and continuation).
   double continuation_weight = PredictorSettings{}.continuation_weight;
   ContinuationSettings continuation = PredictorSettings{}.continuation;
+  /// Velocity matching from the last sample before the cut and the one nearest a window before
+  /// it, the library defaults (PredictorSettings::velocity_horizon_s and velocity_window_s).
+  double velocity_horizon_s = PredictorSettings{}.velocity_horizon_s;
+  double velocity_window_s = PredictorSettings{}.velocity_window_s;
   /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
   /// as PredictorSettings::sample_spacing, and off by default like it).
   bool sample_spacing = false;
@@ -51,6 +55,7 @@ struct Settings {
     s.duration_averaging = false;
     s.prediction_shrinkage = 1.0;
     s.continuation_weight = 0.0;
+    s.velocity_horizon_s = 0.0;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
     s.learning.amplitude_sigma = 0.0;
@@ -166,13 +171,27 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
         throw Error(d.source + ": observation rejected by the continuation");
     static_cast<void>(continued->displacement_at(t_last, at_cut));
   }
-  return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
+  const auto predicted = [&](double t, Eigen::VectorXd& out) {
     mean_at(t, out);
     out += offset;
     if (beta > 0) {
       static_cast<void>(continued->displacement_at(t, displacement));
       out = (1 - beta) * out + beta * (last + displacement - at_cut);
     }
+  };
+  // Velocity matching, as the predictor does: the prediction's residual at an earlier sample.
+  Eigen::VectorXd gap = Eigen::VectorXd::Zero(d.signals());
+  if (s.velocity_horizon_s > 0) {
+    const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return d.time_s(i); }, 0, cut - 2, d.time_s(cut - 1),
+                                            s.velocity_window_s);
+    if (o >= 0) {
+      predicted(d.time_s(o) - d.time_s(0), gap);
+      gap = (gap - d.values.row(o).transpose()) / (d.time_s(cut - 1) - d.time_s(o));
+    }
+  }
+  return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
+    predicted(t, out);
+    out += gap * velocity_ramp(t - t_last, s.velocity_horizon_s);
   });
 }
 

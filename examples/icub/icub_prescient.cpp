@@ -8,6 +8,7 @@
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
 ///                       [--timing likelihood|predictive|fit] [--continuation-weight B]
+///                       [--velocity-horizon S]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
@@ -19,7 +20,8 @@
 ///   the fit to the prior mean alone. The demonstrations' continuation is off
 ///   (PredictorSettings::continuation_weight = 0; `--continuation-weight B` blends it in, the
 ///   library's default is 0.4): on this synthetic operator it raises the error (docs/promp.md,
-///   where the causes ruled out are). Ranges: 1 <= N trials <= 10000,
+///   where the causes ruled out are). Velocity matching is on, as in the library
+///   (PredictorSettings::velocity_horizon_s = 0.25 s; `--velocity-horizon 0` turns it off). Ranges: 1 <= N trials <= 10000,
 ///   0 <= S <= 10 s, seed 0 to 10^6, 1 <= training demonstrations <= 100, 0 <= L, B <= 1;
 ///   anything else is an error.
 #include "../cli.hpp"
@@ -64,6 +66,8 @@ struct Options {
   /// PredictorSettings::continuation_weight: 0 here, not the library's 0.4, which raises this
   /// operator's error (docs/promp.md).
   double continuation = 0;
+  /// PredictorSettings::velocity_horizon_s, the library's default.
+  double velocity_horizon = PredictorSettings{}.velocity_horizon_s;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -169,6 +173,7 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
   // The library's default grid score is the predictive one; this demo's default is the likelihood.
   ps.marginal_timing = timing_mode == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
   ps.continuation_weight = o.continuation;  // this demo's default: 0 (docs/icub.md)
+  ps.velocity_horizon_s = o.velocity_horizon;
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
   PrescientPredictor<double, 20> predictor(tasks, ps);
@@ -302,13 +307,14 @@ int main(int argc, char** argv) {
           throw Error("--timing: expected likelihood, predictive or fit, got '" + t + "'");
         o.timing = t;
       } else if (a == "--continuation-weight") o.continuation = cli::parse_real(a, value(), 0, 1);
+      else if (a == "--velocity-horizon") o.velocity_horizon = cli::parse_real(a, value(), 0, 10);
       else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
                    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
                    "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
-                   "                      [--continuation-weight B]\n",
+                   "                      [--continuation-weight B] [--velocity-horizon S]\n",
                    e.what());
       return 2;
     }

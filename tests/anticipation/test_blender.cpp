@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Tests of policy blending (Eq. (19)–(20)) and anticipation times (Eq. (15)–(18)).
+/// @brief Tests of policy blending (Eq. (19)–(20)), anticipation times (Eq. (15)–(18)) and
+/// velocity matching's helpers.
 #include <prescient/anticipation/anticipation.hpp>
 #include <prescient/anticipation/blender.hpp>
 
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <vector>
 
 using namespace prescient;
 
@@ -84,4 +87,38 @@ TEST_CASE("the buffer of following samples interpolates and saturates", "[antici
   CHECK(out(0) == Approx(3 * 2.055));
   CHECK(buf.at(2.2, out) == Status::saturated);
   CHECK(out(0) == Approx(3 * 2.10));
+}
+
+TEST_CASE("velocity matching's ramp has the gap's slope at the newest sample and the horizon as its limit", "[anticipation]") {
+  const double h = 0.25;
+  CHECK(velocity_ramp(0.0, h) == 0.0);
+  CHECK(velocity_ramp(-0.3, h) == 0.0);  // never before the newest sample
+  CHECK(velocity_ramp(0.3, 0.0) == 0.0);  // off
+  CHECK(velocity_ramp(std::nan(""), h) == 0.0);
+  const double eps = 1e-7;
+  CHECK(velocity_ramp(eps, h) / eps == Approx(1.0).epsilon(1e-6));  // slope 1: the gap's velocity
+  CHECK(velocity_ramp(50.0, h) == Approx(h));                         // relaxed: an offset of g · h
+  double previous = 0;
+  for (int i = 1; i <= 100; ++i) {  // increasing and concave: the added velocity decays
+    const double r = velocity_ramp(0.01 * i, h), step = r - previous;
+    CHECK(step > 0);
+    if (i > 1) CHECK(step < 0.01 * std::exp(-0.01 * (i - 1) / h) + 1e-12);
+    previous = r;
+  }
+  CHECK(velocity_ramp(0.1, h) == Approx(h * (1 - std::exp(-0.1 / h))));
+}
+
+TEST_CASE("velocity matching's earlier sample is the one nearest a window before the newest", "[anticipation]") {
+  // Arrival order, not time order: 0.90 arrived late.
+  const std::vector<double> t = {0.70, 0.80, 0.95, 0.90, 0.98, 1.00};
+  const auto time_of = [&](Eigen::Index i) { return t[std::size_t(i)]; };
+  const Eigen::Index last = Eigen::Index(t.size()) - 1;
+  CHECK(velocity_partner(time_of, 0, last, 1.00, 0.1) == 3);   // 0.90, though stored after 0.95
+  CHECK(velocity_partner(time_of, 0, last, 1.00, 0.2) == 1);   // 0.80
+  CHECK(velocity_partner(time_of, 0, last, 1.00, 0.3) == 0);   // 0.70
+  CHECK(velocity_partner(time_of, 0, last, 1.00, 0.8) == -1);  // none within 0.4 to 1.2 s before
+  CHECK(velocity_partner(time_of, 0, last, 1.00, 0.01) == -1);  // none within 5 to 15 ms before
+  CHECK(velocity_partner(time_of, 0, 2, 1.00, 0.1) == 2);      // 0.95 when 0.90 is out of range
+  CHECK(velocity_partner(time_of, 0, last, 1.00, 0.0) == -1);  // off
+  CHECK(velocity_partner(time_of, 0, -1, 1.00, 0.1) == -1);    // nothing stored
 }

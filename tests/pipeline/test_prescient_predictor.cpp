@@ -7,7 +7,9 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <functional>
+#include <limits>
 
 using namespace prescient;
 
@@ -82,17 +84,27 @@ TaskSet<double> exact_task(const std::function<void(double, Eigen::VectorXd&)>& 
   return TaskSet<double>({learn_promp(demos)}, {"exact"});
 }
 
+/// The packets a predictor received: send time and values, in arrival order.
+using Received = std::vector<std::pair<double, Eigen::VectorXd>>;
+
 /// Streams `demo` for 4 s at 100 Hz through a constant 0.5 s forward delay into `p`, and calls
 /// `check(state, reference)` on every tick in the predicting mode whose reference came from the
-/// posterior (not from the buffer of following samples).
+/// posterior (not from the buffer of following samples). `received`, if given, gets every packet
+/// as it arrives.
 void on_predicting_ticks(PrescientPredictor<double>& p, const Demonstration& demo,
-                         const std::function<void(const PredictorState&, const Eigen::VectorXd&)>& check) {
+                         const std::function<void(const PredictorState&, const Eigen::VectorXd&)>& check,
+                         Received* received = nullptr) {
   DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
   Eigen::VectorXd y(2), ref(2);
   for (long k = 0; k <= 400; ++k) {
     const double now = 0.01 * double(k);
-    y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, Eigen::Index(std::lround(now * 100)))).transpose();
-    static_cast<void>(tick(p, ch, now, y, ref));
+    y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
+    REQUIRE(is_success(ch.send(now, y)));
+    ch.receive(now, [&](const Packet<double>& pk) {
+      static_cast<void>(p.receive(pk, now));
+      if (received) received->emplace_back(pk.send_time_s, pk.values);
+    });
+    static_cast<void>(p.tick(now, ref));
     if (p.state().mode == PredictorMode::predicting && !p.state().used_buffer) check(p.state(), ref);
   }
 }
@@ -320,6 +332,7 @@ TEST_CASE("duration averaging anticipates the mean over the duration posterior",
     s.compensation = Compensation::forward;
     s.duration_averaging = averaging;
     s.continuation_weight = 0;  // the ProMP's prediction alone (the blend has its own test)
+    s.velocity_horizon_s = 0;  // velocity matching has its own test
     PrescientPredictor<double> p(tasks, s);
     Eigen::VectorXd mean(2), other(2);
     long checked = 0;
@@ -362,6 +375,7 @@ TEST_CASE("prediction shrinkage anticipates the prior mean plus lambda times the
     s.duration_averaging = false;
     s.prediction_shrinkage = lambda;
     s.continuation_weight = 0;
+    s.velocity_horizon_s = 0;  // velocity matching has its own test
     PrescientPredictor<double> p(tasks, s);
     Eigen::VectorXd post_ref(2), post_new(2);
     long checked = 0;
@@ -401,24 +415,14 @@ TEST_CASE("the demonstrations' continuation is blended into the prediction with 
     s.compensation = Compensation::forward;
     s.duration_averaging = false;
     s.continuation_weight = beta;
+    s.velocity_horizon_s = 0;  // velocity matching has its own test
     PrescientPredictor<double> p(tasks, s);
     REQUIRE(p.continuation() != nullptr);
-    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-    std::vector<std::pair<double, Eigen::VectorXd>> received;
-    Eigen::VectorXd y(2), ref(2), m_ref(2), m_new(2), d_ref(2), d_new(2);
+    Received received;
+    Eigen::VectorXd m_ref(2), m_new(2), d_ref(2), d_new(2);
     long checked = 0;
     double worst = 0, gap = 0;
-    for (long k = 0; k <= 400; ++k) {
-      const double now = 0.01 * double(k);
-      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
-      REQUIRE(is_success(ch.send(now, y)));
-      ch.receive(now, [&](const Packet<double>& pk) {
-        static_cast<void>(p.receive(pk, now));
-        received.emplace_back(pk.send_time_s, pk.values);
-      });
-      static_cast<void>(p.tick(now, ref));
-      const auto& st = p.state();
-      if (st.mode != PredictorMode::predicting || st.used_buffer) continue;
+    on_predicting_ticks(p, demo, [&](const PredictorState& st, const Eigen::VectorXd& ref) {
       const double t_ref = st.reference_time_s, t_new = p.receiver().newest_send_time_s() - st.onset_s;
       const double lambda = s.prediction_shrinkage;
       REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_ref, st.duration_s), lambda, m_ref)));
@@ -432,7 +436,9 @@ TEST_CASE("the demonstrations' continuation is blended into the prediction with 
       const Eigen::VectorXd expected = (1 - beta) * promp + beta * continued;
       worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
       gap = std::max(gap, (promp - continued).cwiseAbs().maxCoeff());
-      if (checked++ == 0 || k == 300) {  // the same alignment from the received samples
+      const bool recheck = checked == 0 || checked == 150;
+      ++checked;
+      if (recheck) {  // the same alignment from the received samples
         DemonstrationContinuation<double> again(tasks);
         for (const auto& [sent, values] : received)
           if (sent >= st.onset_s) static_cast<void>(again.observe(sent - st.onset_s, values));
@@ -442,7 +448,7 @@ TEST_CASE("the demonstrations' continuation is blended into the prediction with 
           CHECK(again.reached_time_s(i) == Approx(c->reached_time_s(i)));
         }
       }
-    }
+    }, &received);
     CAPTURE(beta, checked, worst, gap);
     REQUIRE(checked > 50);
     CHECK(gap > 1e-3);    // the two predictions differ, so β matters …
@@ -455,6 +461,88 @@ TEST_CASE("the demonstrations' continuation is blended into the prediction with 
   for (const double b : {-0.1, 1.5, std::nan("")}) {
     bad.continuation_weight = b;
     CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("continuation_weight"));
+  }
+}
+
+TEST_CASE("velocity matching adds the gap to the observed velocity, relaxing with the horizon", "[pipeline]") {
+  // The reference is the blend above, P(t_ref), plus g · h (1 − e^(−(t_ref − t_new) / h)), with
+  // g = (P(t_o) − y(t_o)) / (t_new − t_o) at the received sample nearest 0.1 s before the newest,
+  // all recomputed here from the posterior, the continuation and the received samples.
+  const auto tasks = TaskSet<double>({learn_promp(test::shape_demos(2, 6, 21, 2.5, 3.5))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 780, 3.0, 3.0)[0];
+  const double beta = 0.4, h = 0.25;
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  s.duration_averaging = false;
+  s.continuation_weight = beta;
+  s.velocity_horizon_s = h;
+  s.velocity_window_s = 0.1;
+
+  SECTION("the reference is the blended prediction plus the matched term") {
+    PrescientPredictor<double> p(tasks, s);
+    Received received;
+    Eigen::VectorXd m(2), m_new(2), d(2), d_new(2);
+    long checked = 0;
+    double worst = 0, worst_gap = 0, largest_gap = 0, largest_term = 0;
+    on_predicting_ticks(p, demo, [&](const PredictorState& st, const Eigen::VectorXd& reference) {
+      const double newest = p.receiver().newest_send_time_s(), t_new = newest - st.onset_s;
+      const auto* c = p.continuation();
+      REQUIRE(c != nullptr);
+      REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t_new, st.duration_s), s.prediction_shrinkage, m_new)));
+      REQUIRE(is_success(c->displacement_at(t_new, d_new)));
+      const auto blended = [&](double t) {  // P(t): the anchored, blended prediction without matching
+        REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(t, st.duration_s), s.prediction_shrinkage, m)));
+        REQUIRE(is_success(c->displacement_at(t, d)));
+        return Eigen::VectorXd((1 - beta) * (p.receiver().newest() + m - m_new) + beta * (p.receiver().newest() + d - d_new));
+      };
+      REQUIRE(st.velocity_partner_s >= 0);  // 100 Hz packets: there is always one
+      CHECK(newest - st.velocity_partner_s == Approx(0.1).margin(1e-9));
+      const Eigen::VectorXd* y_o = nullptr;
+      for (const auto& [sent, values] : received)
+        if (sent == st.velocity_partner_s) y_o = &values;
+      REQUIRE(y_o != nullptr);
+      const Eigen::VectorXd gap = (blended(st.velocity_partner_s - st.onset_s) - *y_o) / (newest - st.velocity_partner_s);
+      const double ramp = h * (1 - std::exp(-(st.reference_time_s - t_new) / h));
+      const Eigen::VectorXd expected = blended(st.reference_time_s) + gap * ramp;
+      worst = std::max(worst, (reference - expected).cwiseAbs().maxCoeff());
+      worst_gap = std::max(worst_gap, (p.velocity_gap() - gap).cwiseAbs().maxCoeff());
+      largest_gap = std::max(largest_gap, gap.cwiseAbs().maxCoeff());
+      largest_term = std::max(largest_term, (gap * ramp).cwiseAbs().maxCoeff());
+      ++checked;
+    }, &received);
+    CAPTURE(checked, worst, worst_gap, largest_gap, largest_term);
+    REQUIRE(checked > 50);
+    CHECK(largest_term > 1e-3);  // the prediction's velocity differs from the observed, so matching matters …
+    CHECK(worst < 1e-9);         // … and the predictor adds exactly the matched term
+    CHECK(worst_gap < 1e-9);
+  }
+  SECTION("without an earlier sample in the window there is no matching") {
+    PredictorSettings wide = s;
+    wide.velocity_window_s = 50.0;  // no sample 25 to 75 s before the newest
+    PrescientPredictor<double> q(tasks, wide);
+    long predicting = 0;
+    on_predicting_ticks(q, demo, [&](const PredictorState& st, const Eigen::VectorXd&) {
+      ++predicting;
+      CHECK(st.velocity_partner_s == -1);
+      CHECK(q.velocity_gap().isZero(0.0));
+    });
+    CHECK(predicting > 50);
+  }
+  SECTION("bad settings throw") {
+    for (const double bad_h : {-0.1, std::nan(""), std::numeric_limits<double>::infinity()}) {
+      PredictorSettings bad;
+      bad.velocity_horizon_s = bad_h;
+      CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("velocity_horizon_s"));
+    }
+    for (const double bad_w : {0.0, -1.0, std::nan("")}) {
+      PredictorSettings bad;
+      bad.velocity_window_s = bad_w;
+      CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("velocity_window_s"));
+    }
+    PredictorSettings off;
+    off.velocity_horizon_s = 0;
+    off.velocity_window_s = 0;  // unused when off
+    CHECK_NOTHROW(PrescientPredictor<double>(tasks, off));
   }
 }
 

@@ -14,6 +14,7 @@
 #include <catch2/catch.hpp>
 #include <memory>
 #include <random>
+#include <utility>
 
 using namespace prescient;
 
@@ -82,9 +83,11 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   const TaskSet<double> tasks(std::move(models), names);
   const bool spaced = GENERATE(false, true);
   const int timing = GENERATE(0, 1, 2);  // the fit, the predictive score (default), the likelihood
-  const double continuation = GENERATE(0.0, 0.4);  // off, the default blend
+  // Both off; velocity matching alone; the defaults (the continuation's blend and velocity matching).
+  const auto [continuation, velocity] = GENERATE(std::pair{0.0, 0.0}, std::pair{0.0, 0.25}, std::pair{0.4, 0.25});
   PredictorSettings ps;
   ps.continuation_weight = continuation;
+  ps.velocity_horizon_s = velocity;
   ps.sample_spacing = spaced;
   ps.grid_timing = timing > 0;
   if (timing == 2) ps.marginal_timing = MarginalTimingSettings{};
@@ -105,15 +108,19 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
       predicting += predictor.tick(now, reference) == Status::ok;
     }
   });
-  CAPTURE(spaced, timing, continuation);
+  CAPTURE(spaced, timing, continuation, velocity);
   CHECK(predicting > 50);  // the loop really recognised and predicted
   CHECK(count == 0);
 }
 
 TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[realtime]") {
-  const TaskSet<double> tasks({learn_promp(test::correlated_demos(6, 12, 5)), learn_promp(test::correlated_demos(4, 12, 6))},
+  // Full coupling (one alignment) and per-signal (one per signal, with the joint cost).
+  LearningSettings ls;
+  ls.coupling = GENERATE(Coupling::full, Coupling::per_signal);
+  const TaskSet<double> tasks({learn_promp(test::correlated_demos(6, 12, 5), ls), learn_promp(test::correlated_demos(4, 12, 6), ls)},
                               {"a", "b"});
   DemonstrationContinuation<double> c(tasks);
+  REQUIRE(c.per_signal() == (ls.coupling == Coupling::per_signal));
   const auto demo = test::correlated_demos(1, 12, 77)[0];
   Eigen::VectorXd y(12), d(12);
   bool all_ok = true;

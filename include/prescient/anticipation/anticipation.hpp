@@ -40,6 +40,37 @@ struct AnticipationTimes {
   return a;
 }
 
+/// Velocity matching. The anticipated prediction P(t) passes through the newest received sample
+/// y(t_a) (anchoring), but its velocity there is the model's. With an earlier received sample
+/// y(t_o), the observed velocity exceeds P's by g = (P(t_o) − y(t_o)) / (t_a − t_o), and the
+/// reference becomes P(t) + g · velocity_ramp(t − t_a, h): the observed velocity at t_a, relaxing
+/// to the model's with the time constant h, the offset growing to g · h at most.
+/// velocity_ramp(lead, h) = h (1 − e^(−lead / h)) for lead ≥ 0, h > 0; 0 for lead ≤ 0 or h ≤ 0.
+[[nodiscard]] inline double velocity_ramp(double lead_s, double horizon_s) noexcept {
+  if (!(lead_s > 0) || !(horizon_s > 0)) return 0.0;
+  return -horizon_s * std::expm1(-lead_s / horizon_s);
+}
+
+/// The earlier sample of velocity matching: among the samples i in [first, last], the one whose
+/// time `time_of(i)` is nearest `newest_s − window_s`, within [newest_s − 1.5 window_s,
+/// newest_s − 0.5 window_s]; −1 if there is none (or window_s ≤ 0). Times need not be sorted:
+/// reordered packets are stored in arrival order.
+template <typename TimeOf>
+[[nodiscard]] Eigen::Index velocity_partner(TimeOf&& time_of, Eigen::Index first, Eigen::Index last, double newest_s,
+                                            double window_s) noexcept {
+  Eigen::Index best = -1;
+  if (!(window_s > 0)) return best;
+  double best_gap = 0.5 * window_s;
+  for (Eigen::Index i = last; i >= first; --i) {
+    const double gap = std::abs(newest_s - double(time_of(i)) - window_s);
+    if (gap <= best_gap && (best < 0 || gap < best_gap)) {
+      best = i;
+      best_gap = gap;
+    }
+  }
+  return best;
+}
+
 /// The predicted samples following the current reference, one per control period, kept so that
 /// the controller still has a reference when no new prediction can be made (Eq. (18), "the
 /// remaining samples are given to the controller"). Preallocated; allocation-free.

@@ -94,6 +94,15 @@ struct PredictorSettings {
   /// 0: the ProMP's alone.
   double continuation_weight = 0.4;
   ContinuationSettings continuation;
+  /// Velocity matching (velocity_ramp()): the anticipated prediction keeps the newest received
+  /// sample's position (anchoring) but takes its velocity from the model, which the duration
+  /// averaging, the shrinkage and the continuation smooth. With velocity_horizon_s h > 0 the
+  /// reference also follows the velocity observed between the newest sample and the stored one
+  /// nearest velocity_window_s before it (velocity_partner(), among the last 256 stored, within
+  /// 0.5 to 1.5 windows; none: no matching): the gap g to the prediction's velocity is added as
+  /// g · h (1 − e^(−(t_ref − t_newest) / h)). 0: off.
+  double velocity_horizon_s = 0.25;
+  double velocity_window_s = 0.1;
   /// true: weigh the received samples as one per basis width (ProMPConditioner::
   /// set_sample_spacing()), with the spacing the mean interval between the stored samples' send
   /// times, so that the posterior does not depend on the operator's sending rate. Off by
@@ -130,6 +139,7 @@ struct PredictorState {
   double blend = 0;                 ///< Mean β over signals.
   bool unknown_task = false;        ///< Recognition said: not a demonstrated task.
   bool used_buffer = false;         ///< The reference came from the buffer of following samples.
+  double velocity_partner_s = -1;   ///< Send time of velocity matching's earlier sample (−1: none).
   bool soft = false;                ///< The soft anticipation (before the decision) is in the reference.
   long fallbacks = 0;               ///< Fallbacks to delayed teleoperation since construction.
 };
@@ -174,6 +184,7 @@ class PrescientPredictor {
         soft_disp_(Vector::Zero(tasks.signals())),
         cont_now_(Vector::Zero(tasks.signals())),
         cont_at_(Vector::Zero(tasks.signals())),
+        velocity_gap_(Vector::Zero(tasks.signals())),
         task_loglik_(std::size_t(tasks.tasks())),
         task_duration_(std::size_t(tasks.tasks())),
         order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
@@ -187,6 +198,9 @@ class PrescientPredictor {
     if (!(s_.continuation_weight >= 0 && s_.continuation_weight <= 1))
       throw Error("PrescientPredictor: continuation_weight must be in [0, 1]");
     if (s_.continuation_weight > 0) continuation_.emplace(tasks, s_.continuation);
+    if (!(s_.velocity_horizon_s >= 0) || !std::isfinite(s_.velocity_horizon_s) ||
+        (s_.velocity_horizon_s > 0 && !(s_.velocity_window_s > 0 && std::isfinite(s_.velocity_window_s))))
+      throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
@@ -336,6 +350,9 @@ class PrescientPredictor {
   [[nodiscard]] const DemonstrationContinuation<Scalar, Bases>* continuation() const noexcept {
     return continuation_ ? &*continuation_ : nullptr;
   }
+  /// Velocity matching's gap between the observed velocity and the prediction's, per signal, at
+  /// the last prediction (zero when off or without an earlier sample, state().velocity_partner_s < 0).
+  [[nodiscard]] const Vector& velocity_gap() const noexcept { return velocity_gap_; }
   /// The posterior of the recognised task (valid when state().task >= 0).
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
@@ -646,11 +663,32 @@ class PrescientPredictor {
       }
       predicted_ += anchor_;
       // The continuation of the demonstrations, from the newest received sample.
+      const Scalar t_newest = receiver_.newest_send_time_s() - onset_.onset_time_s();
       const Scalar beta = continued() ? Scalar(s_.continuation_weight) : Scalar(0);
-      if (beta > 0) {
-        static_cast<void>(continuation_->displacement_at(receiver_.newest_send_time_s() - onset_.onset_time_s(), cont_now_));
-        static_cast<void>(continuation_->displacement_at(t_ref, cont_at_));
-        predicted_ = (Scalar(1) - beta) * predicted_ + beta * (delayed_ + cont_at_ - cont_now_);
+      const auto blend = [&](Scalar t, auto&& v) {  // v: the anchored ProMP prediction at t
+        if (beta > 0) {
+          static_cast<void>(continuation_->displacement_at(t, cont_at_));
+          v = (Scalar(1) - beta) * v + beta * (delayed_ + cont_at_ - cont_now_);
+        }
+      };
+      if (beta > 0) static_cast<void>(continuation_->displacement_at(t_newest, cont_now_));
+      blend(t_ref, predicted_);
+      // Velocity matching: the prediction's residual at an earlier received sample, per second.
+      velocity_gap_.setZero();
+      state_.velocity_partner_s = -1;
+      if (s_.velocity_horizon_s > 0) {
+        const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return history_time_(i); },
+                                                std::max<Eigen::Index>(0, stored_ - 256), stored_ - 1,
+                                                double(receiver_.newest_send_time_s()), s_.velocity_window_s);
+        if (o >= 0 && averaged_mean(history_time_(o) - onset_.onset_time_s(), velocity_gap_)) {
+          velocity_gap_ += anchor_;
+          blend(history_time_(o) - onset_.onset_time_s(), velocity_gap_);
+          velocity_gap_ = (velocity_gap_ - history_values_.col(o)) / (receiver_.newest_send_time_s() - history_time_(o));
+          state_.velocity_partner_s = double(history_time_(o));
+        } else {
+          velocity_gap_.setZero();
+        }
+        predicted_ += velocity_gap_ * Scalar(velocity_ramp(double(t_ref - t_newest), s_.velocity_horizon_s));
       }
       // Refresh the following samples every half horizon: buffer time 0 is this tick.
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
@@ -660,10 +698,8 @@ class PrescientPredictor {
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
           static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), shrinkage, col));
           col += anchor_;
-          if (beta > 0) {
-            static_cast<void>(continuation_->displacement_at(t_ref + dt, cont_at_));
-            col = (Scalar(1) - beta) * col + beta * (delayed_ + cont_at_ - cont_now_);
-          }
+          blend(t_ref + dt, col);
+          col += velocity_gap_ * Scalar(velocity_ramp(double(t_ref + dt - t_newest), s_.velocity_horizon_s));
         });
       }
     } else if (is_success(buffer_.at(now_s - buffer_filled_at_, predicted_))) {
@@ -702,7 +738,7 @@ class PrescientPredictor {
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;
   Vector history_time_;
-  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_;
+  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_, velocity_gap_;
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
