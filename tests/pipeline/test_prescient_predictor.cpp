@@ -204,6 +204,89 @@ TEST_CASE("a switch to an undemonstrated motion falls back to delayed teleoperat
   CHECK(r.last_reference.isApprox(r.last_delayed));
 }
 
+TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer caught up", "[pipeline]") {
+  // Tasks a and b share their first half, up to the offsets of their demonstrations' first
+  // signal (a: -1, 0, 1; b: -0.5, 0.5, 1.5); the operator performs b at offset 0, so a is the
+  // nearer task at the decision (1 s of motion). b's second half then leaves a, the predictor
+  // falls back, rules a out and decides b. Meanwhile the recognizer was not fed (prediction of
+  // a): before b is decided it catches up from the history, so its scores equal those of a
+  // recognizer fed every received sample.
+  const auto half = [](double t, Eigen::VectorXd& y) {
+    smooth_motion(t, y);
+    const double s = std::clamp((t / 3.0 - 0.5) / 0.5, 0.0, 1.0);
+    y(1) -= 40 * s * s * (3 - 2 * s);  // b: from half-way on, towards (40, -40)
+  };
+  const auto learned = [](const std::function<void(double, Eigen::VectorXd&)>& f, double first_offset) {
+    std::vector<Demonstration> demos;
+    for (int i = 0; i < 3; ++i) {
+      Demonstration d;
+      d.names = {"a", "b"};
+      d.time_s = Eigen::VectorXd::LinSpaced(301, 0.0, 3.0);
+      d.values.resize(301, 2);
+      Eigen::VectorXd y(2);
+      for (int k = 0; k < 301; ++k) {
+        f(d.time_s(k), y);
+        y(0) += first_offset + double(i - 1);
+        d.values.row(k) = y.transpose();
+      }
+      demos.push_back(d);
+    }
+    return learn_promp(demos);
+  };
+  const TaskSet<double> tasks({learned(smooth_motion, 0.0), learned(half, 0.5)}, {"a", "b"});
+  for (const int budget : {64, 3}) {  // 3: a catch-up over many ticks
+    PredictorSettings s;
+    s.compensation = Compensation::forward;
+    s.recognition_catch_up = budget;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.3, 0.03}, 7, 1024, 2);  // jittery: packets arrive out of order
+    Received received;
+    Eigen::VectorXd y(2), ref(2);
+    std::vector<Eigen::Index> decided;  // the sequence of decided tasks
+    bool compared = false;
+    long predicting_b = 0;
+    for (long k = 0; k <= 450; ++k) {
+      const double now = 0.01 * double(k);
+      half(std::min(now, 3.0), y);
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) {
+        static_cast<void>(p.receive(pk, now));
+        received.emplace_back(pk.send_time_s, pk.values);
+      });
+      static_cast<void>(p.tick(now, ref));
+      REQUIRE(ref.allFinite());
+      const Eigen::Index task = p.state().task;
+      if (task >= 0 && (decided.empty() || decided.back() != task)) decided.push_back(task);
+      predicting_b += task == 1 && p.state().mode == PredictorMode::predicting;
+      if (task == 1 && !compared) {  // the re-decision: every received sample scored, in order
+        compared = true;
+        TaskRecognizer<double> fresh(tasks);
+        for (const auto& [t, v] : received)
+          if (t >= p.state().onset_s) static_cast<void>(fresh.observe(t - p.state().onset_s, v));
+        const auto& a = p.recognizer().scores();
+        const auto& b = fresh.scores();
+        REQUIRE(a.observations() == b.observations());
+        for (std::size_t h = 0; h < a.size(); ++h) {
+          CHECK(a.l1(h) == b.l1(h));
+          CHECK(a.loglik(h) == b.loglik(h));
+        }
+        CHECK(p.recognizer().excluded(0));
+        CHECK_FALSE(p.recognizer().excluded(1));
+      }
+    }
+    CAPTURE(budget, decided.size(), predicting_b, p.state().fallbacks);
+    REQUIRE(decided.size() == 2);
+    CHECK(decided[0] == 0);
+    CHECK(decided[1] == 1);
+    CHECK(compared);
+    CHECK(p.state().fallbacks >= 1);
+    CHECK(predicting_b > 20);
+  }
+  PredictorSettings bad;
+  bad.recognition_catch_up = 1;  // never gains on one packet per tick
+  CHECK_THROWS_AS(PrescientPredictor<double>(tasks, bad), Error);
+}
+
 TEST_CASE("an operator who stops mid-motion gets the delayed command back", "[pipeline]") {
   const auto tasks = exact_task(smooth_motion, 3.0);
   PrescientPredictor<double> p(tasks);

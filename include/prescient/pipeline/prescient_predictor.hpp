@@ -60,6 +60,13 @@ struct PredictorSettings {
   double retime_interval_s = 0.1;   ///< Re-estimate the duration this often …
   double retime_tolerance = 0.02;   ///< … and rebuild the posterior if it moved by more than 2 %.
   int refold_per_tick = 6;          ///< Stored samples folded per tick while a posterior is built.
+  /// Recognition scores every hypothesis (tasks × durations) per sample, the costliest step of a
+  /// tick, and is only needed until the decision: while a decided task is predicted, the
+  /// recognizer is not fed (the divergence check follows the decided task). When the decision
+  /// fails (PredictorSettings::divergence_threshold), the recognizer first scores the samples it
+  /// missed, this many per tick (more than the packets received per tick, which it must gain
+  /// on; at least 2), then rules the failed task out and decides again.
+  int recognition_catch_up = 64;
   std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
   Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets.
   /// Anticipate from the newest received sample: the reference is y_newest + μ(z_ref) − μ(z_newest),
@@ -191,8 +198,9 @@ class PrescientPredictor {
     if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
       throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
+        s_.recognition_catch_up < 2 ||
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
-      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1");
+      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2");
     if (!(s_.prediction_shrinkage >= 0 && s_.prediction_shrinkage <= 1))
       throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
     if (!(s_.continuation_weight >= 0 && s_.continuation_weight <= 1))
@@ -229,18 +237,25 @@ class PrescientPredictor {
     if (verdict == PacketReceiver<Scalar>::Verdict::duplicate) return Status::ok;
     const Scalar sent = p.send_time_s + clock_offset_s;
     const bool newest = verdict == PacketReceiver<Scalar>::Verdict::newest;
-    store(sent, p.values);
+    const bool kept = store(sent, p.values);
     if (newest) track_speed(sent, p.values);
     else reordered_ = true;
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
         feed_history(recognizer_);  // onset confirmed: score every stored sample of this motion
+        recognized_ = stored_;
       }
       return Status::ok;
     }
+    // The recognizer scores the sample now while it is needed and has seen every stored sample;
+    // once a decided task is predicted it waits, and catches up from the history if the
+    // decision fails (PredictorSettings::recognition_catch_up).
+    if (scoring() && recognized_ == stored_ - (kept ? 1 : 0)) {
+      if (sent >= onset_.onset_time_s()) static_cast<void>(recognizer_.observe(sent - onset_.onset_time_s(), p.values));
+      if (kept) ++recognized_;
+    }
     if (sent < onset_.onset_time_s()) return Status::ok;
     const Scalar t = sent - onset_.onset_time_s();
-    static_cast<void>(recognizer_.observe(t, p.values));
     if (task_ >= 0) {
       static_cast<void>(timing_.observe(t, p.values));
       update_divergence(t, p.values);
@@ -284,7 +299,8 @@ class PrescientPredictor {
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !decided_once_ && !state_.unknown_task &&
         reordered_ && s_.redate_interval_s > 0 && now_s - last_redate_ >= Scalar(s_.redate_interval_s))
       redate(now_s);
-    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task) try_lock(now_s);
+    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task && catch_up())
+      try_lock(now_s);
     // Re-arm for the next motion when the operator rests in delayed mode (e.g. after an unknown one).
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && still_since_ >= 0 &&
         receiver_.newest_send_time_s() - still_since_ >= Scalar(s_.stop_time_s))
@@ -342,6 +358,8 @@ class PrescientPredictor {
 
   [[nodiscard]] const PredictorState& state() const noexcept { return state_; }
   [[nodiscard]] const PacketReceiver<Scalar>& receiver() const noexcept { return receiver_; }
+  /// The recognizer. Once the prediction of a decided task has blended in, it is not fed until
+  /// the decision fails (PredictorSettings::recognition_catch_up): its scores then stop there.
   [[nodiscard]] const TaskRecognizer<Scalar, Bases>& recognizer() const noexcept { return recognizer_; }
   [[nodiscard]] const PolicyBlender<Scalar>& blender() const noexcept { return blender_; }
   [[nodiscard]] const PredictorSettings& settings() const noexcept { return s_; }
@@ -379,7 +397,8 @@ class PrescientPredictor {
     buffer_.invalidate();
     stored_ = 0;
     task_ = -1;
-    active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = 0;
+    active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = recognized_ = 0;
+    excluding_ = -1;
     rebuilding_ = false;
     retry_ = false;
     divergence_ = 0;
@@ -397,8 +416,9 @@ class PrescientPredictor {
 
   /// Back to delayed teleoperation of the same motion, the failed task excluded.
   void reopen() noexcept {
-    static_cast<void>(recognizer_.exclude(task_));
+    excluding_ = task_;  // ruled out once the recognizer has caught up (catch_up())
     task_ = -1;
+    static_cast<void>(catch_up());
     active_built_ = shadow_built_ = 0;
     rebuilding_ = false;
     divergence_ = 0;
@@ -435,6 +455,29 @@ class PrescientPredictor {
     static_cast<void>(onset_.redate(t0));
     recognizer_.reset();
     feed_history(recognizer_);
+    recognized_ = stored_;
+  }
+
+  /// Whether the recognizer's scores are needed: before the decision, and after it while the soft
+  /// anticipation, which reads them, may still be in the reference (until the prediction has
+  /// blended in).
+  [[nodiscard]] bool scoring() const noexcept {
+    return task_ < 0 ||
+           (s_.soft_anticipation && (mode_ == PredictorMode::preparing || mode_ == PredictorMode::blending_in));
+  }
+
+  /// Before a decision: lets the recognizer score the stored samples it has not seen (those that
+  /// arrived while a decided task was predicted), at most PredictorSettings::recognition_catch_up
+  /// per tick, then rules out the task that failed (reopen()). True once it has caught up.
+  bool catch_up() noexcept {
+    const Scalar t0 = onset_.onset_time_s();
+    for (int n = 0; n < s_.recognition_catch_up && recognized_ < stored_; ++n, ++recognized_)
+      if (history_time_(recognized_) >= t0)
+        static_cast<void>(recognizer_.observe(history_time_(recognized_) - t0, history_values_.col(recognized_)));
+    if (recognized_ < stored_) return false;
+    if (excluding_ >= 0) static_cast<void>(recognizer_.exclude(excluding_));
+    excluding_ = -1;
+    return true;
   }
 
   /// Feeds every stored sample from the onset on to `o` (the recognizer or the time
@@ -446,13 +489,16 @@ class PrescientPredictor {
       if (history_time_(i) >= t0) static_cast<void>(o.observe(history_time_(i) - t0, history_values_.col(i)));
   }
 
-  void store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
-    if (stored_ >= history_time_.size()) return;  // full: later samples are still scored, not stored
+  /// Stores a sample of the motion; false when the history is full (later samples are still
+  /// folded into a caught-up posterior and recognizer, not stored).
+  bool store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
+    if (stored_ >= history_time_.size()) return false;
     history_time_(stored_) = t;
     history_values_.col(stored_) = y;
     history_first_ = stored_ == 0 ? t : std::min(history_first_, t);
     history_last_ = stored_ == 0 ? t : std::max(history_last_, t);
     ++stored_;
+    return true;
   }
 
   /// Resets `c` for a posterior at `duration` with the sample spacing of the stored history.
@@ -744,6 +790,8 @@ class PrescientPredictor {
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
+  Eigen::Index recognized_ = 0;   // stored samples the recognizer has seen (in store order)
+  Eigen::Index excluding_ = -1;   // the failed task to rule out once the recognizer has caught up
   std::size_t active_index_ = 0;
   Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
