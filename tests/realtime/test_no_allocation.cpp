@@ -113,6 +113,40 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   CHECK(count == 0);
 }
 
+TEST_CASE("falling back from a failed decision and re-deciding allocates nothing", "[realtime]") {
+  std::vector<ProMP<double>> models;
+  std::vector<std::string> names;
+  for (int k = 0; k < 4; ++k) {
+    models.push_back(learn_promp(test::shape_demos(k, 5, 50 + k, 2.0, 3.0, 6)));
+    names.push_back("shape" + std::to_string(k));
+  }
+  const TaskSet<double> tasks(std::move(models), names);
+  PrescientPredictor<double> predictor(tasks);  // the defaults
+  DelayedChannel<double> channel(DelayModel::paper(0.5), 3, 512, 6);
+  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
+  // The operator starts as the demonstrations, then leaves them at the range of the motion per
+  // second: the decided task diverges while the operator keeps moving, so it is ruled out and
+  // the recognizer catches up (PredictorSettings::recognition_catch_up) to decide again.
+  const double range = (demo.values.colwise().maxCoeff() - demo.values.colwise().minCoeff()).maxCoeff();
+  const Eigen::Index leave = demo.samples() / 2;
+  Eigen::VectorXd y(6), reference(6);
+  bool excluded = false;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 2 * demo.samples(); ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min(k, leave)).transpose();
+      if (k > leave) y.array() += range * 0.01 * double(k - leave);
+      static_cast<void>(channel.send(now, y));
+      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+      static_cast<void>(predictor.tick(now, reference));
+      for (Eigen::Index t = 0; t < tasks.tasks(); ++t) excluded = excluded || predictor.recognizer().excluded(t);
+    }
+  });
+  CHECK(excluded);  // the loop really ruled a decided task out
+  CHECK(predictor.state().fallbacks >= 1);
+  CHECK(count == 0);
+}
+
 TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[realtime]") {
   // Full coupling (one alignment) and per-signal (one per signal, with the joint cost).
   LearningSettings ls;
