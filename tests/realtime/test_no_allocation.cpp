@@ -73,14 +73,21 @@ TEMPLATE_TEST_CASE_SIG("folding observations in and predicting allocates nothing
 
 #include <prescient/pipeline/prescient_predictor.hpp>
 
-TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allocates nothing", "[realtime]") {
+namespace {
+/// Four synthetic tasks of 6 signals, 5 demonstrations each, for the predictor's tests.
+TaskSet<double> four_shapes() {
   std::vector<ProMP<double>> models;
   std::vector<std::string> names;
   for (int k = 0; k < 4; ++k) {
     models.push_back(learn_promp(test::shape_demos(k, 5, 50 + k, 2.0, 3.0, 6)));
     names.push_back("shape" + std::to_string(k));
   }
-  const TaskSet<double> tasks(std::move(models), names);
+  return TaskSet<double>(std::move(models), names);
+}
+}  // namespace
+
+TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
   const bool spaced = GENERATE(false, true);
   const int timing = GENERATE(0, 1, 2);  // the fit, the predictive score (default), the likelihood
   // Both off; velocity matching alone; the defaults (the continuation's blend and velocity matching).
@@ -114,13 +121,7 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
 }
 
 TEST_CASE("falling back from a failed decision and re-deciding allocates nothing", "[realtime]") {
-  std::vector<ProMP<double>> models;
-  std::vector<std::string> names;
-  for (int k = 0; k < 4; ++k) {
-    models.push_back(learn_promp(test::shape_demos(k, 5, 50 + k, 2.0, 3.0, 6)));
-    names.push_back("shape" + std::to_string(k));
-  }
-  const TaskSet<double> tasks(std::move(models), names);
+  const TaskSet<double> tasks = four_shapes();
   PrescientPredictor<double> predictor(tasks);  // the defaults
   DelayedChannel<double> channel(DelayModel::paper(0.5), 3, 512, 6);
   const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
