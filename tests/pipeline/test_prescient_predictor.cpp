@@ -245,6 +245,8 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
     std::vector<Eigen::Index> decided;  // the sequence of decided tasks
     bool compared = false;
     long predicting_b = 0;
+    double step = 0, delayed_step = 0;  // the largest change of the reference, of the delayed command, in a tick
+    Eigen::VectorXd previous(2), previous_delayed(2);
     for (long k = 0; k <= 450; ++k) {
       const double now = 0.01 * double(k);
       half(std::min(now, 3.0), y);
@@ -255,6 +257,12 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
       });
       static_cast<void>(p.tick(now, ref));
       REQUIRE(ref.allFinite());
+      if (k > 0) {
+        step = std::max(step, (ref - previous).cwiseAbs().maxCoeff());
+        delayed_step = std::max(delayed_step, (p.receiver().newest() - previous_delayed).cwiseAbs().maxCoeff());
+      }
+      previous = ref;
+      previous_delayed = p.receiver().newest();
       const Eigen::Index task = p.state().task;
       if (task >= 0 && (decided.empty() || decided.back() != task)) decided.push_back(task);
       predicting_b += task == 1 && p.state().mode == PredictorMode::predicting;
@@ -274,7 +282,8 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
         CHECK_FALSE(p.recognizer().excluded(1));
       }
     }
-    CAPTURE(budget, decided.size(), predicting_b, p.state().fallbacks);
+    CAPTURE(budget, decided.size(), predicting_b, p.state().fallbacks, step, delayed_step);
+    CHECK(step <= 1.5 * delayed_step + 1.0);  // no jump beyond the delayed command's own
     REQUIRE(decided.size() == 2);
     CHECK(decided[0] == 0);
     CHECK(decided[1] == 1);

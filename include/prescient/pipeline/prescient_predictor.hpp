@@ -578,7 +578,10 @@ class PrescientPredictor {
     for (Eigen::Index k = 0; k < k_count; ++k) task_loglik_[std::size_t(k)] = -std::numeric_limits<Scalar>::infinity();
     for (std::size_t h = 0; h < sc.size(); ++h) {
       const auto k = std::size_t(sc.task(h));
-      if (recognizer_.excluded(Eigen::Index(k)) || !(sc.loglik(h) > task_loglik_[k])) continue;
+      // The task that failed is out as soon as it failed, though the recognizer rules it out only
+      // once it has caught up (catch_up()).
+      if (recognizer_.excluded(Eigen::Index(k)) || Eigen::Index(k) == excluding_ || !(sc.loglik(h) > task_loglik_[k]))
+        continue;
       task_loglik_[k] = sc.loglik(h);
       task_duration_[k] = sc.duration_s(h);
       mx = std::max(mx, sc.loglik(h));
