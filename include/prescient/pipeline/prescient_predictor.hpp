@@ -65,7 +65,8 @@ struct PredictorSettings {
   /// recognizer is not fed (the divergence check follows the decided task). When the decision
   /// fails (PredictorSettings::divergence_threshold), the recognizer first scores the samples it
   /// missed, this many per tick (more than the packets received per tick, which it must gain
-  /// on; at least 2), then rules the failed task out and decides again.
+  /// on; at least 2), then rules the failed task out and decides again. Samples that arrived
+  /// meanwhile past a full history (PredictorSettings::history) are not scored.
   int recognition_catch_up = 64;
   std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
   Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets.
