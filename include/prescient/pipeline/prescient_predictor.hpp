@@ -471,10 +471,7 @@ class PrescientPredictor {
   /// arrived while a decided task was predicted), at most PredictorSettings::recognition_catch_up
   /// per tick, then rules out the task that failed (reopen()). True once it has caught up.
   bool catch_up() noexcept {
-    const Scalar t0 = onset_.onset_time_s();
-    for (int n = 0; n < s_.recognition_catch_up && recognized_ < stored_; ++n, ++recognized_)
-      if (history_time_(recognized_) >= t0)
-        static_cast<void>(recognizer_.observe(history_time_(recognized_) - t0, history_values_.col(recognized_)));
+    feed_stored(recognizer_, recognized_, s_.recognition_catch_up, [] { return true; });
     if (recognized_ < stored_) return false;
     if (excluding_ >= 0) static_cast<void>(recognizer_.exclude(excluding_));
     excluding_ = -1;
@@ -622,10 +619,10 @@ class PrescientPredictor {
   }
 
   /// Feeds `o` the stored samples from index `fed` on, at their time since the onset, until it
-  /// has caught up: at most refold_per_tick samples per tick, fewer once `more()` is false.
+  /// has caught up: at most `budget` samples per tick, fewer once `more()` is false.
   template <typename Observer, typename More>
-  void feed_stored(Observer& o, Eigen::Index& fed, More&& more) noexcept {
-    for (int n = 0; n < s_.refold_per_tick && fed < stored_ && more(); ++n, ++fed) {
+  void feed_stored(Observer& o, Eigen::Index& fed, int budget, More&& more) noexcept {
+    for (int n = 0; n < budget && fed < stored_ && more(); ++n, ++fed) {
       const Scalar t = history_time_(fed) - onset_.onset_time_s();
       if (t >= 0) static_cast<void>(o.observe(t, history_values_.col(fed)));
     }
@@ -636,12 +633,12 @@ class PrescientPredictor {
   void feed_marginal() noexcept {
     if (!marginal_) return;
     const long before = marginal_->accepted();
-    feed_stored(*marginal_, marginal_fed_, [&] { return marginal_->accepted() == before; });
+    feed_stored(*marginal_, marginal_fed_, s_.refold_per_tick, [&] { return marginal_->accepted() == before; });
   }
 
   /// The continuation; samples older than its newest aligned one are skipped.
   void feed_continuation() noexcept {
-    if (continuation_) feed_stored(*continuation_, continuation_fed_, [] { return true; });
+    if (continuation_) feed_stored(*continuation_, continuation_fed_, s_.refold_per_tick, [] { return true; });
   }
 
   void retime(Scalar now_s) noexcept {
