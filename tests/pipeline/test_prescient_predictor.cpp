@@ -244,7 +244,7 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
     Eigen::VectorXd y(2), ref(2);
     std::vector<Eigen::Index> decided;  // the sequence of decided tasks
     bool compared = false;
-    long predicting_b = 0;
+    long predicting_b = 0, undecided = 0;  // undecided: ticks between a's failure and b's decision
     double step = 0, delayed_step = 0;  // the largest change of the reference, of the delayed command, in a tick
     Eigen::VectorXd previous(2), previous_delayed(2);
     for (long k = 0; k <= 450; ++k) {
@@ -266,6 +266,7 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
       const Eigen::Index task = p.state().task;
       if (task >= 0 && (decided.empty() || decided.back() != task)) decided.push_back(task);
       predicting_b += task == 1 && p.state().mode == PredictorMode::predicting;
+      undecided += task < 0 && decided.size() == 1;
       if (task == 1 && !compared) {  // the re-decision: every received sample scored, in order
         compared = true;
         TaskRecognizer<double> fresh(tasks);
@@ -282,7 +283,10 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
         CHECK_FALSE(p.recognizer().excluded(1));
       }
     }
-    CAPTURE(budget, decided.size(), predicting_b, p.state().fallbacks, step, delayed_step);
+    CAPTURE(budget, decided.size(), predicting_b, undecided, p.state().fallbacks, step, delayed_step);
+    // 64: the missed samples are scored at once, b decided the next tick; 3: over many ticks.
+    if (budget == 64) CHECK(undecided <= 2);
+    else CHECK(undecided >= 10);
     CHECK(step <= 1.5 * delayed_step + 1.0);  // no jump beyond the delayed command's own
     REQUIRE(decided.size() == 2);
     CHECK(decided[0] == 0);
