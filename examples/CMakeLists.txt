@@ -46,6 +46,9 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME eval.auto_continuation COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
            -DTRIALS=12 -DOPTION=--continuation-weight -DKEY=continuation_weight -DSEL=continuation -DCOUNT=6
            -P ${PROJECT_SOURCE_DIR}/tests/eval/check_auto_choice.cmake)
+  # Demos that end before a cut: the cut is not scored there (null), and left out of the means.
+  add_test(NAME eval.short_demos COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DDATA=${tiny}
+           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/short_demos_test -P ${PROJECT_SOURCE_DIR}/tests/eval/check_short_demos.cmake)
   # A wide basis under the condition limit.
   add_test(NAME eval.wide_basis_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --bases 12 --basis-width 0.2)

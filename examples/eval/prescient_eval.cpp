@@ -8,6 +8,7 @@
 #include "table2.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
@@ -119,7 +120,10 @@ void select_demos(std::vector<Task>& tasks, const std::string& list, const char*
   }
 }
 
+/// A number for the JSON; NaN or ±∞ (a figure that does not exist, e.g. a cut no trial scores)
+/// is null.
 std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.6g", v);
   return buf;
@@ -298,6 +302,15 @@ int main(int argc, char** argv) {
       json = "{\"no_obs\": " + json_number(r.no_obs) + ", \"recognition\": " + json_number(r.recognition) +
              ", \"quarter\": " + json_number(r.quarter) + ", \"half\": " + json_number(r.half) +
              ", \"recognized\": " + std::to_string(r.recognised) + ", \"trials\": " + std::to_string(r.trials);
+      if (r.scored[0] < r.trials || r.scored[1] < r.trials || r.scored[2] < r.trials) {
+        // Some demos end before a cut: say so, and how many trials each mean is over.
+        json += ", \"scored\": {\"recognition\": " + std::to_string(r.scored[0]) + ", \"quarter\": " +
+                std::to_string(r.scored[1]) + ", \"half\": " + std::to_string(r.scored[2]) + "}";
+        std::fprintf(stderr,
+                     "prescient-eval: test demos with no sample after a cut, left out of its mean: %d of %d at "
+                     "1 s, %d at 1/4, %d at 1/2 (\"scored\")\n",
+                     r.trials - r.scored[0], r.trials, r.trials - r.scored[1], r.trials - r.scored[2]);
+      }
       if (per_trial) {
         json += ", \"per_trial\": [";
         for (std::size_t i = 0; i < r.per_trial.size(); ++i) {

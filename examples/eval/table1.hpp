@@ -90,6 +90,9 @@ double rms_after(const Demonstration& d, Eigen::Index from, F&& predict) {
   return (sq / double(d.samples() - from)).sqrt().mean();
 }
 
+/// A cut's error is NaN in a trial whose demo has no sample after that cut (a demo shorter than
+/// 1 s has none after the recognition cut): the cut is not scored there, and the means leave it
+/// out (Table1::scored counts the trials that score each cut).
 struct Table1Trial {
   std::string task, demo;
   double no_obs = 0, recognition = 0, quarter = 0, half = 0;
@@ -98,8 +101,9 @@ struct Table1Trial {
 };
 
 struct Table1 {
-  double no_obs = 0, recognition = 0, quarter = 0, half = 0;
+  double no_obs = 0, recognition = 0, quarter = 0, half = 0;  ///< a cut no trial scores: NaN
   int recognised = 0, trials = 0;
+  int scored[3] = {0, 0, 0};  ///< trials scoring the recognition, 1/4 and 1/2 cuts
   std::vector<Table1Trial> per_trial;
 };
 
@@ -195,24 +199,27 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   });
 }
 
-/// `t` with its means and counts computed from its per-trial figures.
+/// `t` with its means and counts computed from its per-trial figures; each cut's mean is over
+/// the trials that score it.
 inline Table1 summarised(Table1 t) {
-  t.no_obs = t.recognition = t.quarter = t.half = 0;
+  t.no_obs = 0;
   t.recognised = 0;
   t.trials = int(t.per_trial.size());
+  double sums[3] = {0, 0, 0};
+  for (int c = 0; c < 3; ++c) t.scored[c] = 0;
   for (const auto& r : t.per_trial) {
     t.no_obs += r.no_obs;
-    t.recognition += r.recognition;
-    t.quarter += r.quarter;
-    t.half += r.half;
     t.recognised += r.recognised;
+    const double errs[3] = {r.recognition, r.quarter, r.half};
+    for (int c = 0; c < 3; ++c)
+      if (!std::isnan(errs[c])) {
+        sums[c] += errs[c];
+        ++t.scored[c];
+      }
   }
-  if (t.trials > 0) {
-    t.no_obs /= t.trials;
-    t.recognition /= t.trials;
-    t.quarter /= t.trials;
-    t.half /= t.trials;
-  }
+  if (t.trials > 0) t.no_obs /= t.trials;
+  double* means[3] = {&t.recognition, &t.quarter, &t.half};
+  for (int c = 0; c < 3; ++c) *means[c] = t.scored[c] > 0 ? sums[c] / t.scored[c] : std::numeric_limits<double>::quiet_NaN();
   return t;
 }
 
@@ -237,7 +244,9 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
       double* errs[3] = {&r.recognition, &r.quarter, &r.half};
       for (int c = 0; c < 3; ++c) {
         Eigen::Index k = -1;
-        *errs[c] = predict_after_cut(tasks, s, d, std::max<Eigen::Index>(cuts[c], 2), k, continued ? &*continued : nullptr);
+        const Eigen::Index cut = std::max<Eigen::Index>(cuts[c], 2);
+        *errs[c] = predict_after_cut(tasks, s, d, cut, k, continued ? &*continued : nullptr);
+        if (cut >= d.samples()) *errs[c] = std::numeric_limits<double>::quiet_NaN();  // nothing to predict
         if (c == 0) {
           r.recognised_task = k;
           r.recognised = k == truth;
@@ -273,8 +282,8 @@ inline Table1 table1_leave_one_out(const std::vector<Task>& train, const Setting
 }
 
 /// A setting chosen from the training demos alone: among `values`, the one whose leave-one-out
-/// Table 1 error, the mean of the recognition, 1/4 and 1/2 cuts, is smallest (the first on a
-/// tie). `set(settings, value)` applies a candidate.
+/// Table 1 error, the mean of the recognition, 1/4 and 1/2 cuts (of those the folds score), is
+/// smallest (the first on a tie). `set(settings, value)` applies a candidate.
 struct FoldChoice {
   double value = 0;
   std::vector<std::pair<double, Table1>> candidates;  ///< (value, leave-one-out Table 1)
@@ -288,7 +297,16 @@ FoldChoice choose_by_folds(const std::vector<Task>& train, const Settings& s, co
     Settings c = s;
     set(c, v);
     const Table1 r = table1_leave_one_out(train, c);
-    const double score = (r.recognition + r.quarter + r.half) / 3;
+    // The mean of the cuts the folds score (demos shorter than 1 s do not score the first).
+    double score = 0;
+    int cuts = 0;
+    for (const double e : {r.recognition, r.quarter, r.half})
+      if (!std::isnan(e)) {
+        score += e;
+        ++cuts;
+      }
+    if (cuts == 0) throw Error("leave-one-out: no training demo has a sample after any cut");
+    score /= cuts;
     if (score < best) {
       best = score;
       out.value = v;
