@@ -110,6 +110,55 @@ TEST_CASE("the receiver keeps the newest sample and measures tau_f (Eq. 15)", "[
   CHECK(off.newest_delay_s() == Approx(0.5));
 }
 
+TEST_CASE("a sender that restarts its numbering is followed, and its earlier packets in flight are stale", "[channel]") {
+  PacketReceiver<double> rx(1, 5.0, 8);  // a duplicate window of 8 sequence numbers
+  using V = PacketReceiver<double>::Verdict;
+  const auto packet = [](std::uint64_t seq, double sent) {
+    Packet<double> p;
+    p.sequence = seq;
+    p.send_time_s = sent;
+    p.values = Eigen::VectorXd::Constant(1, sent);
+    return p;
+  };
+  // The first numbering: 10 packets every 0.1 s, 11 and 12 still in flight when the sender restarts.
+  for (std::uint64_t k = 0; k < 11; ++k) CHECK(rx.receive(packet(k, 0.1 * double(k)), 0.1 * double(k) + 0.3) == V::newest);
+  CHECK(rx.restarts() == 0);
+  // A stale packet of the same numbering is still stale: numbered and sent before the newest.
+  CHECK(rx.receive(packet(9, 0.9), 1.35) == V::duplicate);
+  // The restart: numbered from 0 again, sent after the newest (1.0 s).
+  CHECK(rx.receive(packet(0, 1.3), 1.6) == V::newest);
+  CHECK(rx.restarts() == 1);
+  CHECK(rx.newest()(0) == 1.3);
+  CHECK(rx.receive(packet(2, 1.5), 1.75) == V::newest);
+  CHECK(rx.receive(packet(1, 1.4), 1.8) == V::stale);      // overtaken within the new numbering
+  CHECK(rx.receive(packet(2, 1.5), 1.85) == V::duplicate);  // the window started afresh
+  // The first numbering's packets 11 and 12, sent at 1.1 and 1.2, before the restart: stale, though
+  // numbered after the newest; and not taken for duplicates of the new numbering's.
+  CHECK(rx.receive(packet(11, 1.1), 1.9) == V::stale);
+  CHECK(rx.receive(packet(12, 1.2), 1.9) == V::stale);
+  CHECK(rx.receive(packet(1, 0.1), 1.9) == V::stale);  // numbered as one the new numbering has sent, not a duplicate
+  CHECK(rx.newest()(0) == 1.5);
+  CHECK(rx.newest_send_time_s() == 1.5);
+  CHECK(rx.restarts() == 1);
+  // Losses per numbering: none in the first up to its newest received (0..10), 0 in the second (0..2).
+  CHECK(rx.lost() == 0);
+  CHECK(rx.receive(packet(6, 1.9), 2.2) == V::newest);  // 3, 4, 5 never come
+  CHECK(rx.lost() == 3);
+  // A second restart, with a loss of the new numbering's first packet.
+  CHECK(rx.receive(packet(1, 2.1), 2.4) == V::newest);
+  CHECK(rx.restarts() == 2);
+  CHECK(rx.lost() == 3);
+  CHECK(rx.receive(packet(0, 2.0), 2.45) == V::stale);  // late, and the lowest of this numbering
+  CHECK(rx.lost() == 3);
+  // Every arrival counts, in the delay estimates too.
+  CHECK(rx.received() == 11 + 7 + 2);
+  rx.reset();
+  CHECK(rx.restarts() == 0);
+  CHECK(rx.lost() == 0);
+  CHECK(rx.receive(packet(5, 0.0), 0.2) == V::newest);
+  CHECK(rx.lost() == 0);  // counted from the lowest received
+}
+
 TEST_CASE("delay estimators: mean, EWMA tracking a change, clock offset", "[channel]") {
   EwmaDelayEstimator e;
   for (int i = 0; i < 500; ++i) e.add(0.5 + 0.01 * std::sin(i));

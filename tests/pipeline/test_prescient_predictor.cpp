@@ -152,6 +152,40 @@ TEST_CASE("lost, reordered and duplicated packets are handled", "[pipeline]") {
   CHECK(r.comp_rms < 0.2 * r.delayed_rms);
 }
 
+TEST_CASE("an operator side that restarts mid-motion, numbering its packets from 0 again, is followed", "[pipeline]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  PrescientPredictor<double> p(tasks, s);
+  // The sender's first numbering until 1.5 s; a new sender, numbering from 0, from 1.5 s. The
+  // first one's packets still in flight then arrive too.
+  DelayedChannel<double> before({0.5, 0.0}, 1, 1024, 2), after({0.5, 0.0}, 2, 1024, 2);
+  Eigen::VectorXd y(2), ref(2), truth(2);
+  double sc = 0, sd = 0;
+  long checked = 0, predicting = 0;
+  for (long k = 0; k <= 300; ++k) {
+    const double now = 0.01 * double(k);
+    smooth_motion(now, y);
+    REQUIRE(is_success((now < 1.5 ? before : after).send(now, y)));
+    const auto deliver = [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); };
+    before.receive(now, deliver);
+    after.receive(now, deliver);
+    static_cast<void>(p.tick(now, ref));
+    REQUIRE(ref.allFinite());
+    if (now < 2.2) continue;  // from 0.2 s after the new sender's first packet arrives
+    CHECK(p.receiver().newest_send_time_s() >= now - 0.5 - 0.0101);  // at most a tick behind (rounding)
+    smooth_motion(now, truth);
+    sc += (ref - truth).squaredNorm();
+    sd += (p.receiver().newest() - truth).squaredNorm();
+    predicting += p.state().mode == PredictorMode::predicting;
+    ++checked;
+  }
+  CHECK(p.receiver().restarts() == 1);
+  CHECK(p.receiver().lost() == 0);
+  CHECK(predicting == checked);
+  CHECK(std::sqrt(sc / double(checked)) < 0.02 * std::sqrt(sd / double(checked)));
+}
+
 TEST_CASE("the onset is re-dated from packets that arrive late, before the decision", "[pipeline]") {
   // The stream starts with the motion, behind a jittery channel: the first newest sample is
   // often already 0.05-0.2 s into the motion, and the packets before it arrive later.

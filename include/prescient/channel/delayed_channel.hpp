@@ -183,6 +183,13 @@ struct ClockOffsetEstimator {
 /// that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)), counts losses from
 /// sequence gaps and maintains the backward-delay estimates.
 ///
+/// A sender that restarts numbers its packets from the start again while its clock goes on. A
+/// packet numbered below the newest but sent after it is taken as such a restart (restarts()
+/// counts them): it becomes the newest, the duplicate window starts afresh, and packets of the
+/// earlier numbering that are still in flight (sent before the restart) are stale. Without this
+/// every packet after a restart would be stale, and the newest sample would stay the last one
+/// before it. Losses are counted per numbering, from the lowest sequence number received.
+///
 /// Not a buffer of every packet: the caller decides what to keep (the predictor stores the
 /// observations it conditions on). Allocation-free after construction.
 template <typename Scalar = double>
@@ -200,9 +207,11 @@ class PacketReceiver {
   }
 
   void reset() noexcept {
-    has_newest_ = false;
-    newest_sequence_ = 0;
-    received_ = stale_ = duplicates_ = rejected_ = 0;
+    has_newest_ = restarted_ = false;
+    newest_sequence_ = lowest_sequence_ = restart_sequence_ = 0;
+    received_ = stale_ = duplicates_ = rejected_ = restarts_ = 0;
+    numbering_received_ = lost_before_ = 0;
+    restart_time_s_ = 0;
     std::fill(seen_.begin(), seen_.end(), ~std::uint64_t(0));
     mean_.reset();
     ewma_.reset();
@@ -221,15 +230,33 @@ class PacketReceiver {
       ++rejected_;
       return Verdict::rejected;
     }
+    // Numbered before the newest but sent after it: the sender restarted its numbering.
+    if (has_newest_ && p.sequence < newest_sequence_ && sent > newest_time_s_) {
+      lost_before_ += lost_in_numbering();
+      std::fill(seen_.begin(), seen_.end(), ~std::uint64_t(0));
+      numbering_received_ = 0;
+      newest_sequence_ = lowest_sequence_ = restart_sequence_ = p.sequence;
+      restarted_ = true;
+      restart_time_s_ = sent;
+      ++restarts_;
+    }
+    // Numbered after the restart's packet but sent before it: the earlier numbering, still in flight.
+    const bool earlier_numbering = restarted_ && sent < restart_time_s_ && p.sequence > restart_sequence_;
     std::uint64_t& slot = seen_[std::size_t(p.sequence % seen_.size())];
-    if (slot == p.sequence) {
+    if (slot == p.sequence && !earlier_numbering) {
       ++duplicates_;
       return Verdict::duplicate;
     }
-    slot = p.sequence;
     ++received_;
     mean_.add(double(delay));
     ewma_.add(double(delay));
+    if (earlier_numbering) {
+      ++stale_;
+      return Verdict::stale;
+    }
+    slot = p.sequence;
+    ++numbering_received_;
+    if (!has_newest_ || p.sequence < lowest_sequence_) lowest_sequence_ = p.sequence;
     if (has_newest_ && p.sequence < newest_sequence_) {
       ++stale_;
       return Verdict::stale;
@@ -257,19 +284,26 @@ class PacketReceiver {
   [[nodiscard]] long stale() const noexcept { return stale_; }
   [[nodiscard]] long duplicates() const noexcept { return duplicates_; }
   [[nodiscard]] long rejected() const noexcept { return rejected_; }
-  /// Packets never seen: sequence numbers up to the newest minus those received.
-  [[nodiscard]] long lost() const noexcept {
-    return has_newest_ ? std::max<long>(0, long(newest_sequence_) + 1 - received_) : 0;
-  }
+  /// Packets never seen: the sequence numbers from the lowest received to the newest minus
+  /// those received, summed over the sender's numberings (restarts()).
+  [[nodiscard]] long lost() const noexcept { return lost_before_ + lost_in_numbering(); }
+  /// How many times the sender restarted its numbering (see the class comment).
+  [[nodiscard]] long restarts() const noexcept { return restarts_; }
 
  private:
   Vector newest_;
   double max_delay_s_;
   std::vector<std::uint64_t> seen_;  // sequence numbers seen, by sequence modulo the window
   bool has_newest_ = false;
-  std::uint64_t newest_sequence_ = 0;
-  Scalar newest_time_s_ = 0, newest_delay_s_ = 0;
-  long received_ = 0, stale_ = 0, duplicates_ = 0, rejected_ = 0;
+  [[nodiscard]] long lost_in_numbering() const noexcept {
+    return has_newest_ ? std::max<long>(0, long(newest_sequence_ - lowest_sequence_) + 1 - numbering_received_) : 0;
+  }
+
+  std::uint64_t newest_sequence_ = 0, lowest_sequence_ = 0, restart_sequence_ = 0;
+  Scalar newest_time_s_ = 0, newest_delay_s_ = 0, restart_time_s_ = 0;
+  bool restarted_ = false;
+  long received_ = 0, stale_ = 0, duplicates_ = 0, rejected_ = 0, restarts_ = 0;
+  long numbering_received_ = 0, lost_before_ = 0;  // packets of the current numbering; losses of earlier ones
   MeanDelayEstimator mean_;
   EwmaDelayEstimator ewma_;
 };
