@@ -148,6 +148,31 @@ TEST_CASE("falling back from a failed decision and re-deciding allocates nothing
   CHECK(count == 0);
 }
 
+TEST_CASE("following an operator side that restarts its packet numbering allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  PrescientPredictor<double> predictor(tasks);  // the defaults
+  // The first sender until mid-motion, then a new one numbering from 0; both deliver.
+  DelayedChannel<double> before(DelayModel::paper(0.5), 3, 512, 6), after(DelayModel::paper(0.5), 4, 512, 6);
+  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
+  Eigen::VectorXd y(6), reference(6);
+  long predicting_after = 0;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 2 * demo.samples(); ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+      static_cast<void>((k < demo.samples() / 2 ? before : after).send(now, y));
+      const auto deliver = [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); };
+      before.receive(now, deliver);
+      after.receive(now, deliver);
+      const bool ok = predictor.tick(now, reference) == Status::ok;
+      predicting_after += ok && predictor.receiver().restarts() > 0;
+    }
+  });
+  CHECK(predictor.receiver().restarts() == 1);
+  CHECK(predicting_after > 20);  // the loop went on predicting after the restart
+  CHECK(count == 0);
+}
+
 TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[realtime]") {
   // Full coupling (one alignment) and per-signal (one per signal, with the joint cost).
   LearningSettings ls;
