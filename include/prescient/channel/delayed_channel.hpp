@@ -186,7 +186,9 @@ struct ClockOffsetEstimator {
 /// A sender that restarts numbers its packets from the start again while its clock goes on. A
 /// packet numbered below the newest but sent after it is taken as such a restart (restarts()
 /// counts them): it becomes the newest, the duplicate window starts afresh, and packets of the
-/// earlier numbering that are still in flight (sent before the restart) are stale. Without this
+/// earlier numbering still in flight (numbered above the restart's packet, sent before it) are
+/// stale; one numbered at or below it cannot be told from a late packet of the new numbering,
+/// which is stale too (or a duplicate), but counts in lost() as the new numbering's. Without this
 /// every packet after a restart would be stale, and the newest sample would stay the last one
 /// before it. Losses are counted per numbering, from the lowest sequence number received.
 ///
