@@ -3,6 +3,7 @@
 # passes only if the reported value is the candidate with the smallest mean of the three
 # leave-one-out cuts, every candidate has TRIALS leave-one-out trials, and the table equals a run
 # given that value explicitly.
+include(${CMAKE_CURRENT_LIST_DIR}/micro_units.cmake)
 set(common table1 --train ${DATA} --test ${DATA} --train-demos 1-4 --test-demos 5-5)
 execute_process(COMMAND ${TOOL} ${common} ${OPTION} auto RESULT_VARIABLE rc OUTPUT_VARIABLE auto ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
@@ -24,20 +25,9 @@ foreach(i RANGE ${last})
   string(JSON a GET "${auto}" ${SEL}_selection ${i} recognition)
   string(JSON b GET "${auto}" ${SEL}_selection ${i} quarter)
   string(JSON c GET "${auto}" ${SEL}_selection ${i} half)
-  # CMake's math() is integer-only: compare the sums in units of 1e-6.
+  # Compare the sums in units of 1e-6.
   foreach(v a b c)
-    string(REGEX MATCH "^[0-9]+(\\.[0-9]*)?$" ok "${${v}}")
-    if(NOT ok)
-      message(FATAL_ERROR "candidate ${i}: unexpected number format '${${v}}'")
-    endif()
-    string(REGEX MATCH "^([0-9]+)\\.?([0-9]*)$" ok "${${v}}")
-    set(int "${CMAKE_MATCH_1}")
-    string(SUBSTRING "${CMAKE_MATCH_2}000000" 0 6 frac)
-    string(REGEX MATCH "[1-9][0-9]*$" frac "${frac}")  # no leading zeros (math() would read octal)
-    if(frac STREQUAL "")
-      set(frac 0)
-    endif()
-    math(EXPR ${v}_u "${int} * 1000000 + ${frac}")
+    micro_units("${${v}}" ${v}_u)
   endforeach()
   math(EXPR score "${a_u} + ${b_u} + ${c_u}")
   if(best STREQUAL "" OR score LESS best)

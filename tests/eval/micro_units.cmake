@@ -1,0 +1,16 @@
+# micro_units(VALUE OUT): OUT = VALUE (a non-negative decimal such as 2.85926) in units of 1e-6,
+# as an integer: CMake's math() is integer-only. Fails on any other number format.
+function(micro_units v outvar)
+  string(REGEX MATCH "^([0-9]+)\\.?([0-9]*)$" ok "${v}")
+  if(NOT ok)
+    message(FATAL_ERROR "unexpected number format '${v}'")
+  endif()
+  set(int "${CMAKE_MATCH_1}")
+  string(SUBSTRING "${CMAKE_MATCH_2}000000" 0 6 frac)
+  string(REGEX MATCH "[1-9][0-9]*$" frac "${frac}")  # no leading zeros (math() would read octal)
+  if(frac STREQUAL "")
+    set(frac 0)
+  endif()
+  math(EXPR u "${int} * 1000000 + ${frac}")
+  set(${outvar} ${u} PARENT_SCOPE)
+endfunction()
