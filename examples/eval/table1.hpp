@@ -245,8 +245,13 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
       for (int c = 0; c < 3; ++c) {
         Eigen::Index k = -1;
         const Eigen::Index cut = std::max<Eigen::Index>(cuts[c], 2);
-        *errs[c] = predict_after_cut(tasks, s, d, cut, k, continued ? &*continued : nullptr);
-        if (cut >= d.samples()) *errs[c] = std::numeric_limits<double>::quiet_NaN();  // nothing to predict
+        const bool scored = cut < d.samples();  // else nothing to predict: NaN
+        if (!scored && c > 0) {
+          *errs[c] = std::numeric_limits<double>::quiet_NaN();
+          continue;
+        }
+        *errs[c] = predict_after_cut(tasks, s, d, cut, k, continued ? &*continued : nullptr);  // 1 s: recognition
+        if (!scored) *errs[c] = std::numeric_limits<double>::quiet_NaN();
         if (c == 0) {
           r.recognised_task = k;
           r.recognised = k == truth;

@@ -120,10 +120,13 @@ TEST_CASE("a sender that restarts its numbering is followed, and its earlier pac
     p.values = Eigen::VectorXd::Constant(1, sent);
     return p;
   };
-  // The first numbering: 10 packets every 0.1 s, 11 and 12 still in flight when the sender restarts.
-  for (std::uint64_t k = 0; k < 11; ++k) CHECK(rx.receive(packet(k, 0.1 * double(k)), 0.1 * double(k) + 0.3) == V::newest);
+  // The first numbering: packets 0 to 10 every 0.1 s, 8 overtaken, 11 and 12 still in flight when
+  // the sender restarts.
+  for (std::uint64_t k = 0; k < 11; ++k)
+    if (k != 8) CHECK(rx.receive(packet(k, 0.1 * double(k)), 0.1 * double(k) + 0.3) == V::newest);
+  // A late packet of the same numbering, numbered and sent before the newest, is stale, not a restart.
+  CHECK(rx.receive(packet(8, 0.8), 1.35) == V::stale);
   CHECK(rx.restarts() == 0);
-  // A stale packet of the same numbering is still stale: numbered and sent before the newest.
   CHECK(rx.receive(packet(9, 0.9), 1.35) == V::duplicate);
   // The restart: numbered from 0 again, sent after the newest (1.0 s).
   CHECK(rx.receive(packet(0, 1.3), 1.6) == V::newest);
