@@ -344,6 +344,29 @@ TEST_CASE("an operator who stops mid-motion gets the delayed command back", "[pi
   CHECK(r.last_reference.isApprox(r.last_delayed));
 }
 
+TEST_CASE("an operator who rests for a long time before moving is predicted as one who moves at once", "[pipeline]") {
+  // Before the onset, every received sample is stored. Resting for 10 s used to leave the
+  // builders of the posterior wading through 1000 samples of rest, 6 per tick; resting for
+  // more than the 4096-sample history left no room for the motion (the error grew 5-fold).
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  const auto run = [&](double rest) {
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    const auto resting = [rest](double t, Eigen::VectorXd& y) { smooth_motion(t - rest, y); };
+    return stream(p, ch, rest + 3.0, resting, 0.0, rest + 1.2);
+  };
+  const auto at_once = run(0.0);
+  for (const double rest : {10.0, 60.0}) {
+    const auto r = run(rest);
+    CAPTURE(rest, r.comp_rms, at_once.comp_rms, r.delayed_rms);
+    CHECK(r.ok_ticks == r.ticks);
+    CHECK(r.comp_rms < 1.1 * at_once.comp_rms);
+    CHECK(r.comp_rms < 0.02 * r.delayed_rms);
+  }
+}
+
 TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][errors]") {
   const auto tasks = exact_task(smooth_motion, 3.0);
   PrescientPredictor<double> p(tasks);
@@ -359,6 +382,9 @@ TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][error
   PredictorSettings s;
   s.ticks_per_unit = Eigen::VectorXd::Ones(5);
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, s), Catch::Contains("ticks_per_unit"));
+  PredictorSettings keep;
+  keep.pre_onset_keep_s = std::nan("");
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, keep), Catch::Contains("pre_onset_keep_s"));
 }
 
 TEST_CASE("anchoring makes the prediction continuous with the newest received sample", "[pipeline]") {

@@ -69,6 +69,11 @@ struct PredictorSettings {
   /// meanwhile past a full history (PredictorSettings::history) are not scored.
   int recognition_catch_up = 64;
   std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
+  /// Of the samples before a motion's onset, the history keeps those sent at most this long
+  /// before it (the onset's re-dating reads them), so that an operator who rests for a long
+  /// time before moving does not fill the history. Before the onset, a full history drops the
+  /// samples sent more than this before the newest.
+  double pre_onset_keep_s = 1.0;
   Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets.
   /// Anticipate from the newest received sample: the reference is y_newest + μ(z_ref) − μ(z_newest),
   /// the posterior's predicted displacement, so an offset the posterior mean keeps at the newest
@@ -202,6 +207,8 @@ class PrescientPredictor {
         s_.recognition_catch_up < 2 ||
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
       throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2");
+    if (!(s_.pre_onset_keep_s >= 0) || !std::isfinite(s_.pre_onset_keep_s))
+      throw Error("PrescientPredictor: pre_onset_keep_s must be finite and >= 0");
     if (!(s_.prediction_shrinkage >= 0 && s_.prediction_shrinkage <= 1))
       throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
     if (!(s_.continuation_weight >= 0 && s_.continuation_weight <= 1))
@@ -243,6 +250,7 @@ class PrescientPredictor {
     else reordered_ = true;
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
+        forget_before(onset_.onset_time_s() - Scalar(s_.pre_onset_keep_s));
         feed_history(recognizer_);  // onset confirmed: score every stored sample of this motion
         recognized_ = stored_;
       }
@@ -490,6 +498,7 @@ class PrescientPredictor {
   /// Stores a sample of the motion; false when the history is full (later samples are still
   /// folded into a caught-up posterior and recognizer, not stored).
   bool store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
+    if (stored_ >= history_time_.size() && !onset_.started()) forget_before(t - Scalar(s_.pre_onset_keep_s));
     if (stored_ >= history_time_.size()) return false;
     history_time_(stored_) = t;
     history_values_.col(stored_) = y;
@@ -497,6 +506,23 @@ class PrescientPredictor {
     history_last_ = stored_ == 0 ? t : std::max(history_last_, t);
     ++stored_;
     return true;
+  }
+
+  /// Drops the stored samples sent before `t`, keeping the others in store order. Only before
+  /// anything has been fed from the history (before the onset, or at its confirmation).
+  void forget_before(Scalar t) noexcept {
+    Eigen::Index kept = 0;
+    for (Eigen::Index i = 0; i < stored_; ++i) {
+      if (history_time_(i) < t) continue;
+      if (kept != i) {
+        history_time_(kept) = history_time_(i);
+        history_values_.col(kept) = history_values_.col(i);
+      }
+      history_first_ = kept == 0 ? history_time_(kept) : std::min(history_first_, history_time_(kept));
+      history_last_ = kept == 0 ? history_time_(kept) : std::max(history_last_, history_time_(kept));
+      ++kept;
+    }
+    stored_ = kept;
   }
 
   /// Resets `c` for a posterior at `duration` with the sample spacing of the stored history.
@@ -611,10 +637,11 @@ class PrescientPredictor {
 
   /// Folds up to refold_per_tick stored samples into `c` at duration `duration`.
   void build(ProMPConditioner<Scalar, Bases>& c, Eigen::Index& built, Scalar duration) noexcept {
-    for (int n = 0; n < s_.refold_per_tick && built < stored_; ++n, ++built) {
+    for (int n = 0; n < s_.refold_per_tick && built < stored_; ++built) {
       const Scalar t = history_time_(built) - onset_.onset_time_s();
       if (t < 0) continue;
       static_cast<void>(c.observe(ProMP<Scalar, Bases>::phase(t, duration), history_values_.col(built)));
+      ++n;
     }
   }
 
@@ -622,9 +649,11 @@ class PrescientPredictor {
   /// has caught up: at most `budget` samples per tick, fewer once `more()` is false.
   template <typename Observer, typename More>
   void feed_stored(Observer& o, Eigen::Index& fed, int budget, More&& more) noexcept {
-    for (int n = 0; n < budget && fed < stored_ && more(); ++n, ++fed) {
+    for (int n = 0; n < budget && fed < stored_ && more(); ++fed) {
       const Scalar t = history_time_(fed) - onset_.onset_time_s();
-      if (t >= 0) static_cast<void>(o.observe(t, history_values_.col(fed)));
+      if (t < 0) continue;
+      static_cast<void>(o.observe(t, history_values_.col(fed)));
+      ++n;
     }
   }
 
