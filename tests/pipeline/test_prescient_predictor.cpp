@@ -367,6 +367,81 @@ TEST_CASE("an operator who rests for a long time before moving is predicted as o
   }
 }
 
+TEST_CASE("packets that arrive together after an outage are folded over the following ticks", "[pipeline]") {
+  // The channel holds every packet sent in [hold_from, hold_from + 0.8 s) and delivers them at
+  // once, with the packet due at the end of the outage: about 80 packets in one tick. Before
+  // the decision (hold_from 0.2 s: the onset is confirmed inside the burst) and after it (1 s).
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  s.retime_tolerance = 1e9;  // one posterior throughout: its observation count is comparable
+  for (const double hold_from : {0.2, 1.0}) {
+    Eigen::VectorXd last_ref[2];
+    Eigen::Index last_count[2] = {0, 0};
+    for (const int budget : {s.receive_budget, 1 << 20}) {  // the default, and no budget
+      PredictorSettings sb = s;
+      sb.receive_budget = budget;
+      PrescientPredictor<double> p(tasks, sb);
+      DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+      std::vector<Packet<double>> held;
+      Eigen::VectorXd y(2), ref(2), truth(2);
+      long burst = 0, scored_growth = 0, folded_growth = 0, after = 0;
+      double sc = 0, sd = 0;
+      for (long k = 0; k <= 295; ++k) {  // to the end of the motion
+        const double now = 0.01 * double(k);
+        smooth_motion(now, y);
+        REQUIRE(is_success(ch.send(now, y)));
+        const long scored = p.recognizer().scores().observations();
+        const Eigen::Index folded = p.state().task >= 0 ? p.posterior().observations() : 0;
+        long n = 0;
+        ch.receive(now, [&](const Packet<double>& pk) {
+          const bool out = pk.send_time_s >= hold_from - 1e-9 && pk.send_time_s < hold_from + 0.8 - 1e-9;
+          if (out && now < hold_from + 1.3 - 1e-9) {
+            held.push_back(pk);
+            return;
+          }
+          for (const auto& h : held) static_cast<void>(p.receive(h, now));
+          n += long(held.size()) + 1;
+          held.clear();
+          static_cast<void>(p.receive(pk, now));
+        });
+        burst = std::max(burst, n);
+        static_cast<void>(p.tick(now, ref));
+        REQUIRE(ref.allFinite());
+        // Work per tick: the recognizer scores at most the budget of packets and its catch-up,
+        // the posterior folds at most the budget and the builder's refold_per_tick.
+        if (budget == s.receive_budget) {
+          scored_growth = std::max(scored_growth, p.recognizer().scores().observations() - scored);
+          if (p.state().task >= 0 && folded > 0) {
+            folded_growth = std::max<long>(folded_growth, long(p.posterior().observations() - folded) / 2);  // 2 signals
+          }
+        }
+        if (now >= hold_from + 1.5 - 1e-9) {  // from 0.2 s after the burst
+          sc += (ref - (smooth_motion(now, truth), truth)).squaredNorm();
+          sd += (p.receiver().newest() - truth).squaredNorm();
+          after += p.state().mode == PredictorMode::predicting;
+        }
+      }
+      const int b = budget == s.receive_budget ? 0 : 1;
+      last_ref[b] = ref;
+      last_count[b] = p.state().task >= 0 ? p.posterior().observations() : -1;
+      CAPTURE(hold_from, budget, burst, scored_growth, folded_growth, sc, sd, after);
+      CHECK(burst >= 80);
+      CHECK(p.state().task == 0);
+      CHECK(after > 0);
+      CHECK(std::sqrt(sc) < 0.05 * std::sqrt(sd));  // the delay is compensated once caught up
+      if (b == 0) {
+        CHECK(scored_growth <= long(s.receive_budget + s.recognition_catch_up));
+        CHECK(folded_growth <= long(s.receive_budget + s.refold_per_tick));
+      }
+    }
+    // Once caught up, the budget has changed nothing: the same samples folded, the same reference.
+    CHECK(last_count[0] == last_count[1]);
+    CAPTURE(last_ref[0].transpose(), last_ref[1].transpose());
+    CHECK((last_ref[0] - last_ref[1]).norm() < 1e-6 * (1 + last_ref[1].norm()));
+  }
+}
+
 TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][errors]") {
   const auto tasks = exact_task(smooth_motion, 3.0);
   PrescientPredictor<double> p(tasks);
@@ -385,6 +460,12 @@ TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][error
   PredictorSettings keep;
   keep.pre_onset_keep_s = std::nan("");
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, keep), Catch::Contains("pre_onset_keep_s"));
+  PredictorSettings none;
+  none.receive_budget = 0;
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, none), Catch::Contains("receive_budget"));
+  none = {};
+  none.timing_catch_up = 1;
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, none), Catch::Contains("timing_catch_up"));
 }
 
 TEST_CASE("anchoring makes the prediction continuous with the newest received sample", "[pipeline]") {

@@ -173,6 +173,47 @@ TEST_CASE("following an operator side that restarts its packet numbering allocat
   CHECK(count == 0);
 }
 
+TEST_CASE("a long rest, then packets arriving in bursts after outages, allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  PrescientPredictor<double> predictor(tasks);  // the defaults
+  DelayedChannel<double> channel(DelayModel::paper(0.5), 5, 512, 6);
+  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
+  const double rest = 45.0;  // longer than the 4096-sample history: it is trimmed before the onset
+  std::vector<Packet<double>> held(256, Packet<double>{0, 0, 0, Eigen::VectorXd::Zero(6)});
+  std::size_t n_held = 0;
+  Eigen::VectorXd y(6), reference(6);
+  long predicting = 0, bursts = 0;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < long(rest * 100) + 2 * demo.samples(); ++k) {
+      const double now = 0.01 * double(k), t = now - rest;  // t: time in the motion
+      const long j = std::clamp<long>(long(std::lround(t * 100)), 0, demo.samples() - 1);
+      y = demo.values.row(j).transpose();
+      static_cast<void>(channel.send(now, y));
+      // Outages: what arrives in [0.1, 0.7) s and [1.2, 1.8) s of the motion is held, then delivered at once.
+      const bool out = (t >= 0.1 && t < 0.7) || (t >= 1.2 && t < 1.8);
+      if (!out && n_held > 0) {
+        for (std::size_t i = 0; i < n_held; ++i) static_cast<void>(predictor.receive(held[i], now));
+        n_held = 0;
+        ++bursts;
+      }
+      channel.receive(now, [&](const Packet<double>& p) {
+        if (out && n_held < held.size()) {
+          held[n_held].sequence = p.sequence;
+          held[n_held].send_time_s = p.send_time_s;
+          held[n_held].values = p.values;
+          ++n_held;
+        } else {
+          static_cast<void>(predictor.receive(p, now));
+        }
+      });
+      predicting += predictor.tick(now, reference) == Status::ok && t > 1.8;
+    }
+  });
+  CHECK(bursts == 2);
+  CHECK(predicting > 20);  // the loop went on predicting after the second burst
+  CHECK(count == 0);
+}
+
 TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[realtime]") {
   // Full coupling (one alignment) and per-signal (one per signal, with the joint cost).
   LearningSettings ls;

@@ -67,7 +67,22 @@ struct PredictorSettings {
   /// missed, this many per tick (more than the packets received per tick, which it must gain
   /// on; at least 2), then rules the failed task out and decides again. Samples that arrived
   /// meanwhile past a full history (PredictorSettings::history) are not scored.
+  /// The same budget bounds the recognizer's scoring of the stored samples when the onset is
+  /// confirmed or re-dated.
   int recognition_catch_up = 64;
+  /// At the decision, the duration fit (ContinuousAlphaEstimator, 41 durations of one task)
+  /// scores the stored samples of the motion, at most this many per tick (at least 2); the
+  /// posterior is built once it has caught up, at its T̂. 128 samples are 1.28 s of motion at
+  /// 100 Hz, so a decision in the first second of a motion takes one tick, as before the budget.
+  /// The demonstrations' continuation aligns the stored samples at the same rate, so that after
+  /// a burst (receive_budget) it catches up within a tick and stays blended in.
+  int timing_catch_up = 128;
+  /// Packets that receive() scores and folds at once between two ticks; later ones (a burst, as
+  /// after a network outage) are stored, and the next ticks score and fold them from the history
+  /// within their budgets (refold_per_tick, recognition_catch_up, timing_catch_up). So a tick's work is bounded
+  /// however many packets arrive together. Behind a 0.75 s ± 0.3 s channel at 100 Hz, fewer than
+  /// 1 tick in 10⁵ receives more than 8.
+  int receive_budget = 8;
   std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
   /// Of the samples before a motion's onset, the history keeps those sent at most this long
   /// before it (the onset's re-dating reads them), so that an operator who rests for a long
@@ -204,9 +219,9 @@ class PrescientPredictor {
     if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
       throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
-        s_.recognition_catch_up < 2 ||
+        s_.recognition_catch_up < 2 || s_.timing_catch_up < 2 || s_.receive_budget < 1 ||
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
-      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2");
+      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2, timing_catch_up >= 2, receive_budget >= 1");
     if (!(s_.pre_onset_keep_s >= 0) || !std::isfinite(s_.pre_onset_keep_s))
       throw Error("PrescientPredictor: pre_onset_keep_s must be finite and >= 0");
     if (!(s_.prediction_shrinkage >= 0 && s_.prediction_shrinkage <= 1))
@@ -250,12 +265,15 @@ class PrescientPredictor {
     else reordered_ = true;
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
+        // Onset confirmed: the next ticks score the stored samples of this motion (catch_up()).
         forget_before(onset_.onset_time_s() - Scalar(s_.pre_onset_keep_s));
-        feed_history(recognizer_);  // onset confirmed: score every stored sample of this motion
-        recognized_ = stored_;
+        recognizer_.reset();
+        recognized_ = 0;
       }
       return Status::ok;
     }
+    // Past the budget, the ticks' builders take the packet from the history.
+    if (++received_since_tick_ > s_.receive_budget) return Status::ok;
     // The recognizer scores the sample now while it is needed and has seen every stored sample;
     // once a decided task is predicted it waits, and catches up from the history if the
     // decision fails (PredictorSettings::recognition_catch_up).
@@ -266,11 +284,14 @@ class PrescientPredictor {
     if (sent < onset_.onset_time_s()) return Status::ok;
     const Scalar t = sent - onset_.onset_time_s();
     if (task_ >= 0) {
-      static_cast<void>(timing_.observe(t, p.values));
+      if (timing_fed_ == stored_ - 1) {
+        static_cast<void>(timing_.observe(t, p.values));
+        ++timing_fed_;
+      }
       update_divergence(t, p.values);
       // Fold directly once a posterior has caught up with the history; otherwise the builder
       // reaches this sample from the history.
-      if (active_built_ == stored_ - 1) {
+      if (timing_ready_ && active_built_ == stored_ - 1) {
         if (is_success(active().observe(ProMP<Scalar, Bases>::phase(t, duration_), p.values))) ++active_built_;
       }
       if (rebuilding_ && shadow_built_ == stored_ - 1) {
@@ -295,6 +316,7 @@ class PrescientPredictor {
   /// motion; invalid_input if `reference` has the wrong size.
   [[nodiscard]] Status tick(Scalar now_s, Eigen::Ref<Vector> reference) noexcept {
     if (reference.size() != n_ || !std::isfinite(now_s)) return Status::invalid_input;
+    received_since_tick_ = 0;
     state_.used_buffer = false;
     if (!receiver_.has_sample()) {  // nothing received yet: the caller's reference stays as it is
       state_.mode = PredictorMode::waiting;
@@ -318,7 +340,9 @@ class PrescientPredictor {
     // What the prediction is blended in from: the soft anticipation while it runs, else the
     // delayed command.
     const Vector& from = soft_on_ ? soft_ref_ : delayed_;
-    if (task_ >= 0) {
+    if (task_ >= 0 && !timing_ready_) start_posterior(now_s);
+    if (task_ >= 0 && timing_ready_) {
+      feed_stored(timing_, timing_fed_, s_.timing_catch_up, [] { return true; });  // after a burst
       build(active(), active_built_, duration_);
       feed_marginal();
       feed_continuation();
@@ -406,7 +430,8 @@ class PrescientPredictor {
     buffer_.invalidate();
     stored_ = 0;
     task_ = -1;
-    active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = recognized_ = 0;
+    active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = recognized_ = timing_fed_ = 0;
+    timing_ready_ = false;
     excluding_ = -1;
     rebuilding_ = false;
     retry_ = false;
@@ -463,8 +488,7 @@ class PrescientPredictor {
     if (std::abs(t0 - onset_.onset_time_s()) <= Scalar(0.1 * s_.period_s)) return;
     static_cast<void>(onset_.redate(t0));
     recognizer_.reset();
-    feed_history(recognizer_);
-    recognized_ = stored_;
+    recognized_ = 0;  // catch_up() rescores the stored samples from the new onset
   }
 
   /// Whether the recognizer's scores are needed: before the decision, and after it while the soft
@@ -484,15 +508,6 @@ class PrescientPredictor {
     if (excluding_ >= 0) static_cast<void>(recognizer_.exclude(excluding_));
     excluding_ = -1;
     return true;
-  }
-
-  /// Feeds every stored sample from the onset on to `o` (the recognizer or the time
-  /// modulation), at its time since the onset.
-  template <typename Observer>
-  void feed_history(Observer& o) noexcept {
-    const Scalar t0 = onset_.onset_time_s();
-    for (Eigen::Index i = 0; i < stored_; ++i)
-      if (history_time_(i) >= t0) static_cast<void>(o.observe(history_time_(i) - t0, history_values_.col(i)));
   }
 
   /// Stores a sample of the motion; false when the history is full (later samples are still
@@ -558,18 +573,28 @@ class PrescientPredictor {
     task_ = r.task;
     active_index_ = std::size_t(2 * task_);
     static_cast<void>(timing_.set_task(task_));
-    feed_history(timing_);
+    timing_fed_ = 0;
+    timing_ready_ = false;
     if (marginal_) static_cast<void>(marginal_->set_task(task_));
     marginal_fed_ = 0;
     if (continuation_) static_cast<void>(continuation_->set_task(task_));
     continuation_fed_ = 0;
+    mode_ = PredictorMode::preparing;
+    start_posterior(now_s);
+  }
+
+  /// After the decision: feeds the duration fit the stored samples (at most timing_catch_up per
+  /// tick); once it has caught up, the posterior starts at the fit's T̂.
+  void start_posterior(Scalar now_s) noexcept {
+    feed_stored(timing_, timing_fed_, s_.timing_catch_up, [] { return true; });
+    if (timing_fed_ < stored_) return;
     const auto e = timing_.estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
     reset_posterior(active(), duration_);
     active_built_ = 0;
     last_retime_ = now_s;
-    mode_ = PredictorMode::preparing;
+    timing_ready_ = true;
   }
 
   /// The soft anticipation (PredictorSettings::soft_anticipation) into soft_ref_. It runs from
@@ -667,7 +692,7 @@ class PrescientPredictor {
 
   /// The continuation; samples older than its newest aligned one are skipped.
   void feed_continuation() noexcept {
-    if (continuation_) feed_stored(*continuation_, continuation_fed_, s_.refold_per_tick, [] { return true; });
+    if (continuation_) feed_stored(*continuation_, continuation_fed_, s_.timing_catch_up, [] { return true; });
   }
 
   void retime(Scalar now_s) noexcept {
@@ -821,6 +846,9 @@ class PrescientPredictor {
   bool soft_on_ = false;
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
   Eigen::Index recognized_ = 0;   // stored samples the recognizer has seen (in store order)
+  Eigen::Index timing_fed_ = 0;   // stored samples the duration fit has seen since the decision
+  bool timing_ready_ = false;     // the fit has caught up after the decision: the posterior is built
+  int received_since_tick_ = 0;   // packets receive() has taken since the last tick
   Eigen::Index excluding_ = -1;   // the failed task to rule out once the recognizer has caught up
   std::size_t active_index_ = 0;
   Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
