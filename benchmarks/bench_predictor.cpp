@@ -83,6 +83,48 @@ int main() {
       }
     }
   }
+  // Bursts: the channel's packets are held for 2 s from 1 s into each motion, then delivered
+  // at once (about 200 packets); the tick that receives them, and the 50 ticks after it.
+  std::vector<double> burst_us, after_us;
+  {
+    PrescientPredictor<double, 20> predictor(tasks, PredictorSettings{});
+    DelayedChannel<double> channel(DelayModel::paper(0.75), 2, 1024, 20);
+    std::vector<Packet<double>> held;
+    held.reserve(1024);
+    Eigen::VectorXd y(20), reference(20);
+    for (int motion = 0; motion < 20; ++motion) {
+      const auto demo = task_demos(motion % 10, 1, 2000 + motion)[0];
+      predictor.reset();
+      const double t0 = 100.0 * motion;
+      long since = -1;
+      for (Eigen::Index k = 0; k < demo.samples() + 150; ++k) {
+        const double now = t0 + 0.01 * double(k);
+        y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+        static_cast<void>(channel.send(now, y));
+        const bool out = now - t0 >= 1.0 && now - t0 < 3.0;
+        const auto a = std::chrono::steady_clock::now();
+        channel.receive(now, [&](const Packet<double>& p) {
+          if (out) held.push_back(p);
+          else static_cast<void>(predictor.receive(p, now));
+        });
+        const bool released = !out && !held.empty();
+        if (released) {
+          for (const auto& p : held) static_cast<void>(predictor.receive(p, now));
+          held.clear();
+        }
+        static_cast<void>(predictor.tick(now, reference));
+        const auto b = std::chrono::steady_clock::now();
+        const double tick_us = std::chrono::duration<double, std::micro>(b - a).count();
+        if (released) {
+          burst_us.push_back(tick_us);
+          since = 0;
+        } else if (since >= 0 && ++since <= 50) {
+          after_us.push_back(tick_us);
+        }
+        bench::keep(reference);
+      }
+    }
+  }
   std::printf("Predictor benchmark: 10 tasks x 20 signals x 20 basis functions, 6 demos each,\n"
               "0.75 s +- 0.3 s forward delay, 100 Hz; 20 motions, %ld ticks (%.0f %% of them predicting)\n\n",
               ticks, 100.0 * double(predicting) / double(ticks));
@@ -92,5 +134,7 @@ int main() {
   bench::print_row("tick, duration by the fit alone (grid_timing off)", bench::summarise(us[2]));
   bench::print_row("tick, without the demonstrations' continuation", bench::summarise(us[3]));
   bench::print_row("tick, without velocity matching", bench::summarise(us[4]));
+  bench::print_row("tick receiving a burst of ~200 packets (2 s outage)", bench::summarise(burst_us));
+  bench::print_row("the 50 ticks after the burst", bench::summarise(after_us));
   return 0;
 }
