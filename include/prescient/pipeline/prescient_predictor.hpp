@@ -510,8 +510,8 @@ class PrescientPredictor {
     return true;
   }
 
-  /// Stores a sample of the motion; false when the history is full (later samples are still
-  /// folded into a caught-up posterior and recognizer, not stored).
+  /// Stores a sample of the motion; false when the history is full (a later sample is then
+  /// still scored by a caught-up recognizer, but not folded into the posterior or the fit).
   bool store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
     if (stored_ >= history_time_.size() && !onset_.started()) forget_before(t - Scalar(s_.pre_onset_keep_s));
     if (stored_ >= history_time_.size()) return false;
