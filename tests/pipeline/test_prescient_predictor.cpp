@@ -442,6 +442,72 @@ TEST_CASE("packets that arrive together after an outage are folded over the foll
   }
 }
 
+TEST_CASE("the history holds the longest task's motion by default; samples past a full one are counted", "[pipeline]") {
+  // A 60 s task: a fixed 4096-sample history fills after 41 s, and the posterior, the duration
+  // estimates and the continuation then stop learning from the motion.
+  auto demos = test::correlated_demos(7, 2, 5, 54.0, 66.0, 6000, false);
+  const Demonstration op = demos.back();
+  demos.pop_back();
+  const TaskSet<double> tasks({learn_promp(demos)}, {"long"});
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  const std::size_t need = PrescientPredictor<double>::history_for(tasks, s);
+  const double longest = tasks.model(0).mean_duration_s();
+  CHECK(double(need) >= (2 * s.timing.max_factor * longest + s.pre_onset_keep_s) / s.period_s);
+  // Short tasks keep the floor of 4096; a control period that is not positive gets 0 (and the
+  // constructor throws).
+  CHECK(PrescientPredictor<double>::history_for(exact_task(smooth_motion, 3.0), s) == 4096);
+  PredictorSettings bad = s;
+  bad.period_s = 0;
+  CHECK(PrescientPredictor<double>::history_for(tasks, bad) == 0);
+
+  struct Result {
+    std::vector<Eigen::VectorXd> refs;
+    long unstored = 0;
+    std::size_t capacity = 0;
+    PredictorMode mode = PredictorMode::waiting;
+  };
+  const auto run = [&](std::size_t history) {
+    PredictorSettings sh = s;
+    sh.history = history;
+    PrescientPredictor<double> p(tasks, sh);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    Result r;
+    r.capacity = p.history_capacity();
+    CHECK(p.settings().history == r.capacity);
+    Eigen::VectorXd y(2), ref(2);
+    const double t0 = op.time_s(0);
+    for (long k = 0; 0.01 * double(k) <= op.duration_s(); ++k) {
+      const double now = 0.01 * double(k);
+      op.value_at(t0 + now, y);
+      static_cast<void>(tick(p, ch, now, y, ref));
+      r.refs.push_back(ref);
+    }
+    r.unstored = p.state().unstored;
+    r.mode = p.state().mode;
+    return r;
+  };
+  const Result automatic = run(0), large = run(1 << 16), fixed = run(4096);
+  CHECK(automatic.capacity == need);
+  CHECK(large.capacity == std::size_t(1 << 16));
+  CHECK(automatic.mode == PredictorMode::predicting);
+  CHECK(automatic.unstored == 0);
+  CHECK(large.unstored == 0);
+  // Every sample of the motion was stored: the references of a far larger history (within
+  // rounding: the two histories' arrays are laid out differently).
+  REQUIRE(automatic.refs.size() == large.refs.size());
+  double differs = 0, fixed_differs = 0;
+  for (std::size_t i = 0; i < large.refs.size(); ++i) {
+    differs = std::max(differs, (automatic.refs[i] - large.refs[i]).cwiseAbs().maxCoeff());
+    fixed_differs = std::max(fixed_differs, (fixed.refs[i] - large.refs[i]).cwiseAbs().maxCoeff());
+  }
+  CHECK(differs < 1e-8);
+  // The fixed history missed the last 18 s or so of packets, counted, and predicted otherwise.
+  CAPTURE(fixed.unstored, fixed_differs);
+  CHECK(fixed.unstored > 1500);
+  CHECK(fixed_differs > 1e-4);
+}
+
 TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][errors]") {
   const auto tasks = exact_task(smooth_motion, 3.0);
   PrescientPredictor<double> p(tasks);

@@ -83,7 +83,12 @@ struct PredictorSettings {
   /// however many packets arrive together. Behind a 0.75 s ± 0.3 s channel at 100 Hz, fewer than
   /// 1 tick in 10⁵ receives more than 8.
   int receive_budget = 8;
-  std::size_t history = 4096;       ///< Samples stored per motion (for rebuilds).
+  /// Samples stored per motion (the posterior's rebuilds, the catch-ups and the re-dating read
+  /// them). 0, the default: enough for the longest task's motion at one sample per period_s, at
+  /// least 4096 (PrescientPredictor::history_for()). A motion's samples past a full history
+  /// are not stored, nor folded into the posterior, the duration estimates or the continuation
+  /// (PredictorState::unstored counts them).
+  std::size_t history = 0;
   /// Of the samples before a motion's onset, the history keeps those sent at most this long
   /// before it (the onset's re-dating reads them), so that an operator who rests for a long
   /// time before moving does not fill the history. Before the onset, a full history drops the
@@ -170,6 +175,7 @@ struct PredictorState {
   double velocity_partner_s = -1;   ///< Send time of velocity matching's earlier sample (−1: none).
   bool soft = false;                ///< The soft anticipation (before the decision) is in the reference.
   long fallbacks = 0;               ///< Fallbacks to delayed teleoperation since construction.
+  long unstored = 0;                ///< Samples of a motion not stored (a full history) since construction or reset().
 };
 
 /// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
@@ -188,7 +194,7 @@ class PrescientPredictor {
 
   PrescientPredictor(const Tasks& tasks, PredictorSettings settings = {})
       : tasks_(&tasks),
-        s_(std::move(settings)),
+        s_(with_history(tasks, std::move(settings))),
         n_(tasks.signals()),
         receiver_(tasks.signals(), s_.max_delay_s),
         onset_(tasks.signals(), onset_threshold(tasks, s_.onset_fraction)),
@@ -241,6 +247,26 @@ class PrescientPredictor {
     }
     reset();
   }
+
+  /// The history PredictorSettings::history = 0 gets: room for the samples, one per period_s,
+  /// from pre_onset_keep_s before the onset of the longest task's motion to the end of its
+  /// fallback, which starts at the latest 2 T̂ after the onset (T̂ at most the largest duration
+  /// factor of the time modulation times the task's T̄) and ramps over max_ramp_ticks; plus 1 s.
+  /// At least 4096, at most 2²⁰ samples. 0 if period_s is not positive (the constructor throws).
+  [[nodiscard]] static std::size_t history_for(const Tasks& tasks, const PredictorSettings& s) noexcept {
+    if (!(s.period_s > 0) || !std::isfinite(s.period_s)) return 0;
+    double longest = 0;
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) longest = std::max(longest, double(tasks.model(k).mean_duration_s()));
+    const double factor = std::max(s.timing.max_factor, s.grid_timing ? s.marginal_timing.max_factor : 0.0);
+    const double span_s = std::max(0.0, s.pre_onset_keep_s) + 2 * factor * longest +
+                          double(std::max(0L, s.max_ramp_ticks)) * s.period_s + 1.0;
+    const double samples = std::ceil(span_s / s.period_s);
+    constexpr double lo = 4096, hi = double(1 << 20);
+    return std::size_t(std::isfinite(samples) ? std::clamp(samples, lo, hi) : hi);
+  }
+
+  /// Samples the history holds (PredictorSettings::history, or history_for() when it is 0).
+  [[nodiscard]] std::size_t history_capacity() const noexcept { return std::size_t(history_time_.size()); }
 
   /// Forgets the motion and every packet (a new session).
   void reset() noexcept {
@@ -413,6 +439,11 @@ class PrescientPredictor {
     return s.ticks_per_unit.size() ? Vector(s.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(signals);
   }
 
+  static PredictorSettings with_history(const Tasks& tasks, PredictorSettings s) {
+    if (s.history == 0) s.history = history_for(tasks, s);
+    return s;
+  }
+
   static Scalar onset_threshold(const Tasks& tasks, double fraction) {
     if (!(fraction > 0)) throw Error("PrescientPredictor: onset_fraction must be > 0");
     return Scalar(fraction) * MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
@@ -514,7 +545,10 @@ class PrescientPredictor {
   /// still scored by a caught-up recognizer, but not folded into the posterior or the fit).
   bool store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
     if (stored_ >= history_time_.size() && !onset_.started()) forget_before(t - Scalar(s_.pre_onset_keep_s));
-    if (stored_ >= history_time_.size()) return false;
+    if (stored_ >= history_time_.size()) {
+      ++state_.unstored;
+      return false;
+    }
     history_time_(stored_) = t;
     history_values_.col(stored_) = y;
     history_first_ = stored_ == 0 ? t : std::min(history_first_, t);
