@@ -59,6 +59,10 @@ const char* usage =
     "  --velocity-horizon S                  velocity matching's time constant in seconds\n"
     "                                        (PredictorSettings::velocity_horizon_s, default 0.25;\n"
     "                                        0: off), S in [0, 10]\n"
+    "  --offset-fade P                       fade the prediction's departure from the posterior mean\n"
+    "                                        by the prior's spread to the power P\n"
+    "                                        (PredictorSettings::offset_fade, default 0.5; 0: off),\n"
+    "                                        P in [0, 10]\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -166,7 +170,8 @@ int main(int argc, char** argv) {
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
-                                  "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon"};
+                                  "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon",
+                                  "--offset-fade"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -239,6 +244,12 @@ int main(int argc, char** argv) {
       const double h = number(args, "--velocity-horizon");
       if (!(h >= 0 && h <= 10)) throw Error("--velocity-horizon: expected a value in [0, 10] (seconds)");
       settings.velocity_horizon_s = h;
+    }
+    if (args.count("--offset-fade")) {
+      if (method == "paper") throw Error("--offset-fade: --method paper predicts with the posterior mean");
+      const double f = number(args, "--offset-fade");
+      if (!(f >= 0 && f <= 10)) throw Error("--offset-fade: expected a value in [0, 10]");
+      settings.offset_fade = f;
     }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];

@@ -43,6 +43,9 @@ struct Settings {
   /// it, the library defaults (PredictorSettings::velocity_horizon_s and velocity_window_s).
   double velocity_horizon_s = PredictorSettings{}.velocity_horizon_s;
   double velocity_window_s = PredictorSettings{}.velocity_window_s;
+  /// The offset fade towards the posterior mean where the prior's spread shrinks, the library
+  /// default (PredictorSettings::offset_fade).
+  double offset_fade = PredictorSettings{}.offset_fade;
   /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
   /// as PredictorSettings::sample_spacing, and off by default like it).
   bool sample_spacing = false;
@@ -56,6 +59,7 @@ struct Settings {
     s.prediction_shrinkage = 1.0;
     s.continuation_weight = 0.0;
     s.velocity_horizon_s = 0.0;
+    s.offset_fade = 0.0;
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
     s.learning.amplitude_sigma = 0.0;
@@ -193,9 +197,21 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
       gap = (gap - d.values.row(o).transpose()) / (d.time_s(cut - 1) - d.time_s(o));
     }
   }
+  // The offset fade, as the predictor does: m + f (P − m), m the posterior mean, f per signal the
+  // prior's standard deviation at t over that at the last sample, capped at 1, to the power p.
+  Eigen::VectorXd scratch(d.signals()), var_last(d.signals()), var_t(d.signals()), m(d.signals());
+  if (s.offset_fade > 0) tasks.prior_at(task, ProMP<double>::phase(t_last, duration), scratch, var_last);
   return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
     predicted(t, out);
     out += gap * velocity_ramp(t - t_last, s.velocity_horizon_s);
+    if (s.offset_fade > 0) {
+      tasks.prior_at(task, ProMP<double>::phase(t, duration), scratch, var_t);
+      mean_at(t, m);
+      for (Eigen::Index n = 0; n < d.signals(); ++n) {
+        const double ratio = var_last(n) > 0 ? var_t(n) / var_last(n) : 1.0;
+        out(n) = m(n) + (ratio >= 1 ? 1.0 : std::pow(ratio, 0.5 * s.offset_fade)) * (out(n) - m(n));
+      }
+    }
   });
 }
 

@@ -60,6 +60,7 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   ps.continuation = s.continuation;
   ps.velocity_horizon_s = s.velocity_horizon_s;
   ps.velocity_window_s = s.velocity_window_s;
+  ps.offset_fade = s.offset_fade;
   // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
   // reach mean + 2 jitter (6 σ) only once in about 10^9 packets.
   ps.max_delay_s = std::max(ps.max_delay_s, o.delay_s + 2 * o.jitter_s + 1.0);

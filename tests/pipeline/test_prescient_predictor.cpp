@@ -849,6 +849,86 @@ TEST_CASE("velocity matching adds the gap to the observed velocity, relaxing wit
   }
 }
 
+/// Demonstrations that start apart and end together at (0, 8), like handwriting towards a target:
+/// p(s) = (1 − e(s)) p0_i + e(s) (0, 8) + 3 (1 + a_i) sin(π s) (1, 0), e = smoothstep, durations
+/// in [2.5, 3.5] s at 100 Hz.
+std::vector<Demonstration> converging_demos(int demos, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Demonstration> out;
+  for (int i = 0; i < demos; ++i) {
+    const double x0 = 2 * u(rng), y0 = 2 * u(rng), a = 0.2 * u(rng), duration = 3.0 + 0.5 * u(rng);
+    out.push_back(test::sampled_demo("converging " + std::to_string(i), {"x", "y"}, duration, int(duration * 100) + 1,
+                                     [&](double s) {
+                                       const double e = s * s * (3 - 2 * s);
+                                       return Eigen::Vector2d((1 - e) * x0 + 3 * (1 + a) * std::sin(M_PI * s), (1 - e) * y0 + 8 * e);
+                                     }));
+  }
+  return out;
+}
+
+TEST_CASE("the offset fade returns the prediction to the posterior mean where the demonstrations agree", "[pipeline]") {
+  // The reference is m + f (P − m): P the prediction without the fade (a twin predictor with
+  // offset_fade 0, fed the same packets, whose state is the same), m the posterior mean at
+  // t_ref, f = min(1, s(t_ref) / s(t_newest))^p per signal, s the prior standard deviation.
+  const auto tasks = TaskSet<double>({learn_promp(converging_demos(6, 31))}, {"converging"});
+  const auto demo = converging_demos(1, 977)[0];
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  s.duration_averaging = false;  // m is the posterior mean at T̂
+  PredictorSettings off = s;
+  off.offset_fade = 0;
+  CHECK(s.offset_fade == 0.5);  // the default
+  PrescientPredictor<double> p(tasks, s), q(tasks, off);
+  DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+  Eigen::VectorXd y(2), ref(2), ref_off(2), m(2), mean(2), var_new(2), var_ref(2);
+  long checked = 0, faded = 0;
+  double worst = 0, moved = 0;
+  bool shrunk = true;
+  for (long k = 0; k <= 400; ++k) {
+    const double now = 0.01 * double(k);
+    y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
+    REQUIRE(is_success(ch.send(now, y)));
+    ch.receive(now, [&](const Packet<double>& pk) {
+      static_cast<void>(p.receive(pk, now));
+      static_cast<void>(q.receive(pk, now));
+    });
+    static_cast<void>(p.tick(now, ref));
+    static_cast<void>(q.tick(now, ref_off));
+    const auto& st = p.state();
+    REQUIRE(st.mode == q.state().mode);
+    if (st.mode != PredictorMode::predicting || st.used_buffer || q.state().used_buffer) continue;
+    const double t_new = p.receiver().newest_send_time_s() - st.onset_s;
+    REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(st.reference_time_s, st.duration_s), s.prediction_shrinkage, m)));
+    tasks.prior_at(0, ProMP<double>::phase(t_new, st.duration_s), mean, var_new);
+    tasks.prior_at(0, ProMP<double>::phase(st.reference_time_s, st.duration_s), mean, var_ref);
+    const Eigen::ArrayXd f = (var_ref.array() / var_new.array()).sqrt().min(1.0).pow(s.offset_fade);
+    const Eigen::VectorXd expected = m.array() + f * (ref_off - m).array();
+    worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
+    faded += (f < 0.9).any();
+    ++checked;
+    moved = std::max(moved, (ref - ref_off).cwiseAbs().maxCoeff());
+    if (f.maxCoeff() < 1) {  // each signal's departure is scaled down, none scaled up
+      const Eigen::ArrayXd was = (ref_off - m).array().abs(), now_d = (ref - m).array().abs();
+      shrunk &= (now_d <= was + 1e-12).all();
+    }
+  }
+  CAPTURE(checked, faded, worst, moved);
+  REQUIRE(checked > 50);
+  CHECK(faded > 20);     // the demonstrations converge, so the fade matters …
+  CHECK(moved > 1e-3);
+  CHECK(worst < 1e-9);   // … and it is exactly m + f (P − m)
+  CHECK(shrunk);
+
+  SECTION("bad settings throw") {
+    for (const double bad : {-0.1, std::nan(""), std::numeric_limits<double>::infinity()}) {
+      PredictorSettings b;
+      b.offset_fade = bad;
+      CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, b), Catch::Contains("offset_fade"));
+    }
+  }
+}
+
 TEST_CASE("with sample spacing on, the posterior weighs the samples by the measured packet interval", "[pipeline]") {
   // The operator sends every 20 ms while the robot ticks every 10 ms: the posterior's noise must
   // be Σ*_y · h T̂ / 0.02 s, from the measured interval, not from the control period; with the

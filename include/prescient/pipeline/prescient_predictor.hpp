@@ -136,6 +136,14 @@ struct PredictorSettings {
   /// g · h (1 − e^(−(t_ref − t_newest) / h)). 0: off.
   double velocity_horizon_s = 0.25;
   double velocity_window_s = 0.1;
+  /// The offset fade p ≥ 0: the anticipated prediction P (anchored, blended with the
+  /// continuation, velocity-matched) departs from the posterior mean m by the newest sample's
+  /// residual, the continuation's difference and the matched velocity. Where the demonstrations
+  /// agree (as at a common end point) that departure is less likely to last. The reference is
+  /// m + f ∘ (P − m) with, per signal, f_n = min(1, s_n(t_ref) / s_n(t_newest))^p, s_n the prior
+  /// standard deviation (TaskSet::prior_at()) at the phase t / T̂. At t_ref = t_newest f = 1,
+  /// so the reference stays continuous with the newest sample. 0: off (f = 1).
+  double offset_fade = 0.5;
   /// true: weigh the received samples as one per basis width (ProMPConditioner::
   /// set_sample_spacing()), with the spacing the mean interval between the stored samples' send
   /// times, so that the posterior does not depend on the operator's sending rate. Off by
@@ -206,6 +214,9 @@ class PrescientPredictor {
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
         history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
         history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
+        fade_base_(Vector::Zero(tasks.signals())),
+        fade_var_(Vector::Ones(tasks.signals())),
+        fade_col_(Vector::Zero(tasks.signals())),
         delayed_(Vector::Zero(tasks.signals())),
         predicted_(Vector::Zero(tasks.signals())),
         reference_(Vector::Zero(tasks.signals())),
@@ -238,6 +249,8 @@ class PrescientPredictor {
     if (!(s_.velocity_horizon_s >= 0) || !std::isfinite(s_.velocity_horizon_s) ||
         (s_.velocity_horizon_s > 0 && !(s_.velocity_window_s > 0 && std::isfinite(s_.velocity_window_s))))
       throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
+    if (!(s_.offset_fade >= 0) || !std::isfinite(s_.offset_fade))
+      throw Error("PrescientPredictor: offset_fade must be finite and >= 0");
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
@@ -789,6 +802,7 @@ class PrescientPredictor {
     state_.reference_time_s = times.reference_s;
     const Scalar t_ref = Scalar(times.reference_s);
     if (averaged_mean(t_ref, predicted_)) {
+      fade_base_ = predicted_;  // the posterior mean m(t_ref), which the offset fade returns to
       // anchor_: the offset that turns the posterior mean into the predicted displacement from the
       // newest received sample (zero without anchoring); the following samples get it too.
       anchor_.setZero();
@@ -825,6 +839,10 @@ class PrescientPredictor {
         }
         predicted_ += velocity_gap_ * Scalar(velocity_ramp(double(t_ref - t_newest), s_.velocity_horizon_s));
       }
+      if (s_.offset_fade > 0) {
+        tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t_newest, duration_), mean_, fade_var_);
+        fade(t_ref, fade_base_, predicted_);
+      }
       // Refresh the following samples every half horizon: buffer time 0 is this tick.
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
@@ -832,9 +850,11 @@ class PrescientPredictor {
         const Scalar dur = duration_, shrinkage = Scalar(s_.prediction_shrinkage);
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
           static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), shrinkage, col));
+          fade_col_ = col;
           col += anchor_;
           blend(t_ref + dt, col);
           col += velocity_gap_ * Scalar(velocity_ramp(double(t_ref + dt - t_newest), s_.velocity_horizon_s));
+          if (s_.offset_fade > 0) fade(t_ref + dt, fade_col_, col);
         });
       }
     } else if (is_success(buffer_.at(now_s - buffer_filled_at_, predicted_))) {
@@ -852,6 +872,19 @@ class PrescientPredictor {
   /// The posterior mean, shrunk by PredictorSettings::prediction_shrinkage, at time t since the
   /// onset into `out`: at T̂, or averaged over the duration posterior
   /// (PredictorSettings::duration_averaging). False if the posterior cannot be queried.
+  /// The offset fade (PredictorSettings::offset_fade): p = m + f ∘ (p − m) at time t since the
+  /// onset, with fade_var_ the prior variance at the newest sample. Uses mean_ and var_.
+  template <typename Out>
+  void fade(Scalar t, const Vector& m, Out&& p) noexcept {
+    tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t, duration_), mean_, var_);
+    const Scalar e = Scalar(0.5 * s_.offset_fade);  // on the variance ratio: half the power
+    for (Eigen::Index n = 0; n < n_; ++n) {
+      const Scalar ratio = fade_var_(n) > 0 ? var_(n) / fade_var_(n) : Scalar(1);
+      const Scalar f = ratio >= Scalar(1) ? Scalar(1) : std::pow(ratio, e);
+      p(n) = m(n) + f * (p(n) - m(n));
+    }
+  }
+
   bool averaged_mean(Scalar t, Vector& out) noexcept {
     const auto at = [&](Scalar duration, Vector& v) {
       return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), Scalar(s_.prediction_shrinkage), v);
@@ -873,6 +906,7 @@ class PrescientPredictor {
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;
   Vector history_time_;
+  Vector fade_base_, fade_var_, fade_col_;  // the offset fade: the posterior mean, the prior variance at the newest sample
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_, velocity_gap_;
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
