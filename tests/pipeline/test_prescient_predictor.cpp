@@ -87,26 +87,38 @@ TaskSet<double> exact_task(const std::function<void(double, Eigen::VectorXd&)>& 
 /// The packets a predictor received: send time and values, in arrival order.
 using Received = std::vector<std::pair<double, Eigen::VectorXd>>;
 
-/// Streams `demo` for 4 s at 100 Hz through a constant 0.5 s forward delay into `p`, and calls
-/// `check(state, reference)` on every tick in the predicting mode whose reference came from the
-/// posterior (not from the buffer of following samples). `received`, if given, gets every packet
-/// as it arrives.
-void on_predicting_ticks(PrescientPredictor<double>& p, const Demonstration& demo,
-                         const std::function<void(const PredictorState&, const Eigen::VectorXd&)>& check,
-                         Received* received = nullptr) {
+/// Streams `demo` (held at its last sample) for 4 s at 100 Hz through a constant 0.5 s forward
+/// delay: `deliver(packet, now)` for every packet that arrives, then `tick(now)`, each robot tick.
+void stream_demo(const Demonstration& demo, const std::function<void(const Packet<double>&, double)>& deliver,
+                 const std::function<void(double)>& tick) {
   DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-  Eigen::VectorXd y(2), ref(2);
+  Eigen::VectorXd y(2);
   for (long k = 0; k <= 400; ++k) {
     const double now = 0.01 * double(k);
     y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
     REQUIRE(is_success(ch.send(now, y)));
-    ch.receive(now, [&](const Packet<double>& pk) {
-      static_cast<void>(p.receive(pk, now));
-      if (received) received->emplace_back(pk.send_time_s, pk.values);
-    });
-    static_cast<void>(p.tick(now, ref));
-    if (p.state().mode == PredictorMode::predicting && !p.state().used_buffer) check(p.state(), ref);
+    ch.receive(now, [&](const Packet<double>& pk) { deliver(pk, now); });
+    tick(now);
   }
+}
+
+/// Streams `demo` as stream_demo() into `p`, and calls `check(state, reference)` on every tick in
+/// the predicting mode whose reference came from the posterior (not from the buffer of following
+/// samples). `received`, if given, gets every packet as it arrives.
+void on_predicting_ticks(PrescientPredictor<double>& p, const Demonstration& demo,
+                         const std::function<void(const PredictorState&, const Eigen::VectorXd&)>& check,
+                         Received* received = nullptr) {
+  Eigen::VectorXd ref(2);
+  stream_demo(
+      demo,
+      [&](const Packet<double>& pk, double now) {
+        static_cast<void>(p.receive(pk, now));
+        if (received) received->emplace_back(pk.send_time_s, pk.values);
+      },
+      [&](double now) {
+        static_cast<void>(p.tick(now, ref));
+        if (p.state().mode == PredictorMode::predicting && !p.state().used_buffer) check(p.state(), ref);
+      });
 }
 
 void smooth_motion(double t, Eigen::VectorXd& y) {
@@ -480,8 +492,8 @@ TEST_CASE("the history holds the longest task's motion by default; samples past 
     for (long k = 0; 0.01 * double(k) <= op.duration_s(); ++k) {
       const double now = 0.01 * double(k);
       op.value_at(t0 + now, y);
-      static_cast<void>(tick(p, ch, now, y, ref));
-      r.refs.push_back(ref);
+      const Status st = tick(p, ch, now, y, ref);
+      if (st != Status::warming_up) r.refs.push_back(ref);  // before the first packet it is left as it was
     }
     r.unstored = p.state().unstored;
     r.mode = p.state().mode;
@@ -496,6 +508,7 @@ TEST_CASE("the history holds the longest task's motion by default; samples past 
   // Every sample of the motion was stored: the references of a far larger history (within
   // rounding: the two histories' arrays are laid out differently).
   REQUIRE(automatic.refs.size() == large.refs.size());
+  REQUIRE(fixed.refs.size() == large.refs.size());
   double differs = 0, fixed_differs = 0;
   for (std::size_t i = 0; i < large.refs.size(); ++i) {
     differs = std::max(differs, (automatic.refs[i] - large.refs[i]).cwiseAbs().maxCoeff());
@@ -880,39 +893,38 @@ TEST_CASE("the offset fade returns the prediction to the posterior mean where th
   off.offset_fade = 0;
   CHECK(s.offset_fade == 0.5);  // the default
   PrescientPredictor<double> p(tasks, s), q(tasks, off);
-  DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-  Eigen::VectorXd y(2), ref(2), ref_off(2), m(2), mean(2), var_new(2), var_ref(2);
+  Eigen::VectorXd ref(2), ref_off(2), m(2), mean(2), var_new(2), var_ref(2);
   long checked = 0, faded = 0;
   double worst = 0, moved = 0;
   bool shrunk = true;
-  for (long k = 0; k <= 400; ++k) {
-    const double now = 0.01 * double(k);
-    y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
-    REQUIRE(is_success(ch.send(now, y)));
-    ch.receive(now, [&](const Packet<double>& pk) {
-      static_cast<void>(p.receive(pk, now));
-      static_cast<void>(q.receive(pk, now));
-    });
-    static_cast<void>(p.tick(now, ref));
-    static_cast<void>(q.tick(now, ref_off));
-    const auto& st = p.state();
-    REQUIRE(st.mode == q.state().mode);
-    if (st.mode != PredictorMode::predicting || st.used_buffer || q.state().used_buffer) continue;
-    const double t_new = p.receiver().newest_send_time_s() - st.onset_s;
-    REQUIRE(is_success(p.posterior().mean_at(ProMP<double>::phase(st.reference_time_s, st.duration_s), s.prediction_shrinkage, m)));
-    tasks.prior_at(0, ProMP<double>::phase(t_new, st.duration_s), mean, var_new);
-    tasks.prior_at(0, ProMP<double>::phase(st.reference_time_s, st.duration_s), mean, var_ref);
-    const Eigen::ArrayXd f = (var_ref.array() / var_new.array()).sqrt().min(1.0).pow(s.offset_fade);
-    const Eigen::VectorXd expected = m.array() + f * (ref_off - m).array();
-    worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
-    faded += (f < 0.9).any();
-    ++checked;
-    moved = std::max(moved, (ref - ref_off).cwiseAbs().maxCoeff());
-    if (f.maxCoeff() < 1) {  // each signal's departure is scaled down, none scaled up
-      const Eigen::ArrayXd was = (ref_off - m).array().abs(), now_d = (ref - m).array().abs();
-      shrunk &= (now_d <= was + 1e-12).all();
-    }
-  }
+  stream_demo(
+      demo,
+      [&](const Packet<double>& pk, double now) {
+        static_cast<void>(p.receive(pk, now));
+        static_cast<void>(q.receive(pk, now));
+      },
+      [&](double now) {
+        static_cast<void>(p.tick(now, ref));
+        static_cast<void>(q.tick(now, ref_off));
+        const auto& st = p.state();
+        REQUIRE(st.mode == q.state().mode);
+        if (st.mode != PredictorMode::predicting || st.used_buffer || q.state().used_buffer) return;
+        const double t_new = p.receiver().newest_send_time_s() - st.onset_s;
+        REQUIRE(is_success(
+            p.posterior().mean_at(ProMP<double>::phase(st.reference_time_s, st.duration_s), s.prediction_shrinkage, m)));
+        tasks.prior_at(0, ProMP<double>::phase(t_new, st.duration_s), mean, var_new);
+        tasks.prior_at(0, ProMP<double>::phase(st.reference_time_s, st.duration_s), mean, var_ref);
+        const Eigen::ArrayXd f = (var_ref.array() / var_new.array()).sqrt().min(1.0).pow(s.offset_fade);
+        const Eigen::VectorXd expected = m.array() + f * (ref_off - m).array();
+        worst = std::max(worst, (ref - expected).cwiseAbs().maxCoeff());
+        faded += (f < 0.9).any();
+        ++checked;
+        moved = std::max(moved, (ref - ref_off).cwiseAbs().maxCoeff());
+        if (f.maxCoeff() < 1) {  // each signal's departure is scaled down, none scaled up
+          const Eigen::ArrayXd was = (ref_off - m).array().abs(), now_d = (ref - m).array().abs();
+          shrunk &= (now_d <= was + 1e-12).all();
+        }
+      });
   CAPTURE(checked, faded, worst, moved);
   REQUIRE(checked > 50);
   CHECK(faded > 20);     // the demonstrations converge, so the fade matters …
