@@ -142,7 +142,8 @@ struct PredictorSettings {
   /// agree (as at a common end point) that departure is less likely to last. The reference is
   /// m + f ∘ (P − m) with, per signal, f_n = min(1, s_n(t_ref) / s_n(t_newest))^p, s_n the prior
   /// standard deviation (TaskSet::prior_at()) at the phase t / T̂. At t_ref = t_newest f = 1,
-  /// so the reference stays continuous with the newest sample. 0: off (f = 1).
+  /// so the reference stays continuous with the newest sample. The decided task's prediction is
+  /// faded, the soft anticipation before the decision is not. 0: off (f = 1).
   double offset_fade = 0.5;
   /// true: weigh the received samples as one per basis width (ProMPConditioner::
   /// set_sample_spacing()), with the spacing the mean interval between the stored samples' send
