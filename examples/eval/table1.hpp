@@ -207,10 +207,8 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
     if (s.offset_fade > 0) {
       tasks.prior_at(task, ProMP<double>::phase(t, duration), scratch, var_t);
       mean_at(t, m);
-      for (Eigen::Index n = 0; n < d.signals(); ++n) {
-        const double ratio = var_last(n) > 0 ? var_t(n) / var_last(n) : 1.0;
-        out(n) = m(n) + (ratio >= 1 ? 1.0 : std::pow(ratio, 0.5 * s.offset_fade)) * (out(n) - m(n));
-      }
+      for (Eigen::Index n = 0; n < d.signals(); ++n)
+        out(n) = m(n) + offset_fade_factor(var_t(n), var_last(n), s.offset_fade) * (out(n) - m(n));
     }
   });
 }

@@ -122,3 +122,21 @@ TEST_CASE("velocity matching's earlier sample is the one nearest a window before
   CHECK(velocity_partner(time_of, 0, last, 1.00, 0.0) == -1);  // off
   CHECK(velocity_partner(time_of, 0, -1, 1.00, 0.1) == -1);    // nothing stored
 }
+
+TEST_CASE("the offset fade's factor is the prior's spread ratio to the power p, capped at 1", "[anticipation]") {
+  CHECK(offset_fade_factor(1.0, 4.0, 1.0) == Approx(0.5));              // s ratio 1/2
+  CHECK(offset_fade_factor(1.0, 4.0, 0.5) == Approx(std::sqrt(0.5)));
+  CHECK(offset_fade_factor(1.0, 16.0, 2.0) == Approx(1.0 / 16.0));
+  CHECK(offset_fade_factor(9.0, 4.0, 0.5) == 1.0);                      // the spread grows: no fade
+  CHECK(offset_fade_factor(4.0, 4.0, 0.5) == 1.0);
+  CHECK(offset_fade_factor(1.0, 4.0, 0.0) == 1.0);                      // off
+  CHECK(offset_fade_factor(1.0, 0.0, 0.5) == 1.0);                      // no spread at the newest sample
+  CHECK(offset_fade_factor(std::nan(""), 4.0, 0.5) == 1.0);
+  CHECK(offset_fade_factor(0.0, 4.0, 0.5) == 0.0);                      // the demonstrations agree exactly
+  double previous = 1.0;
+  for (int i = 1; i <= 10; ++i) {  // decreasing as the spread shrinks
+    const double f = offset_fade_factor(4.0 * (1 - 0.1 * i), 4.0, 0.5);
+    CHECK(f <= previous);
+    previous = f;
+  }
+}

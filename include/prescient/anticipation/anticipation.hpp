@@ -51,6 +51,15 @@ struct AnticipationTimes {
   return -horizon_s * std::expm1(-lead_s / horizon_s);
 }
 
+/// The offset fade (PredictorSettings::offset_fade): the factor f = min(1, s / s_newest)^p by
+/// which a signal's departure from the posterior mean is scaled, from the prior variances
+/// var = s² at the anticipated time and var_newest at the newest sample. 1 where the spread does
+/// not shrink, for p ≤ 0, or when var_newest is not positive.
+[[nodiscard]] inline double offset_fade_factor(double var, double var_newest, double p) noexcept {
+  if (!(p > 0) || !(var_newest > 0) || !(var < var_newest)) return 1.0;
+  return std::pow(std::max(var, 0.0) / var_newest, 0.5 * p);
+}
+
 /// The earlier sample of velocity matching: among the samples i in [first, last], the one whose
 /// time `time_of(i)` is nearest `newest_s − window_s`, within [newest_s − 1.5 window_s,
 /// newest_s − 0.5 window_s]; −1 if there is none (or window_s ≤ 0). Times need not be sorted:

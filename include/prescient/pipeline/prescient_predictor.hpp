@@ -878,12 +878,8 @@ class PrescientPredictor {
   template <typename Out>
   void fade(Scalar t, const Vector& m, Out&& p) noexcept {
     tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t, duration_), mean_, var_);
-    const Scalar e = Scalar(0.5 * s_.offset_fade);  // on the variance ratio: half the power
-    for (Eigen::Index n = 0; n < n_; ++n) {
-      const Scalar ratio = fade_var_(n) > 0 ? var_(n) / fade_var_(n) : Scalar(1);
-      const Scalar f = ratio >= Scalar(1) ? Scalar(1) : std::pow(ratio, e);
-      p(n) = m(n) + f * (p(n) - m(n));
-    }
+    for (Eigen::Index n = 0; n < n_; ++n)
+      p(n) = m(n) + Scalar(offset_fade_factor(double(var_(n)), double(fade_var_(n)), s_.offset_fade)) * (p(n) - m(n));
   }
 
   bool averaged_mean(Scalar t, Vector& out) noexcept {
