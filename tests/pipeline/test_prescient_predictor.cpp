@@ -29,7 +29,7 @@ Run stream(PrescientPredictor<double>& p, DelayedChannel<double>& channel, doubl
            double settle_after = 0.0) {
   Run r;
   const Eigen::Index n = p.receiver().newest().size();
-  Eigen::VectorXd y(n), truth(n), ref(n);
+  Eigen::VectorXd y(n), truth(n), ref(Eigen::VectorXd::Zero(n));
   double sc = 0, sd = 0;
   for (long k = 0; k < long(duration * 100) + 150; ++k) {
     const double now = 0.01 * k;
@@ -108,7 +108,7 @@ void stream_demo(const Demonstration& demo, const std::function<void(const Packe
 void on_predicting_ticks(PrescientPredictor<double>& p, const Demonstration& demo,
                          const std::function<void(const PredictorState&, const Eigen::VectorXd&)>& check,
                          Received* received = nullptr) {
-  Eigen::VectorXd ref(2);
+  Eigen::VectorXd ref(Eigen::VectorXd::Zero(2));
   stream_demo(
       demo,
       [&](const Packet<double>& pk, double now) {
@@ -172,7 +172,7 @@ TEST_CASE("an operator side that restarts mid-motion, numbering its packets from
   // The sender's first numbering until 1.5 s; a new sender, numbering from 0, from 1.5 s. The
   // first one's packets still in flight then arrive too.
   DelayedChannel<double> before({0.5, 0.0}, 1, 1024, 2), after({0.5, 0.0}, 2, 1024, 2);
-  Eigen::VectorXd y(2), ref(2), truth(2);
+  Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2)), truth(2);
   double sc = 0, sd = 0;
   long checked = 0, predicting = 0;
   for (long k = 0; k <= 300; ++k) {
@@ -287,7 +287,7 @@ TEST_CASE("a failed decision is re-decided among the other tasks, the recognizer
     PrescientPredictor<double> p(tasks, s);
     DelayedChannel<double> ch({0.3, 0.03}, 7, 1024, 2);  // jittery: packets arrive out of order
     Received received;
-    Eigen::VectorXd y(2), ref(2);
+    Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2));
     std::vector<Eigen::Index> decided;  // the sequence of decided tasks
     bool compared = false;
     long predicting_b = 0, undecided = 0;  // undecided: ticks between a's failure and b's decision
@@ -396,7 +396,7 @@ TEST_CASE("packets that arrive together after an outage are folded over the foll
       PrescientPredictor<double> p(tasks, sb);
       DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
       std::vector<Packet<double>> held;
-      Eigen::VectorXd y(2), ref(2), truth(2);
+      Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2)), truth(2);
       long burst = 0, scored_growth = 0, folded_growth = 0, after = 0;
       double sc = 0, sd = 0;
       for (long k = 0; k <= 295; ++k) {  // to the end of the motion
@@ -487,7 +487,7 @@ TEST_CASE("the history holds the longest task's motion by default; samples past 
     Result r;
     r.capacity = p.history_capacity();
     CHECK(p.settings().history == r.capacity);
-    Eigen::VectorXd y(2), ref(2);
+    Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2));
     const double t0 = op.time_s(0);
     for (long k = 0; 0.01 * double(k) <= op.duration_s(); ++k) {
       const double now = 0.01 * double(k);
@@ -524,7 +524,7 @@ TEST_CASE("the history holds the longest task's motion by default; samples past 
 TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][errors]") {
   const auto tasks = exact_task(smooth_motion, 3.0);
   PrescientPredictor<double> p(tasks);
-  Eigen::VectorXd wrong(3), ref(2);
+  Eigen::VectorXd wrong(3), ref(Eigen::VectorXd::Zero(2));
   CHECK(p.tick(0.0, wrong) == Status::invalid_input);
   CHECK(p.tick(0.0, ref) == Status::warming_up);
   Packet<double> pk;
@@ -563,7 +563,7 @@ TEST_CASE("anchoring makes the prediction continuous with the newest received sa
     s.anchor = anchor;
     PrescientPredictor<double> p(tasks, s);
     DelayedChannel<double> ch({0.0, 0.0}, 1, 1024, 2);
-    Eigen::VectorXd y(2), ref(2);
+    Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2));
     double worst = 0;
     long predicting = 0;
     for (long k = 0; k <= 300; ++k) {
@@ -602,7 +602,7 @@ TEST_CASE("soft anticipation predicts before the decision, continuously, from th
     s.recognition.decision_time_s = 1.0;
     PrescientPredictor<double> p(tasks, s);
     DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
-    Eigen::VectorXd y(2), truth(2), ref(2), previous(2);
+    Eigen::VectorXd y(2), truth(2), ref(Eigen::VectorXd::Zero(2)), previous(2);
     double sc = 0, sd = 0, worst_step = 0, worst_delayed_gap = 0;
     long window = 0, soft_ticks = 0;
     bool has_previous = false;
@@ -893,7 +893,7 @@ TEST_CASE("the offset fade returns the prediction to the posterior mean where th
   off.offset_fade = 0;
   CHECK(s.offset_fade == 0.5);  // the default
   PrescientPredictor<double> p(tasks, s), q(tasks, off);
-  Eigen::VectorXd ref(2), ref_off(2), m(2), mean(2), var_new(2), var_ref(2);
+  Eigen::VectorXd ref(Eigen::VectorXd::Zero(2)), ref_off(Eigen::VectorXd::Zero(2)), m(2), mean(2), var_new(2), var_ref(2);
   long checked = 0, faded = 0;
   double worst = 0, moved = 0;
   bool shrunk = true;
@@ -952,7 +952,7 @@ TEST_CASE("with sample spacing on, the posterior weighs the samples by the measu
     s.sample_spacing = spaced;
     PrescientPredictor<double> p(tasks, s);
     DelayedChannel<double> ch({0.3, 0.0}, 5, 1024, 2);
-    Eigen::VectorXd y(2), ref(2);
+    Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2));
     long checked = 0;
     double worst = 0;
     for (long k = 0; k <= 400; ++k) {
@@ -987,7 +987,7 @@ TEST_CASE("with grid timing the predictor re-estimates the duration of a time-sc
       if (timing == 2) s.marginal_timing = MarginalTimingSettings{};
       PrescientPredictor<double> p(tasks, s);
       DelayedChannel<double> ch(DelayModel::paper(0.5), 3, 1024, 2);
-      Eigen::VectorXd ref(2);
+      Eigen::VectorXd ref(Eigen::VectorXd::Zero(2));
       for (Eigen::Index k = 0; k < demo.samples(); ++k) {
         static_cast<void>(tick(p, ch, 0.01 * double(k), demo.values.row(k).transpose(), ref));
         if (k == Eigen::Index(0.9 * double(demo.samples()))) estimate[timing] = p.state().duration_s;

@@ -104,7 +104,7 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   m.duplicate_probability = 0.1;
   DelayedChannel<double> channel(m, 3, 512, 6);
   const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
-  Eigen::VectorXd y(6), reference(6);
+  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
   long predicting = 0;
   const long count = allocations_in([&] {
     for (long k = 0; k < 2 * demo.samples(); ++k) {
@@ -130,7 +130,7 @@ TEST_CASE("falling back from a failed decision and re-deciding allocates nothing
   // the recognizer catches up (PredictorSettings::recognition_catch_up) to decide again.
   const double range = (demo.values.colwise().maxCoeff() - demo.values.colwise().minCoeff()).maxCoeff();
   const Eigen::Index leave = demo.samples() / 2;
-  Eigen::VectorXd y(6), reference(6);
+  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
   bool excluded = false;
   const long count = allocations_in([&] {
     for (long k = 0; k < 2 * demo.samples(); ++k) {
@@ -154,7 +154,7 @@ TEST_CASE("following an operator side that restarts its packet numbering allocat
   // The first sender until mid-motion, then a new one numbering from 0; both deliver.
   DelayedChannel<double> before(DelayModel::paper(0.5), 3, 512, 6), after(DelayModel::paper(0.5), 4, 512, 6);
   const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
-  Eigen::VectorXd y(6), reference(6);
+  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
   long predicting_after = 0;
   const long count = allocations_in([&] {
     for (long k = 0; k < 2 * demo.samples(); ++k) {
@@ -181,7 +181,7 @@ TEST_CASE("a long rest, then packets arriving in bursts after outages, allocates
   const double rest = 45.0;  // longer than the 4096-sample history: it is trimmed before the onset
   std::vector<Packet<double>> held(256, Packet<double>{0, 0, 0, Eigen::VectorXd::Zero(6)});
   std::size_t n_held = 0;
-  Eigen::VectorXd y(6), reference(6);
+  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
   long predicting = 0, bursts = 0;
   const long count = allocations_in([&] {
     for (long k = 0; k < long(rest * 100) + 2 * demo.samples(); ++k) {
