@@ -80,6 +80,9 @@ TEST_CASE("the receiver keeps the newest sample and measures tau_f (Eq. 15)", "[
     return p;
   };
   using V = PacketReceiver<double>::Verdict;
+  // Before the first packet there is no sample, and newest() is zeros, not uninitialised memory.
+  CHECK_FALSE(rx.has_sample());
+  CHECK(rx.newest() == Eigen::Vector2d::Zero());
   CHECK(rx.receive(packet(0, 1.0, 1), 1.7) == V::newest);
   CHECK(rx.newest_delay_s() == Approx(0.7));
   CHECK(rx.receive(packet(2, 1.2, 3), 1.8) == V::newest);   // packet 1 overtaken
@@ -101,6 +104,11 @@ TEST_CASE("the receiver keeps the newest sample and measures tau_f (Eq. 15)", "[
   CHECK(rx.receive(packet(6, 1.0, 1), 9.0) == V::rejected);
   CHECK(rx.rejected() == 4);
   CHECK(rx.newest()(0) == 4.0);
+  // reset() forgets the sample too.
+  PacketReceiver<double> again = rx;
+  again.reset();
+  CHECK_FALSE(again.has_sample());
+  CHECK(again.newest() == Eigen::Vector2d::Zero());
   // Unsynchronised clocks: the offset is applied to the stamps.
   PacketReceiver<double> off(1);
   Packet<double> p;

@@ -206,10 +206,12 @@ class PacketReceiver {
       : newest_(signals), max_delay_s_(max_delay_s), seen_(std::max<std::size_t>(window, 1), ~std::uint64_t(0)) {
     if (signals < 1) throw Error("PacketReceiver: need at least one signal");
     if (!(max_delay_s > 0) || !std::isfinite(max_delay_s)) throw Error("PacketReceiver: max_delay_s must be > 0");
+    newest_.setZero();
   }
 
   void reset() noexcept {
     has_newest_ = restarted_ = false;
+    newest_.setZero();
     newest_sequence_ = lowest_sequence_ = restart_sequence_ = 0;
     received_ = stale_ = duplicates_ = rejected_ = restarts_ = 0;
     numbering_received_ = lost_before_ = 0;
@@ -272,7 +274,8 @@ class PacketReceiver {
   }
 
   [[nodiscard]] bool has_sample() const noexcept { return has_newest_; }
-  /// The newest sample by send order: y(t − τ_f(t)).
+  /// The newest sample by send order: y(t − τ_f(t)); zeros before the first one (has_sample()
+  /// false, also after reset()).
   [[nodiscard]] const Vector& newest() const noexcept { return newest_; }
   /// Its send time on the receiver clock, t − τ_f(t).
   [[nodiscard]] Scalar newest_send_time_s() const noexcept { return newest_time_s_; }
