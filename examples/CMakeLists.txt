@@ -52,8 +52,11 @@ if(PRESCIENT_BUILD_TESTS)
   # A wide basis under the condition limit.
   add_test(NAME eval.wide_basis_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --bases 12 --basis-width 0.2)
+  # Writing the predictions (their content: tests/eval/test_eval_outputs.cpp) leaves the JSON as it is.
+  add_test(NAME eval.predictions_json COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --predictions ${CMAKE_CURRENT_BINARY_DIR}/predictions_test)
   set_tests_properties(eval.table1_json eval.likelihood_timing_json eval.amplitude_json eval.wide_basis_json
-                       PROPERTIES PASS_REGULAR_EXPRESSION "${table1_json}")
+                       eval.predictions_json PROPERTIES PASS_REGULAR_EXPRESSION "${table1_json}")
   # A forward delay above the receiver's default limit of 30 s still delivers every packet.
   add_test(NAME eval.long_delay_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --delay 40 --jitter 0.1 --seed 1)
@@ -118,6 +121,7 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.jitter_negative|icub_prescient|--jitter: expected a number from 0 to 10, got '-1'|--jitter!-1"
       "demo.error.delay_nan|icub_prescient|--delay: expected a number from 0 to 10, got 'nan'|--delay!nan"
       "demo.error.missing_value|icub_prescient|--trials needs a value|--trials"
+      "eval.error.predictions_file|prescient-eval|--predictions: cannot create the folder|table1!--train!${tiny}!--test!${tiny}!--predictions!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "predictor_loop.error.unknown_option|predictor_loop|unknown option --speed|--speed!2"
       "predictor_loop.error.test_demo|predictor_loop|--test-demo 9: task 'task0' has 5|--test-demo!9"

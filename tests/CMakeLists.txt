@@ -27,10 +27,13 @@ add_executable(prescient_tests
   robot/test_icub_model.cpp
   control/test_whole_body_controller.cpp
   retarget/test_retargeting.cpp
-  data/test_recorded_data.cpp)
+  data/test_recorded_data.cpp
+  eval/test_eval_outputs.cpp)
 set_target_properties(prescient_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 target_compile_definitions(prescient_tests PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 target_link_libraries(prescient_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2)
+# prescient-eval's protocols (examples/eval) are headers too; their tests include them.
+target_include_directories(prescient_tests PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 catch_discover_tests(prescient_tests PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP")
 
 # The no-allocation proof: its own executable so that every translation unit that includes Eigen

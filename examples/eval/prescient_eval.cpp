@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <string>
@@ -66,6 +67,10 @@ const char* usage =
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
+    "  --predictions DIR                     write what each trial's figures are computed from into\n"
+    "                                        DIR/<task>/: table1 <demo>.<cut>.csv (each signal and its\n"
+    "                                        prediction after the cut), table2 <demo>.csv (operator,\n"
+    "                                        received and reference at every scored tick)\n"
     "  --method prescient|paper              table1 only: this library's method (default) or the\n"
     "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
     "DIR holds one folder per task, each with one CSV per demonstration (header t,<signal>,...).\n";
@@ -171,7 +176,7 @@ int main(int argc, char** argv) {
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
                                   "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon",
-                                  "--offset-fade"};
+                                  "--offset-fade", "--predictions"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -273,8 +278,11 @@ int main(int argc, char** argv) {
     }
     const std::vector<std::string> signals =
         args.count("--signals") ? cli::parse_names("--signals", args["--signals"]) : std::vector<std::string>{};
+    if (args.count("--predictions") && args["--predictions"].empty()) throw Error("--predictions: expected a folder");
     // Every option is read and checked: from here on, errors are about the data.
     reading_arguments = false;
+    const std::filesystem::path predictions = args.count("--predictions") ? args["--predictions"] : "";
+    if (!predictions.empty()) eval::make_folder(predictions);
     auto train = read_task_set(args["--train"], signals);
     auto test = read_task_set(args["--test"], signals);
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
@@ -309,7 +317,7 @@ int main(int argc, char** argv) {
     }
     std::string json;
     if (command == "table1") {
-      const auto r = eval::table1(train, test, settings);
+      const auto r = eval::table1(train, test, settings, predictions);
       json = "{\"no_obs\": " + json_number(r.no_obs) + ", \"recognition\": " + json_number(r.recognition) +
              ", \"quarter\": " + json_number(r.quarter) + ", \"half\": " + json_number(r.half) +
              ", \"recognized\": " + std::to_string(r.recognised) + ", \"trials\": " + std::to_string(r.trials);
@@ -335,7 +343,7 @@ int main(int argc, char** argv) {
       }
       json += chosen_json + "}";
     } else {
-      const auto r = eval::table2(train, test, settings, table2_options);
+      const auto r = eval::table2(train, test, settings, table2_options, predictions);
       json = "{\"compensation\": " + json_number(r.compensation) + ", \"no_compensation\": " + json_number(r.no_compensation) +
              ", \"ratio\": " + json_number(r.ratio) + ", \"trials\": " + std::to_string(r.trials);
       if (per_trial) {

@@ -7,9 +7,12 @@
 #include <prescient/prescient.hpp>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <optional>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace prescient::eval {
@@ -94,6 +97,62 @@ double rms_after(const Demonstration& d, Eigen::Index from, F&& predict) {
   return (sq / double(d.samples() - from)).sqrt().mean();
 }
 
+/// The file name stem of a demo in the files `--predictions` writes: its CSV file's stem, or
+/// `demo<index>` (1-based) for a demo that has none.
+inline std::string demo_stem(const Demonstration& d, std::size_t index) {
+  const std::string stem = std::filesystem::path(d.source).stem().string();
+  return stem.empty() ? "demo" + std::to_string(index + 1) : stem;
+}
+
+/// Creates `dir` and its parents if needed; throws Error if that fails or `dir` is a file.
+inline void make_folder(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw Error("--predictions: cannot create the folder " + dir.string() + (ec ? ": " + ec.message() : ""));
+}
+
+/// Writes a CSV file with the header `t,<columns>...` and the rows `row(k, values)` for k in
+/// [from, to): `row` fills `values` (one entry per column) and returns the row's time. Numbers
+/// are written as the shortest text that reads back to the same double, so the file reproduces
+/// the figures computed from them. Throws Error if the file cannot be written.
+template <typename Row>
+void write_csv(const std::filesystem::path& file, const std::vector<std::string>& columns, Eigen::Index from,
+               Eigen::Index to, Row&& row) {
+  std::FILE* f = std::fopen(file.string().c_str(), "w");
+  if (!f) throw Error("--predictions: cannot write " + file.string());
+  bool ok = std::fputs("t", f) >= 0;
+  for (const auto& c : columns) ok = ok && std::fprintf(f, ",%s", c.c_str()) >= 0;
+  ok = ok && std::fputs("\n", f) >= 0;
+  Eigen::VectorXd values(Eigen::Index(columns.size()));
+  for (Eigen::Index k = from; ok && k < to; ++k) {
+    const double t = row(k, values);
+    ok = std::fputs(detail::format_double(t).c_str(), f) >= 0;
+    for (Eigen::Index i = 0; ok && i < values.size(); ++i)
+      ok = std::fprintf(f, ",%s", detail::format_double(values(i)).c_str()) >= 0;
+    ok = ok && std::fputs("\n", f) >= 0;
+  }
+  if (std::fclose(f) != 0 || !ok) throw Error("--predictions: cannot write " + file.string());
+}
+
+/// Writes the prediction of the rest after a cut (`--predictions`): `t` (seconds since the demo's
+/// first sample), the demo's signals and `<signal>_predicted`, at every sample from `from` on.
+/// These are the samples and the values the cut's RMS error is computed from.
+template <typename F>
+void write_rest(const std::filesystem::path& file, const Demonstration& d, Eigen::Index from, F&& predict) {
+  std::vector<std::string> columns = d.names;
+  for (const auto& n : d.names) columns.push_back(n + "_predicted");
+  const Eigen::Index n = d.signals();
+  Eigen::VectorXd out(n);
+  write_csv(file, columns, from, d.samples(), [&](Eigen::Index k, Eigen::VectorXd& values) {
+    const double t = d.time_s(k) - d.time_s(0);
+    predict(t, out);
+    values.head(n) = d.values.row(k).transpose();
+    values.tail(n) = out;
+    return t;
+  });
+}
+
 /// A cut's error is NaN in a trial whose demo has no sample after that cut (a demo shorter than
 /// 1 s has none after the recognition cut): the cut is not scored there, and the means leave it
 /// out (Table1::scored counts the trials that score each cut).
@@ -114,9 +173,10 @@ struct Table1 {
 /// Recognises, time-modulates and conditions on the samples before `cut` (index), then returns
 /// the RMS error of the prediction of the remaining samples; `task_out` gets the recognised task.
 /// `continued` (the continuation of the task set's demonstrations, nullptr without it) is reset
-/// and fed the samples before the cut.
+/// and fed the samples before the cut. A non-empty `write_to` gets the prediction (write_rest()).
 inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s, const Demonstration& d, Eigen::Index cut,
-                                Eigen::Index& task_out, DemonstrationContinuation<double>* continued) {
+                                Eigen::Index& task_out, DemonstrationContinuation<double>* continued,
+                                const std::filesystem::path& write_to = {}) {
   // Table 1 recognises from every sample before the cut: no early decision.
   RecognitionSettings rs = s.recognition;
   rs.early_margin = std::numeric_limits<double>::infinity();
@@ -201,7 +261,7 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   // prior's standard deviation at t over that at the last sample, capped at 1, to the power p.
   Eigen::VectorXd scratch(d.signals()), var_last(d.signals()), var_t(d.signals()), m(d.signals());
   if (s.offset_fade > 0) tasks.prior_at(task, ProMP<double>::phase(t_last, duration), scratch, var_last);
-  return rms_after(d, cut, [&](double t, Eigen::VectorXd& out) {
+  const auto prediction = [&](double t, Eigen::VectorXd& out) {
     predicted(t, out);
     out += gap * velocity_ramp(t - t_last, s.velocity_horizon_s);
     if (s.offset_fade > 0) {
@@ -210,7 +270,9 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
       for (Eigen::Index n = 0; n < d.signals(); ++n)
         out(n) = m(n) + offset_fade_factor(var_t(n), var_last(n), s.offset_fade) * (out(n) - m(n));
     }
-  });
+  };
+  if (!write_to.empty()) write_rest(write_to, d, cut, prediction);
+  return rms_after(d, cut, prediction);
 }
 
 /// `t` with its means and counts computed from its per-trial figures; each cut's mean is over
@@ -237,8 +299,14 @@ inline Table1 summarised(Table1 t) {
   return t;
 }
 
+/// The names of the three cuts, as in the JSON and the files `--predictions` writes.
+inline constexpr const char* cut_names[3] = {"recognition", "quarter", "half"};
+
 /// The Table 1 protocol over every demonstration of `test` (task names must match `train`'s).
-inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s) {
+/// A non-empty `predictions` folder gets, for every trial and every cut it scores,
+/// `<task>/<demo stem>.<cut>.csv` (write_rest(); the cut one of cut_names).
+inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s,
+                     const std::filesystem::path& predictions = {}) {
   const auto tasks = learn_task_set(train, s.learning);
   // One continuation for every cut of every trial: its tables of every demonstration are built once.
   std::optional<DemonstrationContinuation<double>> continued;
@@ -246,7 +314,9 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
   Table1 out;
   for (const auto& task : test) {
     const Eigen::Index truth = training_index(tasks, task.name);
-    for (const auto& d : task.demonstrations) {
+    if (!predictions.empty()) make_folder(predictions / task.name);
+    for (std::size_t i = 0; i < task.demonstrations.size(); ++i) {
+      const auto& d = task.demonstrations[i];
       Table1Trial r;
       r.task = task.name;
       r.demo = d.source;
@@ -264,7 +334,10 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
           *errs[c] = std::numeric_limits<double>::quiet_NaN();
           continue;
         }
-        *errs[c] = predict_after_cut(tasks, s, d, cut, k, continued ? &*continued : nullptr);  // 1 s: recognition
+        const std::filesystem::path file =
+            predictions.empty() || !scored ? std::filesystem::path{}
+                                           : predictions / task.name / (demo_stem(d, i) + "." + cut_names[c] + ".csv");
+        *errs[c] = predict_after_cut(tasks, s, d, cut, k, continued ? &*continued : nullptr, file);  // 1 s: recognition
         if (!scored) *errs[c] = std::numeric_limits<double>::quiet_NaN();
         if (c == 0) {
           r.recognised_task = k;

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -37,9 +38,13 @@ struct Table2 {
   std::vector<Table2Trial> per_trial;
 };
 
-/// Streams one demonstration; returns the two RMS errors and the compensated fraction.
+/// Streams one demonstration; returns the two RMS errors and the compensated fraction. A
+/// non-empty `write_to` gets every scored tick (`--predictions`): `t` (seconds since the stream
+/// started), the operator's current sample `<signal>`, the newest received `<signal>_received`,
+/// the predictor's `<signal>_reference` and `predicting` (1 where the reference used the
+/// prediction, else 0). These are the values the trial's figures are computed from.
 inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s, const Table2Options& o,
-                                const Demonstration& d, std::uint64_t seed) {
+                                const Demonstration& d, std::uint64_t seed, const std::filesystem::path& write_to = {}) {
   DelayModel model = DelayModel::with_jitter(o.delay_s, o.jitter_s);
   model.loss_probability = o.loss;
   model.duplicate_probability = o.duplicates;
@@ -68,6 +73,9 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   Eigen::VectorXd y(d.signals()), truth(d.signals()), reference(d.signals());
   Eigen::ArrayXd comp = Eigen::ArrayXd::Zero(d.signals()), delayed = comp;
   long ticks = 0, compensated = 0;
+  // The scored ticks, kept for `write_to`: time, operator, received, reference, predicting.
+  std::vector<double> trace;
+  const Eigen::Index n = d.signals();
   const long sends = long(std::floor(duration / period + 1e-9)) + 1;
   bool any_arrived = false;
   for (long k = 0;; ++k) {
@@ -85,6 +93,13 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
       delayed += (predictor.receiver().newest() - truth).array().square();
       compensated += st == Status::ok;
       ++ticks;
+      if (!write_to.empty()) {
+        trace.push_back(now);
+        trace.insert(trace.end(), truth.data(), truth.data() + n);
+        trace.insert(trace.end(), predictor.receiver().newest().data(), predictor.receiver().newest().data() + n);
+        trace.insert(trace.end(), reference.data(), reference.data() + n);
+        trace.push_back(st == Status::ok ? 1.0 : 0.0);
+      }
     }
     if (k >= sends && channel.in_flight() == 0 && any_arrived) break;
     if (k > sends + long(o.rate_hz * (o.delay_s + 10 * o.jitter_s + 5))) break;  // every packet lost
@@ -92,6 +107,17 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   Table2Trial r;
   r.demo = d.source;
   if (ticks == 0) throw Error(d.source + ": no packet arrived (loss probability too high?)");
+  if (!write_to.empty()) {
+    std::vector<std::string> columns = d.names;
+    for (const char* suffix : {"_received", "_reference"})
+      for (const auto& name : d.names) columns.push_back(name + suffix);
+    columns.push_back("predicting");
+    const Eigen::Index width = 3 * n + 2;
+    write_csv(write_to, columns, 0, ticks, [&](Eigen::Index k, Eigen::VectorXd& values) {
+      values = Eigen::Map<const Eigen::VectorXd>(trace.data() + k * width + 1, width - 1);
+      return trace[std::size_t(k * width)];
+    });
+  }
   r.compensation = (comp / double(ticks)).sqrt().mean();
   r.no_compensation = (delayed / double(ticks)).sqrt().mean();
   r.compensated_fraction = double(compensated) / double(ticks);
@@ -106,17 +132,21 @@ inline void check(const Table2Options& o) {
     throw Error("--loss and --duplicates must be probabilities in [0, 1)");
 }
 
-/// The Table 2 protocol over every demonstration of `test`.
+/// The Table 2 protocol over every demonstration of `test`. A non-empty `predictions` folder
+/// gets every trial's ticks as `<task>/<demo stem>.csv` (stream_trial()).
 inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& test, const Settings& s,
-                     const Table2Options& o) {
+                     const Table2Options& o, const std::filesystem::path& predictions = {}) {
   check(o);
   const auto tasks = learn_task_set(train, s.learning);
   Table2 out;
   std::uint64_t index = 0;
   for (const auto& task : test) {
     static_cast<void>(training_index(tasks, task.name));
-    for (const auto& d : task.demonstrations) {
-      auto r = stream_trial(tasks, s, o, d, o.seed * 1000003u + index++);
+    if (!predictions.empty()) make_folder(predictions / task.name);
+    for (std::size_t i = 0; i < task.demonstrations.size(); ++i) {
+      const auto& d = task.demonstrations[i];
+      const std::filesystem::path file = predictions.empty() ? std::filesystem::path{} : predictions / task.name / (demo_stem(d, i) + ".csv");
+      auto r = stream_trial(tasks, s, o, d, o.seed * 1000003u + index++, file);
       r.task = task.name;
       out.compensation += r.compensation;
       out.no_compensation += r.no_compensation;
