@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <concepts>
+#include <cstddef>
 
 namespace prescient {
 
@@ -52,6 +53,168 @@ concept TrajectoryPredictor = requires(P& p, const P& cp, typename P::Scalar z,
   { p.observe(z, y) } noexcept -> std::same_as<Status>;
   { cp.mean_at(z, detail::prvalue<Eigen::Ref<typename P::Vector>>()) } noexcept -> std::same_as<Status>;
   { cp.variance_at(z, detail::prvalue<Eigen::Ref<typename P::Vector>>()) } noexcept -> std::same_as<Status>;
+};
+
+/// Detects the start of a motion in a stream of samples (the trigger of Eq. (9)).
+///
+/// Semantics: `reset()` waits for the next motion; `observe(t, y)` takes samples in increasing
+/// time and returns ok once the onset is confirmed (from then on `started()` is true), warming_up
+/// before, and invalid_input, leaving the state unchanged, for bad sizes, non-finite values or a
+/// time that does not increase; `onset_time_s()` is the motion start t₀ once started, no later
+/// than the sample that confirmed it. Nothing allocates.
+template <typename O>
+concept OnsetDetector = requires(O& o, const O& co, typename O::Vector::Scalar t,
+                                 const Eigen::Ref<const typename O::Vector>& y) {
+  typename O::Vector;
+  { o.reset() } noexcept;
+  { o.observe(t, y) } noexcept -> std::same_as<Status>;
+  { co.started() } noexcept -> std::same_as<bool>;
+  { co.onset_time_s() } noexcept -> std::convertible_to<typename O::Vector::Scalar>;
+};
+
+/// Recognises which of K learned tasks a motion performs (Eq. (9)), from samples timed since the
+/// motion onset.
+///
+/// Semantics: `reset()` forgets the motion; `observe(t, y)` scores one sample and returns
+/// warming_up while undecided, ok once decided, unknown_task when the motion is none of the
+/// tasks, or an error status for a bad sample (state unchanged); `decide_now()` forces the
+/// decision on what has been seen; `result()` gives the outcome: its `status` as above and its
+/// `task`, the best task so far (fixed once decided, until reset()). Nothing allocates.
+template <typename C>
+concept TaskClassifier = requires(C& c, const C& cc, typename C::Vector::Scalar t,
+                                  const Eigen::Ref<const typename C::Vector>& y) {
+  typename C::Vector;
+  { c.reset() } noexcept;
+  { c.observe(t, y) } noexcept -> std::same_as<Status>;
+  { c.decide_now() } noexcept;
+  { cc.result() } noexcept;
+  { cc.result().status } -> std::convertible_to<Status>;
+  { cc.result().task } -> std::convertible_to<Eigen::Index>;
+};
+
+/// Estimates the duration T̂ of the motion being performed (time modulation, Eq. (10)) from
+/// samples timed since the onset, for one task at a time.
+///
+/// Semantics: `set_task(k)` selects task k and restarts (invalid_input for a bad index, state
+/// unchanged); `reset()` restarts for the same task; `observe(t, y)` folds in one sample
+/// (invalid_input for a bad one, state unchanged); `duration_s()` is T̂ > 0 in seconds (the
+/// task's mean duration T̄ before any sample) and `alpha()` = T̄ / T̂; `task()` is the selected
+/// task. Nothing allocates.
+template <typename E>
+concept PhaseEstimator = requires(E& e, const E& ce, Eigen::Index k, typename E::Vector::Scalar t,
+                                  const Eigen::Ref<const typename E::Vector>& y) {
+  typename E::Vector;
+  { e.set_task(k) } noexcept -> std::same_as<Status>;
+  { e.reset() } noexcept;
+  { e.observe(t, y) } noexcept -> std::same_as<Status>;
+  { ce.duration_s() } noexcept -> std::convertible_to<typename E::Vector::Scalar>;
+  { ce.alpha() } noexcept -> std::convertible_to<typename E::Vector::Scalar>;
+  { ce.task() } noexcept -> std::convertible_to<Eigen::Index>;
+};
+
+/// A network that carries time-stamped samples with a forward delay: packets may be delayed,
+/// reordered, lost or duplicated.
+///
+/// Semantics: `send(t, y)` stamps a sample with its send time t (invalid_input for a bad size or
+/// time, capacity_exceeded when full); `receive(now, on_packet)` calls `on_packet(const
+/// PacketType&)` for every packet that has arrived by `now`, in arrival order, each once per
+/// copy, and forgets it; `in_flight()` counts the packets still on the way. Nothing allocates.
+template <typename C>
+concept DelayChannel = requires(C& c, const C& cc, typename C::Vector::Scalar t,
+                                const Eigen::Ref<const typename C::Vector>& y) {
+  typename C::Vector;
+  typename C::PacketType;
+  { c.send(t, y) } noexcept -> std::same_as<Status>;
+  { c.receive(t, detail::prvalue<void (*)(const typename C::PacketType&)>()) } noexcept;
+  { cc.in_flight() } noexcept -> std::convertible_to<std::size_t>;
+};
+
+/// The robot's end of a DelayChannel: keeps the newest sample by send order and measures the
+/// forward delay τ_f of the packets (Eq. (15)).
+///
+/// Semantics: `receive(p, now)` takes one arrived packet; a packet older than the newest (late,
+/// reordered), a duplicate or a bad one (non-finite, wrong size, arriving before it was sent, or
+/// later than the receiver's limit) does not replace the newest; `has_sample()` is false until
+/// the first good packet, `newest()` is that sample (zeros before) and `newest_send_time_s()`
+/// its send time; `mean_forward_delay_s()` is the mean measured τ_f (the paper's τ̂_b).
+/// `reset()` forgets everything. Nothing allocates.
+template <typename R>
+concept SampleReceiver = requires(R& r, const R& cr, const typename R::PacketType& p, typename R::Vector::Scalar now) {
+  typename R::Vector;
+  typename R::PacketType;
+  { r.reset() } noexcept;
+  { r.receive(p, now) } noexcept;
+  { cr.has_sample() } noexcept -> std::same_as<bool>;
+  { cr.newest() } noexcept -> std::convertible_to<const typename R::Vector&>;
+  { cr.newest_send_time_s() } noexcept -> std::convertible_to<typename R::Vector::Scalar>;
+  { cr.mean_forward_delay_s() } noexcept -> std::convertible_to<double>;
+};
+
+/// An estimate of a delay from its measurements, in seconds (e.g. τ̂_b from the measured τ_f).
+///
+/// Semantics: `add(d)` takes one measured delay; `estimate_s()` is the estimate (0 before any
+/// measurement); `reset()` forgets every measurement. Nothing allocates.
+template <typename D>
+concept DelayEstimator = requires(D& d, const D& cd, double s) {
+  { d.reset() } noexcept;
+  { d.add(s) } noexcept;
+  { cd.estimate_s() } noexcept -> std::convertible_to<double>;
+};
+
+/// Policy blending, Eq. (19)–(20): per signal, the command (1 − β) y_delayed + β y_predicted
+/// with β ramped between 0 and 1.
+///
+/// Semantics: `reset()` is fully delayed (β = 0) with no ramp; `start(target, delayed,
+/// predicted)` starts every signal's ramp from its current β towards target 0 or 1 (any other
+/// target, bad sizes or non-finite values: invalid_input, state unchanged); `step(delayed,
+/// predicted, out)` advances every ramp by one tick and writes Eq. (19) into `out`; each β stays
+/// in [0, 1] and moves monotonically towards the target; `weights()` are the β after the last
+/// step and `settled()` is true once every ramp has reached its target. Nothing allocates.
+template <typename B>
+concept Blender = requires(B& b, const B& cb, typename B::Vector::Scalar target,
+                           const Eigen::Ref<const typename B::Vector>& delayed,
+                           const Eigen::Ref<const typename B::Vector>& predicted) {
+  typename B::Vector;
+  { cb.signals() } noexcept -> std::convertible_to<Eigen::Index>;
+  { b.reset() } noexcept;
+  { b.start(target, delayed, predicted) } noexcept -> std::same_as<Status>;
+  { b.step(delayed, predicted, detail::prvalue<Eigen::Ref<typename B::Vector>>()) } noexcept -> std::same_as<Status>;
+  { cb.weights() } noexcept -> std::convertible_to<const typename B::Vector&>;
+  { cb.settled() } noexcept -> std::same_as<bool>;
+};
+
+/// A prediction of the rest of a motion as a displacement from where it has got to, fed the
+/// samples of the motion so far (timed since its onset), for one task at a time.
+///
+/// Semantics: `set_task(k)` selects task k and restarts (invalid_input for a bad index);
+/// `reset()` restarts; `observe(t, y)` takes one sample in increasing time (invalid_input for a
+/// bad one, state unchanged); `displacement_at(t, out)` writes the predicted displacement
+/// d(t) − d(t_newest) from the newest sample's time to t, zero at t_newest (warming_up before
+/// any sample). Nothing allocates.
+template <typename C>
+concept Continuation = requires(C& c, const C& cc, Eigen::Index k, typename C::Vector::Scalar t,
+                                const Eigen::Ref<const typename C::Vector>& y) {
+  typename C::Vector;
+  { c.set_task(k) } noexcept -> std::same_as<Status>;
+  { c.reset() } noexcept;
+  { c.observe(t, y) } noexcept -> std::same_as<Status>;
+  { cc.displacement_at(t, detail::prvalue<Eigen::Ref<typename C::Vector>>()) } noexcept -> std::same_as<Status>;
+};
+
+/// The following samples of an anticipated reference, kept for the ticks when packets are late
+/// or lost (the anticipation's buffer, Eq. (16)–(18)).
+///
+/// Semantics: `fill(t0, predict)` stores `predict(t0 + i · period, out)` for its horizon of
+/// samples and makes the buffer valid; `invalidate()` makes it invalid; `at(t, out)` writes the
+/// buffered reference at time t (linear interpolation, held at the ends), ok inside the
+/// horizon, saturated past it and not_initialised while invalid. Nothing allocates.
+template <typename S>
+concept SampleBuffer = requires(S& s, const S& cs, typename S::Vector::Scalar t) {
+  typename S::Vector;
+  { s.fill(t, detail::prvalue<void (*)(typename S::Vector::Scalar, Eigen::Ref<typename S::Vector>)>()) } noexcept;
+  { s.invalidate() } noexcept;
+  { cs.valid() } noexcept -> std::same_as<bool>;
+  { cs.at(t, detail::prvalue<Eigen::Ref<typename S::Vector>>()) } noexcept -> std::same_as<Status>;
 };
 
 }  // namespace prescient

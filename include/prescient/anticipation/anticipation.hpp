@@ -136,3 +136,5 @@ class ReferenceBuffer {
 };
 
 }  // namespace prescient
+
+static_assert(prescient::SampleBuffer<prescient::ReferenceBuffer<double>>);

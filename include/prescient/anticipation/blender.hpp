@@ -119,3 +119,5 @@ class PolicyBlender {
 };
 
 }  // namespace prescient
+
+static_assert(prescient::Blender<prescient::PolicyBlender<double>>);

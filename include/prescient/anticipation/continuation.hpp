@@ -6,6 +6,7 @@
 /// how well they match (docs/promp.md, "Continuing the demonstrations").
 #pragma once
 
+#include <prescient/concepts.hpp>
 #include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
 
@@ -266,3 +267,6 @@ class DemonstrationContinuation {
 };
 
 }  // namespace prescient
+
+static_assert(prescient::Continuation<prescient::DemonstrationContinuation<double>>);
+static_assert(prescient::Continuation<prescient::DemonstrationContinuation<double, 20>>);

@@ -61,6 +61,7 @@ template <typename Scalar = double>
 class DelayedChannel {
  public:
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using PacketType = Packet<Scalar>;
 
   DelayedChannel(DelayModel model, std::uint64_t seed, std::size_t capacity, Eigen::Index signals)
       : model_(model), rng_(seed) {
@@ -198,6 +199,7 @@ template <typename Scalar = double>
 class PacketReceiver {
  public:
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using PacketType = Packet<Scalar>;
 
   /// What receive() did with a packet.
   enum class Verdict { newest, stale, duplicate, rejected };
@@ -314,3 +316,8 @@ class PacketReceiver {
 };
 
 }  // namespace prescient
+
+static_assert(prescient::DelayChannel<prescient::DelayedChannel<double>>);
+static_assert(prescient::SampleReceiver<prescient::PacketReceiver<double>>);
+static_assert(prescient::DelayEstimator<prescient::MeanDelayEstimator>);
+static_assert(prescient::DelayEstimator<prescient::EwmaDelayEstimator>);

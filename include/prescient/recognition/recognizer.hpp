@@ -312,3 +312,7 @@ class TaskRecognizer {
 };
 
 }  // namespace prescient
+
+static_assert(prescient::OnsetDetector<prescient::MotionOnsetDetector<double>>);
+static_assert(prescient::TaskClassifier<prescient::TaskRecognizer<double>>);
+static_assert(prescient::TaskClassifier<prescient::TaskRecognizer<double, 20>>);

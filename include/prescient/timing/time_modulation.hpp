@@ -442,3 +442,8 @@ template <typename Scalar, typename At, typename Out, typename Scratch>
 }
 
 }  // namespace prescient
+
+static_assert(prescient::PhaseEstimator<prescient::DiscreteAlphaEstimator<double>>);
+static_assert(prescient::PhaseEstimator<prescient::ContinuousAlphaEstimator<double>>);
+static_assert(prescient::PhaseEstimator<prescient::MarginalAlphaEstimator<double>>);
+static_assert(prescient::PhaseEstimator<prescient::MarginalAlphaEstimator<double, 20>>);
