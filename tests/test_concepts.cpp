@@ -210,13 +210,16 @@ TEST_CASE("every PhaseEstimator recovers the duration of a performance, through 
   prescient::DiscreteAlphaEstimator<double> discrete(tasks);
   prescient::ContinuousAlphaEstimator<double> continuous(tasks);
   prescient::MarginalAlphaEstimator<double> marginal(tasks);
-  // The first 80 % of the motion, before it comes to rest.
+  prescient::MarginalAlphaEstimator<double> predictive(tasks, prescient::MarginalTimingSettings::predictive());
+  // The first 80 % of the motion: at its very end the likelihood's estimate leans long
+  // (MarginalTimingSettings::tempering).
   const Eigen::Index cut = test.samples() * 4 / 5;
   const double d = duration_after(discrete, 1, test, cut), c = duration_after(continuous, 1, test, cut),
-               m = duration_after(marginal, 1, test, cut);
-  CAPTURE(d, c, m);
+               m = duration_after(marginal, 1, test, cut), p = duration_after(predictive, 1, test, cut);
+  CAPTURE(d, c, m, p);
   CHECK(c == Approx(2.6).margin(0.15));
   CHECK(m == Approx(2.6).margin(0.15));
+  CHECK(p == Approx(2.6).margin(0.15));
   // Eq. (10) picks among the demonstrated durations (2 to 3 s here).
   const auto& demonstrated = tasks.model(1).durations_s();
   CHECK(std::find(demonstrated.begin(), demonstrated.end(), d) != demonstrated.end());

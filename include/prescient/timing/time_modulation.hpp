@@ -223,7 +223,13 @@ struct MarginalTimingSettings {
   /// covariance leaves consecutive samples far from independent, so the exact likelihood is
   /// overconfident. 0.1 was chosen on the iCub demo's default trials and LASA's leave-one-out
   /// Table 2 folds; LASA's Table 1 and put-aside-box's folds want less (docs/evaluation.md).
-  /// On a complete, clean motion the estimate leans long at the very end (cause not checked).
+  /// On a complete motion the estimate leans long at its very end. Candidates shorter than the
+  /// motion so far lose their likelihood at once (the samples past their end sit at phase 1),
+  /// so the objective at the three grid points around the best is far from a parabola, and the
+  /// parabola's vertex lands up to half a grid step (6 % at the default grid) towards the longer
+  /// neighbour. A synthetic 2.6 s motion observed to its end gives 2.90 s, while the likelihood
+  /// itself peaks at 2.6 s; observed to 80 %, 2.60 s. The predictive score does not lean so
+  /// (2.57 s and 2.53 s).
   double tempering = 0.1;
   /// 0: the score of a candidate is the marginal likelihood above. > 0: it is the accuracy of
   /// the candidate's predictions this far ahead, as a fraction of T̄ (the predictive score of
