@@ -55,25 +55,34 @@ concept TrajectoryPredictor = requires(P& p, const P& cp, typename P::Scalar z,
   { cp.variance_at(z, detail::prvalue<Eigen::Ref<typename P::Vector>>()) } noexcept -> std::same_as<Status>;
 };
 
-/// Detects the start of a motion in a stream of samples (the trigger of Eq. (9)).
+/// A consumer of the samples of a motion, timed in seconds: the common part of the stages that
+/// observe it (OnsetDetector, TaskClassifier, TaskStream).
+///
+/// Semantics: `reset()` restarts; `observe(t, y)` takes one sample and returns invalid_input,
+/// leaving the state unchanged, for a bad size or non-finite values. Nothing allocates.
+template <typename S>
+concept SampleStream = requires(S& s, typename S::Vector::Scalar t, const Eigen::Ref<const typename S::Vector>& y) {
+  typename S::Vector;
+  { s.reset() } noexcept;
+  { s.observe(t, y) } noexcept -> std::same_as<Status>;
+};
+
+/// Detects the start of a motion in a stream of samples (the trigger of Eq. (9)), a
+/// SampleStream.
 ///
 /// Semantics: `reset()` waits for the next motion; `observe(t, y)` takes samples in increasing
 /// time and returns ok once the onset is confirmed (from then on `started()` is true), warming_up
-/// before, and invalid_input, leaving the state unchanged, for bad sizes, non-finite values or a
-/// time that does not increase; `onset_time_s()` is the motion start t₀ once started, no later
-/// than the sample that confirmed it. Nothing allocates.
+/// before, and invalid_input, leaving the state unchanged, also for a time that does not
+/// increase; `onset_time_s()` is the motion start t₀ once started, no later than the sample that
+/// confirmed it. Nothing allocates.
 template <typename O>
-concept OnsetDetector = requires(O& o, const O& co, typename O::Vector::Scalar t,
-                                 const Eigen::Ref<const typename O::Vector>& y) {
-  typename O::Vector;
-  { o.reset() } noexcept;
-  { o.observe(t, y) } noexcept -> std::same_as<Status>;
+concept OnsetDetector = SampleStream<O> && requires(const O& co) {
   { co.started() } noexcept -> std::same_as<bool>;
   { co.onset_time_s() } noexcept -> std::convertible_to<typename O::Vector::Scalar>;
 };
 
 /// Recognises which of K learned tasks a motion performs (Eq. (9)), from samples timed since the
-/// motion onset.
+/// motion onset: a SampleStream.
 ///
 /// Semantics: `reset()` forgets the motion; `observe(t, y)` scores one sample and returns
 /// warming_up while undecided, ok once decided, unknown_task when the motion is none of the
@@ -81,32 +90,30 @@ concept OnsetDetector = requires(O& o, const O& co, typename O::Vector::Scalar t
 /// decision on what has been seen; `result()` gives the outcome: its `status` as above and its
 /// `task`, the best task so far (fixed once decided, until reset()). Nothing allocates.
 template <typename C>
-concept TaskClassifier = requires(C& c, const C& cc, typename C::Vector::Scalar t,
-                                  const Eigen::Ref<const typename C::Vector>& y) {
-  typename C::Vector;
-  { c.reset() } noexcept;
-  { c.observe(t, y) } noexcept -> std::same_as<Status>;
+concept TaskClassifier = SampleStream<C> && requires(C& c, const C& cc) {
   { c.decide_now() } noexcept;
   { cc.result() } noexcept;
   { cc.result().status } -> std::convertible_to<Status>;
   { cc.result().task } -> std::convertible_to<Eigen::Index>;
 };
 
-/// Estimates the duration T̂ of the motion being performed (time modulation, Eq. (10)) from
-/// samples timed since the onset, for one task at a time.
+/// A per-task SampleStream of the samples of a motion, timed since its onset: the common part of
+/// PhaseEstimator and Continuation.
 ///
 /// Semantics: `set_task(k)` selects task k and restarts (invalid_input for a bad index, state
-/// unchanged); `reset()` restarts for the same task; `observe(t, y)` folds in one sample
-/// (invalid_input for a bad one, state unchanged); `duration_s()` is T̂ > 0 in seconds (the
-/// task's mean duration T̄ before any sample) and `alpha()` = T̄ / T̂; `task()` is the selected
-/// task. Nothing allocates.
+/// unchanged); `reset()` restarts for the same task. Nothing allocates.
+template <typename S>
+concept TaskStream = SampleStream<S> && requires(S& s, Eigen::Index k) {
+  { s.set_task(k) } noexcept -> std::same_as<Status>;
+};
+
+/// Estimates the duration T̂ of the motion being performed (time modulation, Eq. (10)), a
+/// TaskStream.
+///
+/// Semantics: `duration_s()` is T̂ > 0 in seconds (the task's mean duration T̄ before any
+/// sample) and `alpha()` = T̄ / T̂; `task()` is the selected task. Nothing allocates.
 template <typename E>
-concept PhaseEstimator = requires(E& e, const E& ce, Eigen::Index k, typename E::Vector::Scalar t,
-                                  const Eigen::Ref<const typename E::Vector>& y) {
-  typename E::Vector;
-  { e.set_task(k) } noexcept -> std::same_as<Status>;
-  { e.reset() } noexcept;
-  { e.observe(t, y) } noexcept -> std::same_as<Status>;
+concept PhaseEstimator = TaskStream<E> && requires(const E& ce) {
   { ce.duration_s() } noexcept -> std::convertible_to<typename E::Vector::Scalar>;
   { ce.alpha() } noexcept -> std::convertible_to<typename E::Vector::Scalar>;
   { ce.task() } noexcept -> std::convertible_to<Eigen::Index>;
@@ -183,21 +190,14 @@ concept Blender = requires(B& b, const B& cb, typename B::Vector::Scalar target,
   { cb.settled() } noexcept -> std::same_as<bool>;
 };
 
-/// A prediction of the rest of a motion as a displacement from where it has got to, fed the
-/// samples of the motion so far (timed since its onset), for one task at a time.
+/// A prediction of the rest of a motion as a displacement from where it has got to, a
+/// TaskStream whose samples come in increasing time.
 ///
-/// Semantics: `set_task(k)` selects task k and restarts (invalid_input for a bad index);
-/// `reset()` restarts; `observe(t, y)` takes one sample in increasing time (invalid_input for a
-/// bad one, state unchanged); `displacement_at(t, out)` writes the predicted displacement
-/// d(t) − d(t_newest) from the newest sample's time to t, zero at t_newest (warming_up before
-/// any sample). Nothing allocates.
+/// Semantics: `displacement_at(t, out)` writes the predicted displacement d(t) − d(t_newest)
+/// from the newest sample's time to t, zero at t_newest (warming_up before any sample). Nothing
+/// allocates.
 template <typename C>
-concept Continuation = requires(C& c, const C& cc, Eigen::Index k, typename C::Vector::Scalar t,
-                                const Eigen::Ref<const typename C::Vector>& y) {
-  typename C::Vector;
-  { c.set_task(k) } noexcept -> std::same_as<Status>;
-  { c.reset() } noexcept;
-  { c.observe(t, y) } noexcept -> std::same_as<Status>;
+concept Continuation = TaskStream<C> && requires(const C& cc, typename C::Vector::Scalar t) {
   { cc.displacement_at(t, detail::prvalue<Eigen::Ref<typename C::Vector>>()) } noexcept -> std::same_as<Status>;
 };
 
