@@ -23,6 +23,7 @@ add_executable(prescient_tests
   recognition/test_recognition.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp
+  pipeline/test_predictor_parts.cpp
   hqp/test_hierarchical_qp.cpp
   robot/test_icub_model.cpp
   control/test_whole_body_controller.cpp

@@ -12,6 +12,7 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <limits>
 #include <memory>
 #include <random>
 #include <utility>
@@ -117,6 +118,32 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   });
   CAPTURE(spaced, timing, continuation, velocity);
   CHECK(predicting > 50);  // the loop really recognised and predicted
+  CHECK(count == 0);
+}
+
+TEST_CASE("a predictor with the paper's parts (Eq. (10) in the pipeline) allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  PredictorSettings ps = PredictorSettings::paper();
+  ps.retime_interval_s = GENERATE(std::numeric_limits<double>::infinity(), 0.1);  // fixed, re-estimated
+  PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>> predictor(tasks, ps);
+  DelayModel m = DelayModel::paper(0.5);
+  m.loss_probability = 0.1;
+  m.duplicate_probability = 0.1;
+  DelayedChannel<double> channel(m, 3, 512, 6);
+  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
+  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
+  long predicting = 0;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 2 * demo.samples(); ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+      static_cast<void>(channel.send(now, y));
+      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+      predicting += predictor.tick(now, reference) == Status::ok;
+    }
+  });
+  CAPTURE(ps.retime_interval_s);
+  CHECK(predicting > 50);
   CHECK(count == 0);
 }
 

@@ -57,7 +57,7 @@ struct PredictorSettings {
   /// Behind a jittery channel the first samples of a motion often arrive after later ones, so
   /// the onset detector, which follows the newest sample, sees the motion start late.
   double redate_interval_s = 0.05;
-  double retime_interval_s = 0.1;   ///< Re-estimate the duration this often …
+  double retime_interval_s = 0.1;   ///< Re-estimate the duration this often (infinity: never) …
   double retime_tolerance = 0.02;   ///< … and rebuild the posterior if it moved by more than 2 %.
   int refold_per_tick = 6;          ///< Stored samples folded per tick while a posterior is built.
   /// Recognition scores every hypothesis (tasks × durations) per sample, the costliest step of a
@@ -155,6 +155,31 @@ struct PredictorSettings {
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
   double max_delay_s = 30.0;        ///< Packets later than this are rejected.
+
+  /// The paper's method, with PaperPredictorParts: recognition by Eq. (9)'s L1 distance at the
+  /// mean duration T̄ only, decided after RecognitionSettings::decision_time_s (1 s) of motion,
+  /// as the evaluation's recognition cut (no early decision); the duration chosen once by Eq. (10) at the decision and kept (the
+  /// paper: "once estimated the duration of the current motion, our algorithm does not take into
+  /// account any duration variation"); the reference μ(z_ref) of the posterior mean (Eq. (16)–
+  /// (18)), with no anchoring, soft anticipation, duration averaging, shrinkage, continuation,
+  /// velocity matching or offset fade. The channel, onset, blending and the fallbacks are as in
+  /// the defaults.
+  [[nodiscard]] static PredictorSettings paper() {
+    PredictorSettings s;
+    s.recognition.score = RecognitionSettings::Score::distance;
+    s.recognition.duration_steps = 1;
+    s.recognition.early_margin = std::numeric_limits<double>::infinity();
+    s.grid_timing = false;
+    s.retime_interval_s = std::numeric_limits<double>::infinity();
+    s.anchor = false;
+    s.soft_anticipation = false;
+    s.duration_averaging = false;
+    s.prediction_shrinkage = 1.0;
+    s.continuation_weight = 0.0;
+    s.velocity_horizon_s = 0.0;
+    s.offset_fade = 0.0;
+    return s;
+  }
 };
 
 /// What the predictor is doing.
@@ -187,6 +212,109 @@ struct PredictorState {
   long unstored = 0;                ///< Samples of a motion not stored (a full history) since construction or reset().
 };
 
+/// The stages PrescientPredictor composes that a caller may replace: each a type and a factory
+/// that builds it from the task set and the settings. The defaults are this library's: the
+/// onset detector (threshold PredictorSettings::onset_fraction × the typical peak speed), the
+/// recognizer (PredictorSettings::recognition), the continuous time modulation
+/// (PredictorSettings::timing) and the policy blender (Eq. (19)–(20) with
+/// PredictorSettings::ticks_per_unit, min_ramp_ticks, max_ramp_ticks).
+///
+/// To replace one stage, derive from this and declare the new type and its factory under the
+/// same names; the others are inherited:
+///
+///     struct MyParts : PredictorParts<double> {
+///       using Blender = MyBlender;
+///       static Blender make_blender(const Tasks& tasks, const PredictorSettings& s) { ... }
+///     };
+///     PrescientPredictor<double, Eigen::Dynamic, MyParts> predictor(tasks, settings);
+///
+/// PredictorPartsFor says what the predictor needs of each part. The receiver, the buffer of
+/// following samples, the ProMP conditioners and the optional grid time modulation and
+/// continuation stay the library's: they are the protocol and the model, not a choice of
+/// algorithm.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+struct PredictorParts {
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Onset = MotionOnsetDetector<Scalar>;
+  using Recognizer = TaskRecognizer<Scalar, Bases>;
+  using Timing = ContinuousAlphaEstimator<Scalar, Bases>;
+  using Blender = PolicyBlender<Scalar>;
+
+  /// Throws Error if PredictorSettings::onset_fraction is not positive.
+  [[nodiscard]] static Onset make_onset(const Tasks& tasks, const PredictorSettings& s) {
+    if (!(s.onset_fraction > 0) || !std::isfinite(s.onset_fraction))
+      throw Error("PrescientPredictor: onset_fraction must be finite and > 0");
+    return Onset(tasks.signals(), Scalar(s.onset_fraction) * Onset::typical_peak_speed(tasks));
+  }
+  [[nodiscard]] static Recognizer make_recognizer(const Tasks& tasks, const PredictorSettings& s) {
+    return Recognizer(tasks, s.recognition);
+  }
+  [[nodiscard]] static Timing make_timing(const Tasks& tasks, const PredictorSettings& s) { return Timing(tasks, s.timing); }
+  /// Throws Error if ticks_per_unit is neither empty nor one value per signal.
+  [[nodiscard]] static Blender make_blender(const Tasks& tasks, const PredictorSettings& s) {
+    if (s.ticks_per_unit.size() != 0 && s.ticks_per_unit.size() != tasks.signals())
+      throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(tasks.signals()) + ")");
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, 1> per_unit =
+        s.ticks_per_unit.size() ? Eigen::Matrix<Scalar, Eigen::Dynamic, 1>(s.ticks_per_unit.template cast<Scalar>())
+                                : Eigen::Matrix<Scalar, Eigen::Dynamic, 1>::Ones(tasks.signals());
+    return Blender(per_unit, s.min_ramp_ticks, s.max_ramp_ticks);
+  }
+};
+
+/// The paper's time modulation in the pipeline: Eq. (10), the duration of the demonstration
+/// that fits the observations best, with no uncertainty. With PredictorSettings::paper() this
+/// is the paper's method inside the predictor (the learning's per-signal coupling is chosen
+/// when the ProMPs are learned).
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+struct PaperPredictorParts : PredictorParts<Scalar, Bases> {
+  using Tasks = TaskSet<Scalar, Bases>;
+  using Timing = DiscreteAlphaEstimator<Scalar, Bases>;
+  [[nodiscard]] static Timing make_timing(const Tasks& tasks, const PredictorSettings&) { return Timing(tasks); }
+};
+
+/// What PrescientPredictor<Scalar, Bases, P> needs of the parts P: each type models its stage's
+/// concept over Scalar's vectors, and each factory builds it. Beyond the concepts:
+/// - Onset: `redate(t)` moves the confirmed onset to t (the onset re-dated from late packets),
+///   returning invalid_input, unchanged, before the onset or for a non-finite t.
+/// - Recognizer: `exclude(k)` rules task k out and reopens the decision (a failed decision),
+///   `excluded(k)` says whether it is; `scores()` are its running scores of (task, duration)
+///   hypotheses, `size()` of them, each with its `task(h)`, `duration_s(h)` and `loglik(h)`
+///   (a log-likelihood, tempered by RecognitionSettings::temperature into the soft
+///   anticipation's mixture), after `observations()` samples.
+/// - Timing: `estimate()` gives `duration_s` (T̂ > 0) and `log_sigma` (≥ 0, the duration
+///   averaging's σ of log T; 0 for none).
+/// - Blender: `target()` is the target of the last start().
+/// All of these are noexcept, and nothing allocates after construction.
+template <typename P, typename Scalar, int Bases>
+concept PredictorPartsFor =
+    OnsetDetector<typename P::Onset> && TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> &&
+    Blender<typename P::Blender> &&
+    std::same_as<typename P::Onset::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
+    std::same_as<typename P::Recognizer::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
+    std::same_as<typename P::Timing::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
+    std::same_as<typename P::Blender::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
+    requires(const TaskSet<Scalar, Bases>& tasks, const PredictorSettings& s, typename P::Onset& onset,
+             typename P::Recognizer& recognizer, const typename P::Recognizer& crecognizer,
+             const typename P::Timing& ctiming, const typename P::Blender& cblender, Scalar t, Eigen::Index k,
+             std::size_t h) {
+      { P::make_onset(tasks, s) } -> std::same_as<typename P::Onset>;
+      { P::make_recognizer(tasks, s) } -> std::same_as<typename P::Recognizer>;
+      { P::make_timing(tasks, s) } -> std::same_as<typename P::Timing>;
+      { P::make_blender(tasks, s) } -> std::same_as<typename P::Blender>;
+      { onset.redate(t) } noexcept -> std::same_as<Status>;
+      { recognizer.exclude(k) } noexcept -> std::same_as<Status>;
+      { crecognizer.excluded(k) } noexcept -> std::same_as<bool>;
+      { crecognizer.scores().observations() } noexcept -> std::convertible_to<long>;
+      { crecognizer.scores().size() } noexcept -> std::convertible_to<std::size_t>;
+      { crecognizer.scores().task(h) } noexcept -> std::convertible_to<Eigen::Index>;
+      { crecognizer.scores().duration_s(h) } noexcept -> std::convertible_to<Scalar>;
+      { crecognizer.scores().loglik(h) } noexcept -> std::convertible_to<Scalar>;
+      { ctiming.estimate() } noexcept;
+      { ctiming.estimate().duration_s } -> std::convertible_to<Scalar>;
+      { ctiming.estimate().log_sigma } -> std::convertible_to<Scalar>;
+      { cblender.target() } noexcept -> std::convertible_to<Scalar>;
+    };
+
 /// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
 ///
 /// Per control tick: receive() every packet that arrived, then tick() once. Everything is
@@ -194,10 +322,14 @@ struct PredictorState {
 /// modulation's grid of conditioners per task, with continuation_weight > 0 the tables of every
 /// demonstration, the sample history, the buffers);
 /// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
-template <typename Scalar = double, int Bases = Eigen::Dynamic>
+/// `Parts` are the onset detector, recognizer, time modulation and blender it composes
+/// (PredictorParts, the library's, by default; PaperPredictorParts for Eq. (10)).
+template <typename Scalar = double, int Bases = Eigen::Dynamic, typename Parts = PredictorParts<Scalar, Bases>>
+  requires PredictorPartsFor<Parts, Scalar, Bases>
 class PrescientPredictor {
  public:
   using Tasks = TaskSet<Scalar, Bases>;
+  using PartsType = Parts;
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
 
@@ -206,12 +338,12 @@ class PrescientPredictor {
         s_(with_history(tasks, std::move(settings))),
         n_(tasks.signals()),
         receiver_(tasks.signals(), s_.max_delay_s),
-        onset_(tasks.signals(), onset_threshold(tasks, s_.onset_fraction)),
-        redater_(tasks.signals(), onset_.threshold()),
-        recognizer_(tasks, s_.recognition),
-        timing_(tasks, s_.timing),
-        blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
-        soft_blender_(ramp_per_unit(s_, tasks.signals()), s_.min_ramp_ticks, s_.max_ramp_ticks),
+        onset_(Parts::make_onset(tasks, s_)),
+        redater_(Parts::make_onset(tasks, s_)),
+        recognizer_(Parts::make_recognizer(tasks, s_)),
+        timing_(Parts::make_timing(tasks, s_)),
+        blender_(Parts::make_blender(tasks, s_)),
+        soft_blender_(Parts::make_blender(tasks, s_)),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
         history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
         history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
@@ -234,8 +366,6 @@ class PrescientPredictor {
         task_loglik_(std::size_t(tasks.tasks())),
         task_duration_(std::size_t(tasks.tasks())),
         order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
-    if (s_.ticks_per_unit.size() != 0 && s_.ticks_per_unit.size() != n_)
-      throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(n_) + ")");
     if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
         s_.recognition_catch_up < 2 || s_.timing_catch_up < 2 || s_.receive_budget < 1 ||
         !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
@@ -433,8 +563,10 @@ class PrescientPredictor {
   [[nodiscard]] const PacketReceiver<Scalar>& receiver() const noexcept { return receiver_; }
   /// The recognizer. Once the prediction of a decided task has blended in, it is not fed until
   /// the decision fails (PredictorSettings::recognition_catch_up): its scores then stop there.
-  [[nodiscard]] const TaskRecognizer<Scalar, Bases>& recognizer() const noexcept { return recognizer_; }
-  [[nodiscard]] const PolicyBlender<Scalar>& blender() const noexcept { return blender_; }
+  [[nodiscard]] const typename Parts::Recognizer& recognizer() const noexcept { return recognizer_; }
+  /// The time modulation (fed from the decision on; before it, it holds its last motion's).
+  [[nodiscard]] const typename Parts::Timing& timing() const noexcept { return timing_; }
+  [[nodiscard]] const typename Parts::Blender& blender() const noexcept { return blender_; }
   [[nodiscard]] const PredictorSettings& settings() const noexcept { return s_; }
   /// The continuation of the demonstrations (nullptr with continuation_weight 0); it follows the
   /// decided task.
@@ -448,19 +580,9 @@ class PrescientPredictor {
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
  private:
-  /// Eq. (20)'s ticks per signal unit (1 when the settings leave it empty).
-  static Vector ramp_per_unit(const PredictorSettings& s, Eigen::Index signals) {
-    return s.ticks_per_unit.size() ? Vector(s.ticks_per_unit.template cast<Scalar>()) : Vector::Ones(signals);
-  }
-
   static PredictorSettings with_history(const Tasks& tasks, PredictorSettings s) {
     if (s.history == 0) s.history = history_for(tasks, s);
     return s;
-  }
-
-  static Scalar onset_threshold(const Tasks& tasks, double fraction) {
-    if (!(fraction > 0)) throw Error("PrescientPredictor: onset_fraction must be > 0");
-    return Scalar(fraction) * MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
   }
 
   ProMPConditioner<Scalar, Bases>& active() noexcept { return conditioners_[active_index_]; }
@@ -893,12 +1015,12 @@ class PrescientPredictor {
   PredictorSettings s_;
   Eigen::Index n_;
   PacketReceiver<Scalar> receiver_;
-  MotionOnsetDetector<Scalar> onset_, redater_;  // redater_: onset re-dating over the sorted history
-  TaskRecognizer<Scalar, Bases> recognizer_;
-  ContinuousAlphaEstimator<Scalar, Bases> timing_;
+  typename Parts::Onset onset_, redater_;  // redater_: onset re-dating over the sorted history
+  typename Parts::Recognizer recognizer_;
+  typename Parts::Timing timing_;
   std::optional<MarginalAlphaEstimator<Scalar, Bases>> marginal_;  // only with grid_timing
   std::optional<DemonstrationContinuation<Scalar, Bases>> continuation_;  // only with continuation_weight > 0
-  PolicyBlender<Scalar> blender_, soft_blender_;
+  typename Parts::Blender blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;

@@ -19,6 +19,15 @@
 
 namespace prescient {
 
+/// A duration estimate T̂ and its uncertainty, as the time modulation's estimators give it.
+template <typename Scalar>
+struct DurationEstimate {
+  Scalar duration_s;  ///< T̂ (T̄ before any observation).
+  /// σ of log T: the spread of the duration posterior the prediction is averaged over
+  /// (PredictorSettings::duration_averaging); 0 when the estimator claims none.
+  Scalar log_sigma;
+};
+
 /// The paper's estimator, Eq. (10): the duration of the demonstration whose α minimises the
 /// L1 distance between the observations and the task's prior mean. The estimate is always one of
 /// the demonstrated durations.
@@ -57,6 +66,11 @@ class DiscreteAlphaEstimator {
   /// α = T̄ / T̂.
   [[nodiscard]] Scalar alpha() const noexcept { return tasks_->model(task_).mean_duration_s() / duration_s(); }
   [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
+
+  using Estimate = DurationEstimate<Scalar>;
+  /// T̂ as duration_s(), with no uncertainty (log_sigma 0): the paper predicts at T̂ alone. This
+  /// is what PrescientPredictor asks of its time modulation (PaperPredictorParts).
+  [[nodiscard]] Estimate estimate() const noexcept { return {duration_s(), Scalar(0)}; }
 
  private:
   static std::size_t max_demos(const Tasks& tasks) {
@@ -157,14 +171,11 @@ class ContinuousAlphaEstimator {
     return s;
   }
 
-  /// The estimate and its uncertainty, from one pass over the grid.
-  struct Estimate {
-    Scalar duration_s;  ///< T̂ (T̄ before any observation).
-    /// σ of log T when the objective is read as a log-posterior in log T (a Laplace
-    /// approximation from its curvature at the best grid point), at most the prior's; the
-    /// prior's before any observation or at a search bound.
-    Scalar log_sigma;
-  };
+  /// The estimate and its uncertainty, from one pass over the grid. log_sigma is σ of log T when
+  /// the objective is read as a log-posterior in log T (a Laplace approximation from its
+  /// curvature at the best grid point), at most the prior's; the prior's before any observation
+  /// or at a search bound.
+  using Estimate = DurationEstimate<Scalar>;
   [[nodiscard]] Estimate estimate() const noexcept {
     if (scores_.observations() == 0) return {mean_, prior_sigma_};
     const int g = best_index();
@@ -279,7 +290,7 @@ class MarginalAlphaEstimator {
  public:
   using Tasks = TaskSet<Scalar, Bases>;
   using Vector = typename Tasks::Vector;
-  using Estimate = typename ContinuousAlphaEstimator<Scalar, Bases>::Estimate;
+  using Estimate = DurationEstimate<Scalar>;
 
   MarginalAlphaEstimator(const Tasks& tasks, MarginalTimingSettings settings = {})
       : tasks_(&tasks), s_(settings), objective_(std::size_t(std::max(settings.grid, 3))) {

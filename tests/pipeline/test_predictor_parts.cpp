@@ -1,0 +1,261 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/// @file
+/// @brief The predictor's replaceable parts (PredictorParts): the paper's time modulation inside
+/// the pipeline, a caller's own blender, and what PredictorPartsFor rejects.
+#include <prescient/pipeline/prescient_predictor.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "../support/synthetic.hpp"
+
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+using namespace prescient;
+
+namespace parts_test {
+
+using Vector = Eigen::VectorXd;
+
+/// A blender that switches at once: β jumps to the target at the first step (a model of Blender
+/// that is not the library's).
+struct StepBlender {
+  using Vector = Eigen::VectorXd;
+  explicit StepBlender(Eigen::Index signals) : weights_(Vector::Zero(signals)) {}
+  [[nodiscard]] Eigen::Index signals() const noexcept { return weights_.size(); }
+  void reset() noexcept {
+    weights_.setZero();
+    target_ = 0;
+  }
+  [[nodiscard]] Status start(double target, const Eigen::Ref<const Vector>& delayed, const Eigen::Ref<const Vector>& predicted) noexcept {
+    if ((target != 0 && target != 1) || delayed.size() != signals() || predicted.size() != signals()) return Status::invalid_input;
+    target_ = target;
+    return Status::ok;
+  }
+  [[nodiscard]] Status step(const Eigen::Ref<const Vector>& delayed, const Eigen::Ref<const Vector>& predicted,
+                            Eigen::Ref<Vector> out) noexcept {
+    if (delayed.size() != signals() || predicted.size() != signals() || out.size() != signals()) return Status::invalid_input;
+    weights_.setConstant(target_);
+    out = (1 - target_) * delayed + target_ * predicted;
+    ++steps;
+    return Status::ok;
+  }
+  [[nodiscard]] const Vector& weights() const noexcept { return weights_; }
+  [[nodiscard]] bool settled() const noexcept { return true; }
+  [[nodiscard]] double target() const noexcept { return target_; }
+  long steps = 0;
+
+ private:
+  Vector weights_;
+  double target_ = 0;
+};
+
+struct StepParts : PredictorParts<double> {
+  using Blender = StepBlender;
+  [[nodiscard]] static Blender make_blender(const Tasks& tasks, const PredictorSettings&) { return Blender(tasks.signals()); }
+};
+
+/// StepBlender without target(): a Blender, but not enough for the predictor.
+struct UntargetedBlender : StepBlender {
+  using StepBlender::StepBlender;
+  void target() const noexcept = delete;
+};
+struct UntargetedParts : PredictorParts<double> {
+  using Blender = UntargetedBlender;
+  [[nodiscard]] static Blender make_blender(const Tasks& tasks, const PredictorSettings&) { return Blender(tasks.signals()); }
+};
+
+/// A time modulation of another scalar type.
+struct FloatTimingParts : PredictorParts<double> {
+  using Timing = ContinuousAlphaEstimator<float>;
+  [[nodiscard]] static Timing make_timing(const Tasks&, const PredictorSettings&);
+};
+
+/// A time modulation without estimate(): a PhaseEstimator, but without the uncertainty the
+/// duration averaging needs.
+struct NoEstimate : DiscreteAlphaEstimator<double> {
+  using DiscreteAlphaEstimator<double>::DiscreteAlphaEstimator;
+  void estimate() const noexcept = delete;
+};
+struct NoEstimateParts : PredictorParts<double> {
+  using Timing = NoEstimate;
+  [[nodiscard]] static Timing make_timing(const Tasks& tasks, const PredictorSettings&) { return Timing(tasks); }
+};
+
+/// A factory that returns something else than the part's type.
+struct WrongFactoryParts : PredictorParts<double> {
+  [[nodiscard]] static int make_recognizer(const Tasks&, const PredictorSettings&) { return 0; }
+};
+
+static_assert(PredictorPartsFor<PredictorParts<double>, double, Eigen::Dynamic>);
+static_assert(PredictorPartsFor<PredictorParts<double, 20>, double, 20>);
+static_assert(PredictorPartsFor<PaperPredictorParts<double>, double, Eigen::Dynamic>);
+static_assert(PredictorPartsFor<StepParts, double, Eigen::Dynamic>);
+static_assert(Blender<UntargetedBlender>);
+static_assert(!PredictorPartsFor<UntargetedParts, double, Eigen::Dynamic>);
+static_assert(!PredictorPartsFor<FloatTimingParts, double, Eigen::Dynamic>);
+static_assert(PhaseEstimator<NoEstimate>);
+static_assert(!PredictorPartsFor<NoEstimateParts, double, Eigen::Dynamic>);
+static_assert(!PredictorPartsFor<WrongFactoryParts, double, Eigen::Dynamic>);
+
+/// A packet as the predictor received it, and the tick it arrived at.
+struct Arrival {
+  long tick;
+  double sent;
+  Vector values;
+};
+
+/// What a streamed motion gave: per tick the mode and the state's duration; every arrival.
+struct Trace {
+  std::vector<PredictorMode> modes;
+  std::vector<double> durations, onsets;
+  std::vector<bool> soft;
+  std::vector<Vector> gaps;  ///< reference − newest received sample
+  std::vector<Arrival> arrivals;
+};
+
+/// Streams `demo` (held at its end for 1 s) through a constant 0.5 s forward delay at 100 Hz.
+template <typename Predictor>
+Trace stream(Predictor& p, const Demonstration& demo) {
+  DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, demo.signals());
+  Vector y(demo.signals()), ref(Vector::Zero(demo.signals()));
+  Trace tr;
+  for (long k = 0; k < demo.samples() + 150; ++k) {
+    const double now = 0.01 * double(k);
+    y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
+    REQUIRE(is_success(ch.send(now, y)));
+    ch.receive(now, [&](const Packet<double>& pk) {
+      static_cast<void>(p.receive(pk, now));
+      tr.arrivals.push_back({k, pk.send_time_s, pk.values});
+    });
+    static_cast<void>(p.tick(now, ref));
+    REQUIRE(ref.allFinite());
+    tr.modes.push_back(p.state().mode);
+    tr.durations.push_back(p.state().duration_s);
+    tr.onsets.push_back(p.state().onset_s);
+    tr.soft.push_back(p.state().soft);
+    tr.gaps.push_back(ref - p.receiver().newest());
+  }
+  return tr;
+}
+
+long count(const Trace& tr, PredictorMode m) { return long(std::count(tr.modes.begin(), tr.modes.end(), m)); }
+
+}  // namespace parts_test
+using namespace parts_test;
+
+TEST_CASE("the paper's parts choose the duration by Eq. (10) once, at the decision", "[pipeline][parts]") {
+  // Two shapes demonstrated in 2 to 3 s; an operator of 2.9 s performs the first, slower than
+  // most of its demonstrations.
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0)), learn_promp(test::shape_demos(4, 6, 12, 2.0, 3.0))},
+                              {"shape2", "shape4"});
+  const auto& demonstrated = tasks.model(0).durations_s();
+  const auto demo = test::shape_demos(2, 1, 700, 2.9, 2.9)[0];
+  PredictorSettings s = PredictorSettings::paper();
+  s.compensation = Compensation::forward;
+  PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>> paper(tasks, s);
+  const Trace tr = stream(paper, demo);
+  REQUIRE(count(tr, PredictorMode::predicting) > 50);
+
+  // The tick of the decision: the first in preparing. The duration is fixed there, from every
+  // sample received by then since the onset (fewer than timing_catch_up, so in that tick).
+  const auto decided = std::find(tr.modes.begin(), tr.modes.end(), PredictorMode::preparing) - tr.modes.begin();
+  REQUIRE(decided < long(tr.modes.size()));
+  const double fixed = tr.durations[std::size_t(decided)];
+  const double onset = tr.onsets[std::size_t(decided)];
+  DiscreteAlphaEstimator<double> eq10(tasks);
+  REQUIRE(is_success(eq10.set_task(0)));
+  long fed = 0;
+  for (const Arrival& a : tr.arrivals)
+    if (a.tick <= decided && a.sent >= onset) fed += is_success(eq10.observe(a.sent - onset, a.values));
+  CAPTURE(decided, fixed, onset, fed, tasks.model(0).mean_duration_s());
+  REQUIRE(fed > 50);
+  REQUIRE(fed < s.timing_catch_up);
+  CHECK(fixed == eq10.duration_s());
+  CHECK(std::find(demonstrated.begin(), demonstrated.end(), fixed) != demonstrated.end());
+  // Kept for the whole motion: every tick from the decision to the end of the prediction.
+  for (std::size_t k = std::size_t(decided); k < tr.modes.size(); ++k) {
+    if (tr.modes[k] == PredictorMode::delayed) break;
+    CHECK(tr.durations[k] == fixed);
+  }
+  // No soft anticipation: the delayed command until the decision.
+  CHECK(std::find(tr.soft.begin(), tr.soft.end(), true) == tr.soft.end());
+  for (std::size_t k = 0; k < std::size_t(decided); ++k) CHECK(tr.gaps[k].norm() == 0);
+
+  // With re-estimation on (every 0.1 s, as the library's default), Eq. (10) is asked again as
+  // the motion goes on: its answer is one of the demonstrated durations at every tick.
+  s.retime_interval_s = 0.1;
+  PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>> retimed(tasks, s);
+  const Trace rt = stream(retimed, demo);
+  REQUIRE(count(rt, PredictorMode::predicting) > 50);
+  for (std::size_t k = 0; k < rt.modes.size(); ++k)
+    if (rt.modes[k] == PredictorMode::predicting)
+      CHECK(std::find(demonstrated.begin(), demonstrated.end(), rt.durations[k]) != demonstrated.end());
+
+  // The library's own parts, same stream: a continuous estimate, none of the demonstrated ones.
+  PredictorSettings d;
+  d.compensation = Compensation::forward;
+  PrescientPredictor<double> library(tasks, d);
+  const Trace lt = stream(library, demo);
+  double last = 0;
+  for (std::size_t k = 0; k < lt.modes.size(); ++k)
+    if (lt.modes[k] == PredictorMode::predicting) last = lt.durations[k];
+  CAPTURE(last);
+  CHECK(std::find(demonstrated.begin(), demonstrated.end(), last) == demonstrated.end());
+}
+
+TEST_CASE("a caller's blender replaces both of the predictor's ramps", "[pipeline][parts]") {
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 700, 2.5, 2.5)[0];
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  PrescientPredictor<double> library(tasks, s);
+  PrescientPredictor<double, Eigen::Dynamic, StepParts> stepped(tasks, s);
+  const Trace lt = stream(library, demo);
+  const Trace st = stream(stepped, demo);
+  CAPTURE(count(lt, PredictorMode::blending_in), count(st, PredictorMode::blending_in));
+  // The library's ramp takes min_ramp_ticks at least (its first step in the tick it starts);
+  // the step blender settles in the tick it starts, so the predictor goes from preparing
+  // straight to predicting.
+  CHECK(count(lt, PredictorMode::blending_in) >= s.min_ramp_ticks - 1);
+  CHECK(count(st, PredictorMode::blending_in) == 0);
+  CHECK(count(st, PredictorMode::predicting) > 50);
+  const auto decided = std::size_t(std::find(st.modes.begin(), st.modes.end(), PredictorMode::predicting) - st.modes.begin());
+  REQUIRE(decided < st.modes.size());
+  CHECK(st.modes[decided - 1] == PredictorMode::preparing);
+  // The predictor's blender is the caller's: one step per tick of the prediction, the tick
+  // that ends the fallback included.
+  long ticks = 0;
+  const auto blending = [](PredictorMode m) {
+    return m == PredictorMode::blending_in || m == PredictorMode::predicting || m == PredictorMode::falling_back;
+  };
+  for (std::size_t k = 0; k < st.modes.size(); ++k)
+    ticks += blending(st.modes[k]) || (k > 0 && blending(st.modes[k - 1]) && st.modes[k] == PredictorMode::delayed);
+  CHECK(stepped.blender().steps == ticks);
+  // So is the soft anticipation's: at its first tick, before the decision, both predictors add
+  // the same mixture displacement to the delayed command, the step blender all of it, the
+  // library's the first part of its ramp.
+  const auto first = std::size_t(std::find(lt.soft.begin(), lt.soft.end(), true) - lt.soft.begin());
+  REQUIRE(first < lt.soft.size());
+  REQUIRE(st.soft[first]);
+  REQUIRE(first > 0);
+  CHECK(!st.soft[first - 1]);
+  CHECK(lt.modes[first] == PredictorMode::delayed);
+  const double library_gap = lt.gaps[first].norm(), step_gap = st.gaps[first].norm();
+  CAPTURE(first, library_gap, step_gap);
+  CHECK(library_gap > 0);
+  CHECK(step_gap > 1.5 * library_gap);
+}
+
+TEST_CASE("bad settings for the parts give a clear error", "[pipeline][parts][errors]") {
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 4, 11, 2.0, 3.0))}, {"shape"});
+  PredictorSettings s;
+  s.onset_fraction = 0;
+  CHECK_THROWS_WITH((PrescientPredictor<double>(tasks, s)), Catch::Contains("onset_fraction"));
+  s = {};
+  s.ticks_per_unit = Eigen::VectorXd::Ones(3);
+  CHECK_THROWS_WITH((PrescientPredictor<double>(tasks, s)), Catch::Contains("ticks_per_unit"));
+  CHECK_THROWS_WITH((PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>>(tasks, s)),
+                    Catch::Contains("ticks_per_unit"));
+}
