@@ -60,7 +60,11 @@ if(PRESCIENT_BUILD_TESTS)
   # A forward delay above the receiver's default limit of 30 s still delivers every packet.
   add_test(NAME eval.long_delay_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
            --train-demos 1-4 --test-demos 5-5 --delay 40 --jitter 0.1 --seed 1)
-  set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
+  # The paper's method in the predictor (PaperPredictorParts, PredictorSettings::paper()).
+  add_test(NAME eval.paper_table2_json COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --method paper)
+  set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json eval.paper_table2_json
+                       PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
   # The control-loop example on the tiny set: every task recognised, and every trial's error
   # with the predictor below the delayed command's.
   add_test(NAME example.predictor_loop COMMAND predictor_loop)

@@ -71,8 +71,9 @@ const char* usage =
     "                                        DIR/<task>/: table1 <demo>.<cut>.csv (each signal and its\n"
     "                                        prediction after the cut), table2 <demo>.csv (operator,\n"
     "                                        received and reference at every scored tick)\n"
-    "  --method prescient|paper              table1 only: this library's method (default) or the\n"
-    "                                        paper's (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10)\n"
+    "  --method prescient|paper              this library's method (default) or the paper's\n"
+    "                                        (per-signal ProMPs, Eq. 9 at T-bar, Eq. 10; table2: in\n"
+    "                                        the predictor, PaperPredictorParts)\n"
     "DIR holds one folder per task, each with one CSV per demonstration (header t,<signal>,...).\n";
 
 double number(const std::map<std::string, std::string>& a, const std::string& key) {
@@ -186,7 +187,6 @@ int main(int argc, char** argv) {
     if (!args.count("--test")) throw Error("missing --test DIR");
     const std::string method = args.count("--method") ? args["--method"] : "prescient";
     if (method != "prescient" && method != "paper") throw Error("--method: expected prescient or paper, got '" + method + "'");
-    if (method == "paper" && command == "table2") throw Error("--method paper is only available for table1");
     eval::Settings settings = method == "paper" ? eval::Settings::paper_method() : eval::Settings{};
     if (args.count("--phase-sigma")) {
       const double sigma = number(args, "--phase-sigma");

@@ -38,13 +38,35 @@ struct Table2 {
   std::vector<Table2Trial> per_trial;
 };
 
-/// Streams one demonstration; returns the two RMS errors and the compensated fraction. A
-/// non-empty `write_to` gets every scored tick (`--predictions`): `t` (seconds since the stream
-/// started), the operator's current sample `<signal>`, the newest received `<signal>_received`,
-/// the predictor's `<signal>_reference` and `predicting` (1 where the reference used the
-/// prediction, else 0). These are the values the trial's figures are computed from.
-inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s, const Table2Options& o,
-                                const Demonstration& d, std::uint64_t seed, const std::filesystem::path& write_to = {}) {
+/// The predictor's settings for the protocol: the library's (Settings) or, with Settings::paper,
+/// PredictorSettings::paper(); forward compensation (Table 2) at the stream's period either way.
+inline PredictorSettings stream_settings(const Settings& s, const Table2Options& o) {
+  PredictorSettings ps = s.paper ? PredictorSettings::paper() : PredictorSettings{};
+  if (!s.paper) {
+    ps.recognition = s.recognition;
+    ps.timing = s.timing;
+    ps.grid_timing = s.grid_timing;
+    ps.marginal_timing = s.marginal_timing;
+    ps.prediction_shrinkage = s.prediction_shrinkage;
+    ps.continuation_weight = s.continuation_weight;
+    ps.continuation = s.continuation;
+    ps.velocity_horizon_s = s.velocity_horizon_s;
+    ps.velocity_window_s = s.velocity_window_s;
+    ps.offset_fade = s.offset_fade;
+  }
+  ps.compensation = Compensation::forward;  // Table 2: forward delay only
+  ps.period_s = 1.0 / o.rate_hz;
+  ps.sample_spacing = s.sample_spacing;
+  // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
+  // reach mean + 2 jitter (6 σ) only once in about 10^9 packets.
+  ps.max_delay_s = std::max(ps.max_delay_s, o.delay_s + 2 * o.jitter_s + 1.0);
+  return ps;
+}
+
+/// stream_trial() with the predictor type `Predictor` (its parts).
+template <typename Predictor>
+Table2Trial stream_trial_with(const TaskSet<double>& tasks, const Settings& s, const Table2Options& o,
+                              const Demonstration& d, std::uint64_t seed, const std::filesystem::path& write_to) {
   DelayModel model = DelayModel::with_jitter(o.delay_s, o.jitter_s);
   model.loss_probability = o.loss;
   model.duplicate_probability = o.duplicates;
@@ -52,24 +74,7 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   const double duration = d.duration_s();
   const auto capacity = std::size_t(std::ceil((o.delay_s + 4 * o.jitter_s + 1.0) * o.rate_hz)) * 2 + 16;
   DelayedChannel<double> channel(model, seed, capacity, d.signals());
-  PredictorSettings ps;
-  ps.recognition = s.recognition;
-  ps.timing = s.timing;
-  ps.grid_timing = s.grid_timing;
-  ps.marginal_timing = s.marginal_timing;
-  ps.compensation = Compensation::forward;  // Table 2: forward delay only
-  ps.period_s = period;
-  ps.sample_spacing = s.sample_spacing;
-  ps.prediction_shrinkage = s.prediction_shrinkage;
-  ps.continuation_weight = s.continuation_weight;
-  ps.continuation = s.continuation;
-  ps.velocity_horizon_s = s.velocity_horizon_s;
-  ps.velocity_window_s = s.velocity_window_s;
-  ps.offset_fade = s.offset_fade;
-  // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
-  // reach mean + 2 jitter (6 σ) only once in about 10^9 packets.
-  ps.max_delay_s = std::max(ps.max_delay_s, o.delay_s + 2 * o.jitter_s + 1.0);
-  PrescientPredictor<double> predictor(tasks, ps);
+  Predictor predictor(tasks, stream_settings(s, o));
   Eigen::VectorXd y(d.signals()), truth(d.signals()), reference(d.signals());
   Eigen::ArrayXd comp = Eigen::ArrayXd::Zero(d.signals()), delayed = comp;
   long ticks = 0, compensated = 0;
@@ -122,6 +127,20 @@ inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s,
   r.no_compensation = (delayed / double(ticks)).sqrt().mean();
   r.compensated_fraction = double(compensated) / double(ticks);
   return r;
+}
+
+/// Streams one demonstration; returns the two RMS errors and the compensated fraction. A
+/// non-empty `write_to` gets every scored tick (`--predictions`): `t` (seconds since the stream
+/// started), the operator's current sample `<signal>`, the newest received `<signal>_received`,
+/// the predictor's `<signal>_reference` and `predicting` (1 where the reference used the
+/// prediction, else 0). These are the values the trial's figures are computed from. With
+/// Settings::paper the predictor runs the paper's method (PaperPredictorParts,
+/// PredictorSettings::paper()).
+inline Table2Trial stream_trial(const TaskSet<double>& tasks, const Settings& s, const Table2Options& o,
+                                const Demonstration& d, std::uint64_t seed, const std::filesystem::path& write_to = {}) {
+  if (s.paper)
+    return stream_trial_with<PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>>>(tasks, s, o, d, seed, write_to);
+  return stream_trial_with<PrescientPredictor<double>>(tasks, s, o, d, seed, write_to);
 }
 
 /// Throws Error if the options are not a channel the protocol can stream through.

@@ -6,6 +6,7 @@
 #include <prescient/promp/learn.hpp>
 
 #include "../support/data_dir.hpp"
+#include "eval/table2.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -91,4 +92,29 @@ TEST_CASE("LASA: conditioning on half of each shape improves the prediction of t
   }
   CAPTURE(prior_sum / 36, post_sum / 36);
   CHECK(post_sum < 0.8 * prior_sum);
+}
+
+TEST_CASE("LASA Table 2 at 0.75 s: the paper's method in the predictor, and this library's, on the same channel", "[data]") {
+  PRESCIENT_REQUIRE_DATA();
+  const auto tasks = read_task_set(test::data_dir() / "lasa-handwriting", {"x", "y"});
+  std::vector<Task> train, held_out;
+  for (const auto& task : tasks) {
+    REQUIRE(task.demonstrations.size() == 7);
+    const auto& d = task.demonstrations;
+    train.push_back(Task{task.name, std::vector<Demonstration>(d.begin(), d.begin() + 5)});
+    held_out.push_back(Task{task.name, std::vector<Demonstration>(d.begin() + 5, d.end())});
+  }
+  eval::Table2Options o;  // 0.75 s ± 0.3 s, seed 1
+  const auto paper = eval::table2(train, held_out, eval::Settings::paper_method(), o);
+  const auto library = eval::table2(train, held_out, eval::Settings{}, o);
+  CAPTURE(paper.ratio, library.ratio, paper.no_compensation, library.no_compensation);
+  REQUIRE(paper.trials == 36);
+  REQUIRE(library.trials == 36);
+  // The same channel delivers the same packets: the delayed command's error is the same.
+  CHECK(paper.no_compensation == library.no_compensation);
+  // The paper's method (Eq. (9), (10) once, the posterior mean) removes about a third of it,
+  // near the 0.63 a faithful implementation is expected to get; this library's about two thirds.
+  CHECK(paper.ratio > 0.55);
+  CHECK(paper.ratio < 0.75);
+  CHECK(library.ratio < 0.40);
 }
