@@ -85,6 +85,30 @@ TaskSet<double> four_shapes() {
   }
   return TaskSet<double>(std::move(models), names);
 }
+
+/// Streams a 2.5 s performance of shape 2 (6 signals) into `predictor` through a 0.5 s channel
+/// with 10 % loss and 10 % duplicates, for twice its length: the allocations seen, and the ticks
+/// whose reference used the prediction.
+template <typename Predictor>
+std::pair<long, long> stream_shape(Predictor& predictor) {
+  DelayModel m = DelayModel::paper(0.5);
+  m.loss_probability = 0.1;
+  m.duplicate_probability = 0.1;
+  DelayedChannel<double> channel(m, 3, 512, 6);
+  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
+  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
+  long predicting = 0;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 2 * demo.samples(); ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
+      static_cast<void>(channel.send(now, y));
+      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
+      predicting += predictor.tick(now, reference) == Status::ok;
+    }
+  });
+  return {count, predicting};
+}
 }  // namespace
 
 TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allocates nothing", "[realtime]") {
@@ -100,22 +124,7 @@ TEST_CASE("a whole predictor tick (receive + recognise + condition + blend) allo
   ps.grid_timing = timing > 0;
   if (timing == 2) ps.marginal_timing = MarginalTimingSettings{};
   PrescientPredictor<double> predictor(tasks, ps);
-  DelayModel m = DelayModel::paper(0.5);
-  m.loss_probability = 0.1;
-  m.duplicate_probability = 0.1;
-  DelayedChannel<double> channel(m, 3, 512, 6);
-  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
-  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
-  long predicting = 0;
-  const long count = allocations_in([&] {
-    for (long k = 0; k < 2 * demo.samples(); ++k) {
-      const double now = 0.01 * double(k);
-      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
-      static_cast<void>(channel.send(now, y));
-      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
-      predicting += predictor.tick(now, reference) == Status::ok;
-    }
-  });
+  const auto [count, predicting] = stream_shape(predictor);
   CAPTURE(spaced, timing, continuation, velocity);
   CHECK(predicting > 50);  // the loop really recognised and predicted
   CHECK(count == 0);
@@ -126,22 +135,7 @@ TEST_CASE("a predictor with the paper's parts (Eq. (10) in the pipeline) allocat
   PredictorSettings ps = PredictorSettings::paper();
   ps.retime_interval_s = GENERATE(std::numeric_limits<double>::infinity(), 0.1);  // fixed, re-estimated
   PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>> predictor(tasks, ps);
-  DelayModel m = DelayModel::paper(0.5);
-  m.loss_probability = 0.1;
-  m.duplicate_probability = 0.1;
-  DelayedChannel<double> channel(m, 3, 512, 6);
-  const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
-  Eigen::VectorXd y(6), reference(Eigen::VectorXd::Zero(6));
-  long predicting = 0;
-  const long count = allocations_in([&] {
-    for (long k = 0; k < 2 * demo.samples(); ++k) {
-      const double now = 0.01 * double(k);
-      y = demo.values.row(std::min(k, demo.samples() - 1)).transpose();
-      static_cast<void>(channel.send(now, y));
-      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
-      predicting += predictor.tick(now, reference) == Status::ok;
-    }
-  });
+  const auto [count, predicting] = stream_shape(predictor);
   CAPTURE(ps.retime_interval_s);
   CHECK(predicting > 50);
   CHECK(count == 0);
