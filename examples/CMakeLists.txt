@@ -75,6 +75,11 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
   set_tests_properties(demo.icub_json PROPERTIES PASS_REGULAR_EXPRESSION
     "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2, \"train_demos\": 3}\n$")
+  # The paper's method in the same demo (PaperPredictorParts): the same JSON, no QP failure, no allocation.
+  add_test(NAME demo.paper_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --method paper
+           --out ${CMAKE_CURRENT_BINARY_DIR}/demo_paper_out)
+  get_test_property(demo.icub_json PASS_REGULAR_EXPRESSION demo_json)
+  set_tests_properties(demo.paper_json PROPERTIES PASS_REGULAR_EXPRESSION "${demo_json}")
   # Its per-task tracking CSV: 11 tasks x 3 training demonstrations.
   add_test(NAME demo.tracking_csv COMMAND ${CMAKE_COMMAND} -DCSV=${CMAKE_CURRENT_BINARY_DIR}/demo_test_out/tracking_error.csv
            -DROWS=33 -P ${PROJECT_SOURCE_DIR}/tests/eval/check_tracking_csv.cmake)
@@ -119,6 +124,8 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.timing|icub_prescient|--timing: expected likelihood, predictive or fit, got 'exact'|--timing!exact"
       "demo.error.shrinkage_per_signal|icub_prescient|--coupling-shrinkage needs --coupling full|--coupling-shrinkage!0.5"
       "demo.error.velocity_range|icub_prescient|--velocity-horizon: expected a number from 0 to 10, got '-1'|--velocity-horizon!-1"
+      "demo.error.method|icub_prescient|--method: expected prescient or paper, got 'oracle'|--method!oracle"
+      "demo.error.paper_timing|icub_prescient|--method paper takes none of --timing|--method!paper!--timing!fit"
       "demo.error.continuation_range|icub_prescient|--continuation-weight: expected a number from 0 to 1, got '2'|--continuation-weight!2"
       "demo.error.trials_text|icub_prescient|--trials: expected an integer from 1 to 10000, got '5abc'|--trials!5abc"
       "demo.error.seed_negative|icub_prescient|--seed: expected an integer from 0 to 1000000, got '-3'|--seed!-3"

@@ -8,7 +8,7 @@
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
 ///                       [--timing likelihood|predictive|fit] [--continuation-weight B]
-///                       [--velocity-horizon S]
+///                       [--velocity-horizon S] [--method prescient|paper]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
@@ -23,7 +23,9 @@
 ///   where the causes ruled out are). Velocity matching is on, as in the library
 ///   (PredictorSettings::velocity_horizon_s = 0.25 s; `--velocity-horizon 0` turns it off). Ranges: 1 <= N trials <= 10000,
 ///   0 <= S <= 10 s, seed 0 to 10^6, 1 <= training demonstrations <= 100, 0 <= L, B <= 1;
-///   anything else is an error.
+///   anything else is an error. `--method paper` runs the paper's method in the same pipeline
+///   (PaperPredictorParts, PredictorSettings::paper(); ProMPs without phase or amplitude
+///   variability) and takes none of --timing, --continuation-weight, --velocity-horizon.
 #include "../cli.hpp"
 #include "operator.hpp"
 
@@ -68,6 +70,10 @@ struct Options {
   double continuation = 0;
   /// PredictorSettings::velocity_horizon_s, the library's default.
   double velocity_horizon = PredictorSettings{}.velocity_horizon_s;
+  /// "prescient" (this library's method) or "paper" (PaperPredictorParts with
+  /// PredictorSettings::paper(), ProMPs without phase or amplitude variability).
+  std::string method = "prescient";
+  bool prediction_options = false;  ///< --timing, --continuation-weight or --velocity-horizon given
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -156,27 +162,29 @@ Spread spread(std::vector<double> v) {
   return {at(0.25), at(0.5), at(0.75), v.back()};
 }
 
-/// Teleoperates one trial through the delayed network. With `mode` round_trip (Eq. (18)) or
-/// forward (Eq. (17), the paper's Table 2 protocol) the prescient predictor drives the robot;
-/// with none the newest received command does.
-TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
-                        const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
-                        std::ofstream* trace, const Options& o) {
-  const std::string& timing_mode = o.timing;
+/// teleoperate() with the predictor's parts: PredictorParts (this library's method) or
+/// PaperPredictorParts (--method paper).
+template <typename Parts>
+TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
+                             const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing,
+                             long& allocations, std::ofstream* trace, const Options& o) {
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
   rt.start(op.at(0), robot);
-  PredictorSettings ps;
+  const bool paper = o.method == "paper";
+  PredictorSettings ps = paper ? PredictorSettings::paper() : PredictorSettings{};
   ps.compensation = mode;
-  ps.grid_timing = timing_mode != "fit";
-  // The library's default grid score is the predictive one; this demo's default is the likelihood.
-  ps.marginal_timing = timing_mode == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
-  ps.continuation_weight = o.continuation;  // this demo's default: 0 (docs/icub.md)
-  ps.velocity_horizon_s = o.velocity_horizon;
+  if (!paper) {
+    ps.grid_timing = o.timing != "fit";
+    // The library's default grid score is the predictive one; this demo's default is the likelihood.
+    ps.marginal_timing = o.timing == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
+    ps.continuation_weight = o.continuation;  // this demo's default: 0 (docs/icub.md)
+    ps.velocity_horizon_s = o.velocity_horizon;
+  }
   ps.ticks_per_unit.resize(count);
   for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
-  PrescientPredictor<double, 20> predictor(tasks, ps);
+  PrescientPredictor<double, 20, Parts> predictor(tasks, ps);
   DelayedChannel<double> forward(delay, seed, 1024, count), backward(delay, seed + 7777, 1024, count);
   PacketReceiver<double> view(count);  // the operator's side of the backward channel (video)
   const long ticks = long((op.duration_s() + delay.mean_s * 2 + 1.0) * 100);
@@ -250,6 +258,17 @@ TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& t
   return r;
 }
 
+/// Teleoperates one trial through the delayed network. With `mode` round_trip (Eq. (18)) or
+/// forward (Eq. (17), the paper's Table 2 protocol) the prescient predictor drives the robot
+/// (the paper's method with --method paper); with none the newest received command does.
+TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
+                        const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
+                        std::ofstream* trace, const Options& o) {
+  if (o.method == "paper")
+    return teleoperate_with<PaperPredictorParts<double, 20>>(model, tasks, op, delay, seed, mode, timing, allocations, trace, o);
+  return teleoperate_with<PredictorParts<double, 20>>(model, tasks, op, delay, seed, mode, timing, allocations, trace, o);
+}
+
 struct Summary {
   double mean = 0, std = 0;
 };
@@ -306,15 +325,25 @@ int main(int argc, char** argv) {
         if (t != "likelihood" && t != "predictive" && t != "fit")
           throw Error("--timing: expected likelihood, predictive or fit, got '" + t + "'");
         o.timing = t;
-      } else if (a == "--continuation-weight") o.continuation = cli::parse_real(a, value(), 0, 1);
-      else if (a == "--velocity-horizon") o.velocity_horizon = cli::parse_real(a, value(), 0, 10);
-      else throw Error("unknown option " + a);
+        o.prediction_options = true;
+      } else if (a == "--continuation-weight") {
+        o.continuation = cli::parse_real(a, value(), 0, 1);
+        o.prediction_options = true;
+      } else if (a == "--velocity-horizon") {
+        o.velocity_horizon = cli::parse_real(a, value(), 0, 10);
+        o.prediction_options = true;
+      } else if (a == "--method") {
+        o.method = value();
+        if (o.method != "prescient" && o.method != "paper")
+          throw Error("--method: expected prescient or paper, got '" + o.method + "'");
+      } else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
       std::fprintf(stderr,
                    "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
                    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
                    "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
-                   "                      [--continuation-weight B] [--velocity-horizon S]\n",
+                   "                      [--continuation-weight B] [--velocity-horizon S]\n"
+                   "                      [--method prescient|paper]\n",
                    e.what());
       return 2;
     }
@@ -322,6 +351,10 @@ int main(int argc, char** argv) {
   // The ranges of the numbers were checked while parsing; what is left is their combination.
   if (o.shrinkage != 0 && o.coupling != Coupling::full) {
     std::fprintf(stderr, "icub_prescient: --coupling-shrinkage needs --coupling full\n");
+    return 2;
+  }
+  if (o.method == "paper" && o.prediction_options) {
+    std::fprintf(stderr, "icub_prescient: --method paper takes none of --timing, --continuation-weight, --velocity-horizon\n");
     return 2;
   }
   // The output folder first, so that a bad --out fails before the work, not after it.
@@ -346,6 +379,10 @@ int main(int argc, char** argv) {
   LearningSettings learning;
   learning.coupling = o.coupling;
   learning.coupling_shrinkage = o.shrinkage;
+  if (o.method == "paper") {  // the paper's ProMPs: no phase or amplitude variability
+    learning.phase_sigma = 0;
+    learning.amplitude_sigma = 0;
+  }
   long training_failures = 0;
   std::vector<ProMP<double, 20>> promps;
   std::vector<TaskTracking> training_tracking;
@@ -456,7 +493,8 @@ int main(int argc, char** argv) {
                 fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials, o.train_demos);
     return 0;
   }
-  std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)\n");
+  std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)%s\n",
+              o.method == "paper" ? ", the paper's method (--method paper: Eq. 9 at T-bar, Eq. 10 once, posterior mean)" : "");
   std::printf("%d tasks x %d training demonstrations executed by the controller; ProMPs of 23 signals x 20 basis functions,\n"
               "%s\n",
               task_count, o.train_demos,
