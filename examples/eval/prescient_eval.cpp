@@ -229,7 +229,7 @@ int main(int argc, char** argv) {
     if (args.count("--sample-spacing")) {
       const std::string v = args["--sample-spacing"];
       if (v != "on" && v != "off") throw Error("--sample-spacing: expected on or off, got '" + v + "'");
-      settings.sample_spacing = v == "on";
+      settings.predictor.sample_spacing = v == "on";
     }
     // An option of this library's prediction that --method paper does not take: a value in
     // [0, 1] into `out`, or "auto" (true: chosen later on the training demos).
@@ -242,27 +242,27 @@ int main(int argc, char** argv) {
       out = v;
       return false;
     };
-    const bool auto_shrinkage = fraction_or_auto("--prediction-shrinkage", settings.prediction_shrinkage);
-    const bool auto_continuation = fraction_or_auto("--continuation-weight", settings.continuation_weight);
+    const bool auto_shrinkage = fraction_or_auto("--prediction-shrinkage", settings.predictor.prediction_shrinkage);
+    const bool auto_continuation = fraction_or_auto("--continuation-weight", settings.predictor.continuation_weight);
     if (args.count("--velocity-horizon")) {
       if (method == "paper") throw Error("--velocity-horizon: --method paper predicts with the posterior mean");
       const double h = number(args, "--velocity-horizon");
       if (!(h >= 0 && h <= 10)) throw Error("--velocity-horizon: expected a value in [0, 10] (seconds)");
-      settings.velocity_horizon_s = h;
+      settings.predictor.velocity_horizon_s = h;
     }
     if (args.count("--offset-fade")) {
       if (method == "paper") throw Error("--offset-fade: --method paper predicts with the posterior mean");
       const double f = number(args, "--offset-fade");
       if (!(f >= 0 && f <= 10)) throw Error("--offset-fade: expected a value in [0, 10]");
-      settings.offset_fade = f;
+      settings.predictor.offset_fade = f;
     }
     if (args.count("--timing")) {
       const std::string v = args["--timing"];
       if (v != "fit" && v != "likelihood" && v != "predictive")
         throw Error("--timing: expected fit, likelihood or predictive, got '" + v + "'");
       if (method == "paper") throw Error("--timing: --method paper uses Eq. (10)");
-      settings.grid_timing = v != "fit";
-      settings.marginal_timing = v == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
+      settings.predictor.grid_timing = v != "fit";
+      settings.predictor.marginal_timing = v == "predictive" ? MarginalTimingSettings::predictive() : MarginalTimingSettings{};
     }
     eval::Table2Options table2_options;
     if (command == "table1")
@@ -307,12 +307,12 @@ int main(int argc, char** argv) {
     }
     if (auto_shrinkage) {
       const auto choice = eval::choose_prediction_shrinkage(train, settings);
-      settings.prediction_shrinkage = choice.value;
+      settings.predictor.prediction_shrinkage = choice.value;
       chosen_json += ", \"prediction_shrinkage\": " + json_number(choice.value) + selection("shrinkage", choice);
     }
     if (auto_continuation) {
       const auto choice = eval::choose_continuation_weight(train, settings);
-      settings.continuation_weight = choice.value;
+      settings.predictor.continuation_weight = choice.value;
       chosen_json += ", \"continuation_weight\": " + json_number(choice.value) + selection("continuation", choice);
     }
     std::string json;

@@ -20,49 +20,22 @@ namespace prescient::eval {
 /// Everything the evaluation uses; defaults are the library defaults.
 struct Settings {
   LearningSettings learning;
-  RecognitionSettings recognition;
-  TimeModulationSettings timing;
-  /// Estimate the duration by MarginalAlphaEstimator with marginal_timing (by default its
-  /// predictive score) instead of the fit to the prior mean (ContinuousAlphaEstimator with
-  /// timing), as PredictorSettings::grid_timing, with the same defaults; table2 passes both on.
-  bool grid_timing = true;
-  MarginalTimingSettings marginal_timing = MarginalTimingSettings::predictive();
+  /// The predictor's settings, the library defaults. table1 takes from them what it uses:
+  /// recognition, the duration estimate (timing; with grid_timing marginal_timing, by default its
+  /// predictive score), and the prediction of the rest as the predictor anticipates it
+  /// (anchor, duration_averaging, prediction_shrinkage, continuation_weight and continuation,
+  /// velocity_horizon_s and velocity_window_s, offset_fade, sample_spacing); table2 streams
+  /// through a PrescientPredictor with them.
+  PredictorSettings predictor;
   /// The paper's method for comparison: independent per-signal ProMPs, recognition by Eq. (9)
-  /// at the mean duration only, and time modulation by Eq. (10) among the demonstrated α.
+  /// at the mean duration only, time modulation by Eq. (10) among the demonstrated α and the
+  /// posterior mean at T̂ (PredictorSettings::paper(); table2: PaperPredictorParts).
   bool paper = false;
-  /// This library's prediction of the rest, as the predictor anticipates (PredictorSettings::
-  /// anchor and duration_averaging): the displacement from the last sample before the cut,
-  /// averaged over the duration posterior. The paper's method: the posterior mean at T̂.
-  bool anchor = true;
-  bool duration_averaging = true;
-  /// The prediction's shrinkage towards the prior, the library default
-  /// (PredictorSettings::prediction_shrinkage).
-  double prediction_shrinkage = PredictorSettings{}.prediction_shrinkage;
-  /// The weight β of the demonstrations' continuation in the prediction, and its settings, the
-  /// library defaults (PredictorSettings::continuation_weight and continuation).
-  double continuation_weight = PredictorSettings{}.continuation_weight;
-  ContinuationSettings continuation = PredictorSettings{}.continuation;
-  /// Velocity matching from the last sample before the cut and the one nearest a window before
-  /// it, the library defaults (PredictorSettings::velocity_horizon_s and velocity_window_s).
-  double velocity_horizon_s = PredictorSettings{}.velocity_horizon_s;
-  double velocity_window_s = PredictorSettings{}.velocity_window_s;
-  /// The offset fade towards the posterior mean where the prior's spread shrinks, the library
-  /// default (PredictorSettings::offset_fade).
-  double offset_fade = PredictorSettings{}.offset_fade;
-  /// Condition with one sample's weight per basis width (ProMPConditioner::set_sample_spacing(),
-  /// as PredictorSettings::sample_spacing, and off by default like it).
-  bool sample_spacing = false;
 
   [[nodiscard]] static Settings paper_method() {
     Settings s;
     s.paper = true;
-    s.grid_timing = false;
-    s.anchor = false;
-    s.duration_averaging = false;
-    s.prediction_shrinkage = 1.0;
-    s.continuation_weight = 0.0;
-    s.velocity_horizon_s = 0.0;
-    s.offset_fade = 0.0;
+    s.predictor = PredictorSettings::paper();
     s.learning.coupling = Coupling::per_signal;
     s.learning.phase_sigma = 0.0;
     s.learning.amplitude_sigma = 0.0;
@@ -71,7 +44,6 @@ struct Settings {
     s.learning.floor_relative = 1e-2;
     s.learning.floor_range = 1e-2;
     s.learning.noise_range = 1e-3;
-    s.recognition.duration_steps = 1;
     return s;
   }
 };
@@ -178,7 +150,7 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
                                 Eigen::Index& task_out, DemonstrationContinuation<double>* continued,
                                 const std::filesystem::path& write_to = {}) {
   // Table 1 recognises from every sample before the cut: no early decision.
-  RecognitionSettings rs = s.recognition;
+  RecognitionSettings rs = s.predictor.recognition;
   rs.early_margin = std::numeric_limits<double>::infinity();
   rs.early_probability = 2.0;
   TaskRecognizer<double> recognizer(tasks, rs);
@@ -200,12 +172,12 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   if (s.paper) {
     duration = fed(DiscreteAlphaEstimator<double>(tasks)).duration_s();
   } else {  // as PrescientPredictor: σ is always the fit's, T̂ the grid's with grid_timing
-    const auto e = fed(ContinuousAlphaEstimator<double>(tasks, s.timing)).estimate();
-    duration = s.grid_timing ? fed(MarginalAlphaEstimator<double>(tasks, s.marginal_timing)).duration_s() : e.duration_s;
+    const auto e = fed(ContinuousAlphaEstimator<double>(tasks, s.predictor.timing)).estimate();
+    duration = s.predictor.grid_timing ? fed(MarginalAlphaEstimator<double>(tasks, s.predictor.marginal_timing)).duration_s() : e.duration_s;
     log_sigma = e.log_sigma;
   }
   ProMPConditioner<double> rt(tasks.model(task));
-  if (s.sample_spacing) {  // the mean sample interval before the cut, in phase
+  if (s.predictor.sample_spacing) {  // the mean sample interval before the cut, in phase
     const double interval = (d.time_s(cut - 1) - d.time_s(0)) / double(cut - 1);
     static_cast<void>(rt.set_sample_spacing(interval / duration));
   }
@@ -218,17 +190,17 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   Eigen::VectorXd other(d.signals()), offset = Eigen::VectorXd::Zero(d.signals());
   const auto mean_at = [&](double t, Eigen::VectorXd& out) {
     const auto at = [&](double duration_s, Eigen::VectorXd& v) {
-      return rt.mean_at(ProMP<double>::phase(t, duration_s), s.prediction_shrinkage, v);
+      return rt.mean_at(ProMP<double>::phase(t, duration_s), s.predictor.prediction_shrinkage, v);
     };
-    if (!duration_averaged(at, duration, s.duration_averaging ? log_sigma : 0.0, out, other)) throw Error("prediction failed");
+    if (!duration_averaged(at, duration, s.predictor.duration_averaging ? log_sigma : 0.0, out, other)) throw Error("prediction failed");
   };
-  if (s.anchor) {  // the predicted displacement from the last sample before the cut
+  if (s.predictor.anchor) {  // the predicted displacement from the last sample before the cut
     mean_at(d.time_s(cut - 1) - d.time_s(0), offset);
     offset = d.values.row(cut - 1).transpose() - offset;
   }
   // The continuation of the demonstrations, blended in as the predictor does: from the last sample
   // before the cut, y + d(t) − d(t_last).
-  const double beta = continued ? s.continuation_weight : 0.0;
+  const double beta = continued ? s.predictor.continuation_weight : 0.0;
   Eigen::VectorXd at_cut = Eigen::VectorXd::Zero(d.signals()), displacement(d.signals());
   const Eigen::VectorXd last = d.values.row(cut - 1).transpose();
   const double t_last = d.time_s(cut - 1) - d.time_s(0);
@@ -249,9 +221,9 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   };
   // Velocity matching, as the predictor does: the prediction's residual at an earlier sample.
   Eigen::VectorXd gap = Eigen::VectorXd::Zero(d.signals());
-  if (s.velocity_horizon_s > 0) {
+  if (s.predictor.velocity_horizon_s > 0) {
     const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return d.time_s(i); }, 0, cut - 2, d.time_s(cut - 1),
-                                            s.velocity_window_s);
+                                            s.predictor.velocity_window_s);
     if (o >= 0) {
       predicted(d.time_s(o) - d.time_s(0), gap);
       gap = (gap - d.values.row(o).transpose()) / (d.time_s(cut - 1) - d.time_s(o));
@@ -260,15 +232,15 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   // The offset fade, as the predictor does: m + f (P − m), m the posterior mean, f per signal the
   // prior's standard deviation at t over that at the last sample, capped at 1, to the power p.
   Eigen::VectorXd scratch(d.signals()), var_last(d.signals()), var_t(d.signals()), m(d.signals());
-  if (s.offset_fade > 0) tasks.prior_at(task, ProMP<double>::phase(t_last, duration), scratch, var_last);
+  if (s.predictor.offset_fade > 0) tasks.prior_at(task, ProMP<double>::phase(t_last, duration), scratch, var_last);
   const auto prediction = [&](double t, Eigen::VectorXd& out) {
     predicted(t, out);
-    out += gap * velocity_ramp(t - t_last, s.velocity_horizon_s);
-    if (s.offset_fade > 0) {
+    out += gap * velocity_ramp(t - t_last, s.predictor.velocity_horizon_s);
+    if (s.predictor.offset_fade > 0) {
       tasks.prior_at(task, ProMP<double>::phase(t, duration), scratch, var_t);
       mean_at(t, m);
       for (Eigen::Index n = 0; n < d.signals(); ++n)
-        out(n) = m(n) + offset_fade_factor(var_t(n), var_last(n), s.offset_fade) * (out(n) - m(n));
+        out(n) = m(n) + offset_fade_factor(var_t(n), var_last(n), s.predictor.offset_fade) * (out(n) - m(n));
     }
   };
   if (!write_to.empty()) write_rest(write_to, d, cut, prediction);
@@ -310,7 +282,7 @@ inline Table1 table1(const std::vector<Task>& train, const std::vector<Task>& te
   const auto tasks = learn_task_set(train, s.learning);
   // One continuation for every cut of every trial: its tables of every demonstration are built once.
   std::optional<DemonstrationContinuation<double>> continued;
-  if (s.continuation_weight > 0) continued.emplace(tasks, s.continuation);
+  if (s.predictor.continuation_weight > 0) continued.emplace(tasks, s.predictor.continuation);
   Table1 out;
   for (const auto& task : test) {
     const Eigen::Index truth = training_index(tasks, task.name);
@@ -420,14 +392,14 @@ inline FoldChoice choose_basis_width(const std::vector<Task>& train, const Setti
 /// The prediction's shrinkage chosen from the training demos (`--prediction-shrinkage auto`).
 inline FoldChoice choose_prediction_shrinkage(const std::vector<Task>& train, const Settings& s,
                                               const std::vector<double>& values = {1.0, 0.9, 0.8, 0.7, 0.6, 0.5}) {
-  return choose_by_folds(train, s, values, [](Settings& c, double l) { c.prediction_shrinkage = l; });
+  return choose_by_folds(train, s, values, [](Settings& c, double l) { c.predictor.prediction_shrinkage = l; });
 }
 
 /// The weight of the demonstrations' continuation chosen from the training demos
 /// (`--continuation-weight auto`).
 inline FoldChoice choose_continuation_weight(const std::vector<Task>& train, const Settings& s,
                                              const std::vector<double>& values = {0.0, 0.2, 0.4, 0.6, 0.8, 1.0}) {
-  return choose_by_folds(train, s, values, [](Settings& c, double b) { c.continuation_weight = b; });
+  return choose_by_folds(train, s, values, [](Settings& c, double b) { c.predictor.continuation_weight = b; });
 }
 
 }  // namespace prescient::eval

@@ -38,25 +38,12 @@ struct Table2 {
   std::vector<Table2Trial> per_trial;
 };
 
-/// The predictor's settings for the protocol: the library's (Settings) or, with Settings::paper,
-/// PredictorSettings::paper(); forward compensation (Table 2) at the stream's period either way.
+/// The predictor's settings for the protocol: Settings::predictor (PredictorSettings::paper()
+/// with Settings::paper_method()), with forward compensation (Table 2) at the stream's period.
 inline PredictorSettings stream_settings(const Settings& s, const Table2Options& o) {
-  PredictorSettings ps = s.paper ? PredictorSettings::paper() : PredictorSettings{};
-  if (!s.paper) {
-    ps.recognition = s.recognition;
-    ps.timing = s.timing;
-    ps.grid_timing = s.grid_timing;
-    ps.marginal_timing = s.marginal_timing;
-    ps.prediction_shrinkage = s.prediction_shrinkage;
-    ps.continuation_weight = s.continuation_weight;
-    ps.continuation = s.continuation;
-    ps.velocity_horizon_s = s.velocity_horizon_s;
-    ps.velocity_window_s = s.velocity_window_s;
-    ps.offset_fade = s.offset_fade;
-  }
+  PredictorSettings ps = s.predictor;
   ps.compensation = Compensation::forward;  // Table 2: forward delay only
   ps.period_s = 1.0 / o.rate_hz;
-  ps.sample_spacing = s.sample_spacing;
   // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
   // reach mean + 2 jitter (6 σ) only once in about 10^9 packets.
   ps.max_delay_s = std::max(ps.max_delay_s, o.delay_s + 2 * o.jitter_s + 1.0);
