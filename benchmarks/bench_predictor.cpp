@@ -50,16 +50,11 @@ int main() {
   const TaskSet<double, 20> tasks(std::move(models), names);
   // The library default (the predictive score, the demonstrations' continuation blended in), then
   // the marginal likelihood, then the fit alone, then the default without the continuation, then
-  // without velocity matching.
-  std::vector<double> us[5];
+  // without velocity matching; last the paper's method (PaperPredictorParts,
+  // PredictorSettings::paper()) on per-signal ProMPs without phase variability.
+  std::vector<double> us[6];
   long predicting = 0, ticks = 0;
-  for (const int timing : {0, 1, 2, 3, 4}) {
-    PredictorSettings ps;
-    if (timing == 1) ps.marginal_timing = MarginalTimingSettings{};
-    if (timing == 2) ps.grid_timing = false;
-    if (timing == 3) ps.continuation_weight = 0;
-    if (timing == 4) ps.velocity_horizon_s = 0;
-    PrescientPredictor<double, 20> predictor(tasks, ps);
+  const auto stream = [&](auto& predictor, std::vector<double>& out, bool count) {
     DelayedChannel<double> channel(DelayModel::paper(0.75), 1, 1024, 20);
     Eigen::VectorXd y(20), reference(20);
     for (int motion = 0; motion < 20; ++motion) {
@@ -74,14 +69,33 @@ int main() {
         channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now)); });
         const bool ok = predictor.tick(now, reference) == Status::ok;
         const auto b = std::chrono::steady_clock::now();
-        us[timing].push_back(std::chrono::duration<double, std::micro>(b - a).count());
-        if (timing == 0) {
+        out.push_back(std::chrono::duration<double, std::micro>(b - a).count());
+        if (count) {
           predicting += ok;
           ++ticks;
         }
         bench::keep(reference);
       }
     }
+  };
+  for (const int timing : {0, 1, 2, 3, 4}) {
+    PredictorSettings ps;
+    if (timing == 1) ps.marginal_timing = MarginalTimingSettings{};
+    if (timing == 2) ps.grid_timing = false;
+    if (timing == 3) ps.continuation_weight = 0;
+    if (timing == 4) ps.velocity_horizon_s = 0;
+    PrescientPredictor<double, 20> predictor(tasks, ps);
+    stream(predictor, us[timing], timing == 0);
+  }
+  {
+    LearningSettings paper_learning;
+    paper_learning.coupling = Coupling::per_signal;
+    paper_learning.phase_sigma = 0;
+    std::vector<ProMP<double, 20>> per_signal;
+    for (int k = 0; k < 10; ++k) per_signal.push_back(learn_promp<double, 20>(task_demos(k, 6, 10 + k), paper_learning));
+    const TaskSet<double, 20> paper_tasks(std::move(per_signal), names);
+    PrescientPredictor<double, 20, PaperPredictorParts<double, 20>> predictor(paper_tasks, PredictorSettings::paper());
+    stream(predictor, us[5], false);
   }
   // Bursts: the channel's packets are held for 2 s from 1 s into each motion, then delivered
   // at once (about 200 packets); the tick that receives them, and the 50 ticks after it.
@@ -134,6 +148,7 @@ int main() {
   bench::print_row("tick, duration by the fit alone (grid_timing off)", bench::summarise(us[2]));
   bench::print_row("tick, without the demonstrations' continuation", bench::summarise(us[3]));
   bench::print_row("tick, without velocity matching", bench::summarise(us[4]));
+  bench::print_row("tick, the paper's method (PaperPredictorParts, per-signal)", bench::summarise(us[5]));
   bench::print_row("tick receiving a burst of ~200 packets (2 s outage)", bench::summarise(burst_us));
   bench::print_row("the 50 ticks after the burst", bench::summarise(after_us));
   return 0;
