@@ -158,12 +158,13 @@ struct PredictorSettings {
 
   /// The paper's method, with PaperPredictorParts: recognition by Eq. (9)'s L1 distance at the
   /// mean duration T̄ only, decided after RecognitionSettings::decision_time_s (1 s) of motion,
-  /// as the evaluation's recognition cut (no early decision); the duration chosen once by Eq. (10) at the decision and kept (the
-  /// paper: "once estimated the duration of the current motion, our algorithm does not take into
-  /// account any duration variation"); the reference μ(z_ref) of the posterior mean (Eq. (16)–
-  /// (18)), with no anchoring, soft anticipation, duration averaging, shrinkage, continuation,
-  /// velocity matching or offset fade. The channel, onset, blending and the fallbacks are as in
-  /// the defaults.
+  /// as the evaluation's recognition cut, with no early decision between tasks (a single
+  /// remaining task, or a motion no task explains, is decided at min_time_s); the duration
+  /// chosen once by Eq. (10) at the decision and kept (the paper: "once estimated the duration
+  /// of the current motion, our algorithm does not take into account any duration variation");
+  /// the reference μ(z_ref) of the posterior mean (Eq. (16)–(18)), with no anchoring, soft
+  /// anticipation, duration averaging, shrinkage, continuation, velocity matching or offset
+  /// fade. The channel, onset, blending and the fallbacks are as in the defaults.
   [[nodiscard]] static PredictorSettings paper() {
     PredictorSettings s;
     s.recognition.score = RecognitionSettings::Score::distance;
@@ -264,7 +265,8 @@ struct PredictorParts {
 /// The paper's time modulation in the pipeline: Eq. (10), the duration of the demonstration
 /// that fits the observations best, with no uncertainty. With PredictorSettings::paper() this
 /// is the paper's method inside the predictor (the learning's per-signal coupling is chosen
-/// when the ProMPs are learned).
+/// when the ProMPs are learned). With grid_timing on, the grid's estimate replaces Eq. (10)'s
+/// at each re-estimate, as it replaces the fit's with PredictorParts.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 struct PaperPredictorParts : PredictorParts<Scalar, Bases> {
   using Tasks = TaskSet<Scalar, Bases>;
