@@ -56,7 +56,7 @@ struct StepParts : PredictorParts<double> {
   [[nodiscard]] static Blender make_blender(const Tasks& tasks, const PredictorSettings&) { return Blender(tasks.signals()); }
 };
 
-/// StepBlender without target(): a Blender, but not enough for the predictor.
+/// StepBlender without target(): the predictor keeps its ramps' targets itself.
 struct UntargetedBlender : StepBlender {
   using StepBlender::StepBlender;
   void target() const noexcept = delete;
@@ -64,6 +64,41 @@ struct UntargetedBlender : StepBlender {
 struct UntargetedParts : PredictorParts<double> {
   using Blender = UntargetedBlender;
   [[nodiscard]] static Blender make_blender(const Tasks& tasks, const PredictorSettings&) { return Blender(tasks.signals()); }
+};
+
+/// The library's onset detector and recognizer seen through their concepts alone: no re-dating,
+/// no exclusion, no scores.
+struct BareOnset {
+  using Vector = Eigen::VectorXd;
+  explicit BareOnset(MotionOnsetDetector<double> o) : o_(std::move(o)) {}
+  void reset() noexcept { o_.reset(); }
+  [[nodiscard]] Status observe(double t, const Eigen::Ref<const Vector>& y) noexcept { return o_.observe(t, y); }
+  [[nodiscard]] bool started() const noexcept { return o_.started(); }
+  [[nodiscard]] double onset_time_s() const noexcept { return o_.onset_time_s(); }
+
+ private:
+  MotionOnsetDetector<double> o_;
+};
+struct BareRecognizer {
+  using Vector = Eigen::VectorXd;
+  BareRecognizer(const TaskSet<double>& tasks, const RecognitionSettings& s) : r_(tasks, s) {}
+  void reset() noexcept { r_.reset(); }
+  [[nodiscard]] Status observe(double t, const Eigen::Ref<const Vector>& y) noexcept { return r_.observe(t, y); }
+  void decide_now() noexcept { r_.decide_now(); }
+  [[nodiscard]] const Recognition& result() const noexcept { return r_.result(); }
+
+ private:
+  TaskRecognizer<double> r_;
+};
+struct BareParts : PredictorParts<double> {
+  using Onset = BareOnset;
+  using Recognizer = BareRecognizer;
+  [[nodiscard]] static Onset make_onset(const Tasks& tasks, const PredictorSettings& s) {
+    return Onset(PredictorParts<double>::make_onset(tasks, s));
+  }
+  [[nodiscard]] static Recognizer make_recognizer(const Tasks& tasks, const PredictorSettings& s) {
+    return Recognizer(tasks, s.recognition);
+  }
 };
 
 /// A time modulation of another scalar type.
@@ -93,7 +128,11 @@ static_assert(PredictorPartsFor<PredictorParts<double, 20>, double, 20>);
 static_assert(PredictorPartsFor<PaperPredictorParts<double>, double, Eigen::Dynamic>);
 static_assert(PredictorPartsFor<StepParts, double, Eigen::Dynamic>);
 static_assert(Blender<UntargetedBlender>);
-static_assert(!PredictorPartsFor<UntargetedParts, double, Eigen::Dynamic>);
+static_assert(PredictorPartsFor<UntargetedParts, double, Eigen::Dynamic>);
+static_assert(PredictorPartsFor<BareParts, double, Eigen::Dynamic>);
+static_assert(RedatableOnsetDetector<MotionOnsetDetector<double>> && !RedatableOnsetDetector<BareOnset>);
+static_assert(ExcludingClassifier<TaskRecognizer<double>> && !ExcludingClassifier<BareRecognizer>);
+static_assert(ScoredClassifier<TaskRecognizer<double>> && !ScoredClassifier<BareRecognizer>);
 static_assert(!PredictorPartsFor<FloatTimingParts, double, Eigen::Dynamic>);
 static_assert(PhaseEstimator<NoEstimate>);
 static_assert(!PredictorPartsFor<NoEstimateParts, double, Eigen::Dynamic>);
@@ -258,4 +297,49 @@ TEST_CASE("bad settings for the parts give a clear error", "[pipeline][parts][er
   CHECK_THROWS_WITH((PrescientPredictor<double>(tasks, s)), Catch::Contains("ticks_per_unit"));
   CHECK_THROWS_WITH((PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>>(tasks, s)),
                     Catch::Contains("ticks_per_unit"));
+}
+
+TEST_CASE("parts that model only their concepts run the pipeline without the features that need more", "[pipeline][parts]") {
+  // Four shapes; the operator performs shape 2, then leaves it half-way at the range of the
+  // motion per second while still moving: the decided task diverges.
+  std::vector<ProMP<double>> models;
+  for (int k = 0; k < 4; ++k) models.push_back(learn_promp(test::shape_demos(k, 5, 50 + std::uint32_t(k), 2.0, 3.0)));
+  const TaskSet<double> tasks(std::move(models), {"s0", "s1", "s2", "s3"});
+  Demonstration demo = test::shape_demos(2, 1, 999, 2.5, 2.5)[0];
+  const double range = (demo.values.colwise().maxCoeff() - demo.values.colwise().minCoeff()).maxCoeff();
+  const Eigen::Index leave = demo.samples() / 2;
+  for (Eigen::Index k = leave + 1; k < demo.samples(); ++k)
+    demo.values.row(k) = demo.values.row(leave).array() + range * 0.01 * double(k - leave);
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  PrescientPredictor<double> library(tasks, s);
+  PrescientPredictor<double, Eigen::Dynamic, BareParts> bare(tasks, s);
+  const Trace lt = stream(library, demo), bt = stream(bare, demo);
+  // The decisions: each tick that enters preparing, and its onset.
+  const auto decisions = [](const Trace& tr) {
+    std::vector<double> onsets;
+    for (std::size_t k = 1; k < tr.modes.size(); ++k)
+      if (tr.modes[k] == PredictorMode::preparing && tr.modes[k - 1] != PredictorMode::preparing) onsets.push_back(tr.onsets[k]);
+    return onsets;
+  };
+  const auto ld = decisions(lt), bd = decisions(bt);
+  CAPTURE(ld, bd, library.state().fallbacks, bare.state().fallbacks);
+  // Both recognise and predict the motion's first half alike.
+  REQUIRE(!ld.empty());
+  REQUIRE(!bd.empty());
+  CHECK(bd[0] == ld[0]);
+  CHECK(count(bt, PredictorMode::predicting) > 20);
+  // The library's parts anticipate before the decision (soft anticipation); the bare recognizer
+  // has no scores to anticipate from, so its predictor keeps the delayed command until then.
+  CHECK(std::find(lt.soft.begin(), lt.soft.end(), true) != lt.soft.end());
+  CHECK(std::find(bt.soft.begin(), bt.soft.end(), true) == bt.soft.end());
+  const auto first = std::size_t(std::find(bt.modes.begin(), bt.modes.end(), PredictorMode::preparing) - bt.modes.begin());
+  for (std::size_t k = 0; k < first; ++k) CHECK(bt.gaps[k].norm() == 0);
+  // After the divergence the library rules the task out and decides again from the same onset;
+  // the bare recognizer cannot rule it out, so its predictor starts a new motion instead.
+  REQUIRE(library.state().fallbacks >= 1);
+  REQUIRE(bare.state().fallbacks >= 1);
+  REQUIRE(ld.size() >= 2);
+  CHECK(ld[1] == ld[0]);
+  for (std::size_t i = 1; i < bd.size(); ++i) CHECK(bd[i] > bd[0]);
 }

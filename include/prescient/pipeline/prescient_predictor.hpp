@@ -274,19 +274,46 @@ struct PaperPredictorParts : PredictorParts<Scalar, Bases> {
   [[nodiscard]] static Timing make_timing(const Tasks& tasks, const PredictorSettings&) { return Timing(tasks); }
 };
 
+/// An onset detector whose confirmed onset can be moved: `redate(t)` moves it to t, returning
+/// invalid_input, unchanged, before the onset or for a non-finite t. With it, PrescientPredictor
+/// re-dates the onset from packets that arrived late (PredictorSettings::redate_interval_s).
+template <typename O>
+concept RedatableOnsetDetector = OnsetDetector<O> && requires(O& o, typename O::Vector::Scalar t) {
+  { o.redate(t) } noexcept -> std::same_as<Status>;
+};
+
+/// A task classifier that can rule a task out for the current motion: `exclude(k)` does and
+/// reopens the decision among the others with every observation so far (invalid_input for a bad
+/// index), `excluded(k)` says whether task k is. With it, PrescientPredictor re-decides after a
+/// decision that failed while the operator kept moving; without, it waits for the next motion.
+template <typename C>
+concept ExcludingClassifier = TaskClassifier<C> && requires(C& c, const C& cc, Eigen::Index k) {
+  { c.exclude(k) } noexcept -> std::same_as<Status>;
+  { cc.excluded(k) } noexcept -> std::same_as<bool>;
+};
+
+/// A task classifier whose running scores the soft anticipation reads: `scores()` has `size()`
+/// (task, duration) hypotheses, each with its `task(h)`, `duration_s(h)` and `loglik(h)` (a
+/// log-likelihood, tempered by RecognitionSettings::temperature into the mixture of the tasks),
+/// after `observations()` samples. With it and PredictorSettings::soft_anticipation,
+/// PrescientPredictor anticipates before the decision; without, it keeps the delayed command
+/// until the decision.
+template <typename C>
+concept ScoredClassifier = TaskClassifier<C> && requires(const C& cc, std::size_t h) {
+  { cc.scores().observations() } noexcept -> std::convertible_to<long>;
+  { cc.scores().size() } noexcept -> std::convertible_to<std::size_t>;
+  { cc.scores().task(h) } noexcept -> std::convertible_to<Eigen::Index>;
+  { cc.scores().duration_s(h) } noexcept -> std::convertible_to<typename C::Vector::Scalar>;
+  { cc.scores().loglik(h) } noexcept -> std::convertible_to<typename C::Vector::Scalar>;
+};
+
 /// What PrescientPredictor<Scalar, Bases, P> needs of the parts P: each type models its stage's
-/// concept over Scalar's vectors, and each factory builds it. Beyond the concepts:
-/// - Onset: `redate(t)` moves the confirmed onset to t (the onset re-dated from late packets),
-///   returning invalid_input, unchanged, before the onset or for a non-finite t.
-/// - Recognizer: `exclude(k)` rules task k out and reopens the decision (a failed decision),
-///   `excluded(k)` says whether it is; `scores()` are its running scores of (task, duration)
-///   hypotheses, `size()` of them, each with its `task(h)`, `duration_s(h)` and `loglik(h)`
-///   (a log-likelihood, tempered by RecognitionSettings::temperature into the soft
-///   anticipation's mixture), after `observations()` samples.
-/// - Timing: `estimate()` gives `duration_s` (T̂ > 0) and `log_sigma` (≥ 0, the duration
-///   averaging's σ of log T; 0 for none).
-/// - Blender: `target()` is the target of the last start().
-/// All of these are noexcept, and nothing allocates after construction.
+/// concept over Scalar's vectors, each factory builds it from the task set and the settings,
+/// and the time modulation's `estimate()` gives `duration_s` (T̂ > 0) and `log_sigma` (≥ 0, the
+/// duration averaging's σ of log T; 0 for none). Everything else is optional: an onset that is
+/// a RedatableOnsetDetector, a recognizer that is an ExcludingClassifier or a ScoredClassifier
+/// gets the predictor's features that use them (the library's are all three). Hot-path calls
+/// are noexcept, and nothing may allocate after construction.
 template <typename P, typename Scalar, int Bases>
 concept PredictorPartsFor =
     OnsetDetector<typename P::Onset> && TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> &&
@@ -295,26 +322,14 @@ concept PredictorPartsFor =
     std::same_as<typename P::Recognizer::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Timing::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Blender::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
-    requires(const TaskSet<Scalar, Bases>& tasks, const PredictorSettings& s, typename P::Onset& onset,
-             typename P::Recognizer& recognizer, const typename P::Recognizer& crecognizer,
-             const typename P::Timing& ctiming, const typename P::Blender& cblender, Scalar t, Eigen::Index k,
-             std::size_t h) {
+    requires(const TaskSet<Scalar, Bases>& tasks, const PredictorSettings& s, const typename P::Timing& ctiming) {
       { P::make_onset(tasks, s) } -> std::same_as<typename P::Onset>;
       { P::make_recognizer(tasks, s) } -> std::same_as<typename P::Recognizer>;
       { P::make_timing(tasks, s) } -> std::same_as<typename P::Timing>;
       { P::make_blender(tasks, s) } -> std::same_as<typename P::Blender>;
-      { onset.redate(t) } noexcept -> std::same_as<Status>;
-      { recognizer.exclude(k) } noexcept -> std::same_as<Status>;
-      { crecognizer.excluded(k) } noexcept -> std::same_as<bool>;
-      { crecognizer.scores().observations() } noexcept -> std::convertible_to<long>;
-      { crecognizer.scores().size() } noexcept -> std::convertible_to<std::size_t>;
-      { crecognizer.scores().task(h) } noexcept -> std::convertible_to<Eigen::Index>;
-      { crecognizer.scores().duration_s(h) } noexcept -> std::convertible_to<Scalar>;
-      { crecognizer.scores().loglik(h) } noexcept -> std::convertible_to<Scalar>;
       { ctiming.estimate() } noexcept;
       { ctiming.estimate().duration_s } -> std::convertible_to<Scalar>;
       { ctiming.estimate().log_sigma } -> std::convertible_to<Scalar>;
-      { cblender.target() } noexcept -> std::convertible_to<Scalar>;
     };
 
 /// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
@@ -655,7 +670,11 @@ class PrescientPredictor {
     if (!redater_.started()) return;
     const Scalar t0 = redater_.onset_time_s();
     if (std::abs(t0 - onset_.onset_time_s()) <= Scalar(0.1 * s_.period_s)) return;
-    static_cast<void>(onset_.redate(t0));
+    if constexpr (RedatableOnsetDetector<typename Parts::Onset>) {
+      static_cast<void>(onset_.redate(t0));
+    } else {
+      return;
+    }
     recognizer_.reset();
     recognized_ = 0;  // catch_up() rescores the stored samples from the new onset
   }
@@ -674,7 +693,8 @@ class PrescientPredictor {
   bool catch_up() noexcept {
     feed_stored(recognizer_, recognized_, s_.recognition_catch_up, [] { return true; });
     if (recognized_ < stored_) return false;
-    if (excluding_ >= 0) static_cast<void>(recognizer_.exclude(excluding_));
+    if constexpr (ExcludingClassifier<typename Parts::Recognizer>)
+      if (excluding_ >= 0) static_cast<void>(recognizer_.exclude(excluding_));
     excluding_ = -1;
     return true;
   }
@@ -780,10 +800,10 @@ class PrescientPredictor {
     if (!fresh && !soft_on_) return;
     soft_ = delayed_ + soft_disp_;
     const Scalar target = fresh ? Scalar(1) : Scalar(0);
-    if (!soft_on_ || soft_blender_.target() != target) static_cast<void>(soft_blender_.start(target, delayed_, soft_));
+    if ((!soft_on_ || soft_target_ != target) && is_success(soft_blender_.start(target, delayed_, soft_))) soft_target_ = target;
     soft_on_ = true;
     static_cast<void>(soft_blender_.step(delayed_, soft_, soft_ref_));
-    if (soft_blender_.target() == Scalar(0) && soft_blender_.settled()) {
+    if (soft_target_ == Scalar(0) && soft_blender_.settled()) {
       soft_on_ = false;
       soft_blender_.reset();
     }
@@ -792,44 +812,59 @@ class PrescientPredictor {
   /// soft_disp_ = Σ_k p_k (μ_k(z_ref) − μ_k(z_newest)) from the recognizer's scores; false when
   /// there is nothing to score yet.
   bool soft_mixture(Scalar now_s) noexcept {
-    const auto& sc = recognizer_.scores();
-    if (sc.observations() == 0) return false;
-    const Eigen::Index k_count = tasks_->tasks();
-    Scalar mx = -std::numeric_limits<Scalar>::infinity();
-    for (Eigen::Index k = 0; k < k_count; ++k) task_loglik_[std::size_t(k)] = -std::numeric_limits<Scalar>::infinity();
-    for (std::size_t h = 0; h < sc.size(); ++h) {
-      const auto k = std::size_t(sc.task(h));
-      // The task that failed is out as soon as it failed, though the recognizer rules it out only
-      // once it has caught up (catch_up()).
-      if (recognizer_.excluded(Eigen::Index(k)) || Eigen::Index(k) == excluding_ || !(sc.loglik(h) > task_loglik_[k]))
-        continue;
-      task_loglik_[k] = sc.loglik(h);
-      task_duration_[k] = sc.duration_s(h);
-      mx = std::max(mx, sc.loglik(h));
+    if constexpr (!ScoredClassifier<typename Parts::Recognizer>) {
+      static_cast<void>(now_s);
+      return false;
+    } else {
+      const auto& sc = recognizer_.scores();
+      if (sc.observations() == 0) return false;
+      const Eigen::Index k_count = tasks_->tasks();
+      Scalar mx = -std::numeric_limits<Scalar>::infinity();
+      for (Eigen::Index k = 0; k < k_count; ++k) task_loglik_[std::size_t(k)] = -std::numeric_limits<Scalar>::infinity();
+      for (std::size_t h = 0; h < sc.size(); ++h) {
+        const auto k = std::size_t(sc.task(h));
+        // The task that failed is out as soon as it failed, though the recognizer rules it out only
+        // once it has caught up (catch_up()).
+        if (excluded(Eigen::Index(k)) || Eigen::Index(k) == excluding_ || !(sc.loglik(h) > task_loglik_[k]))
+          continue;
+        task_loglik_[k] = sc.loglik(h);
+        task_duration_[k] = sc.duration_s(h);
+        mx = std::max(mx, sc.loglik(h));
+      }
+      if (!std::isfinite(mx)) return false;
+      Scalar z = 0;
+      const Scalar temperature = Scalar(s_.recognition.temperature);
+      for (Eigen::Index k = 0; k < k_count; ++k) {
+        Scalar& w = task_loglik_[std::size_t(k)];
+        w = std::isfinite(w) ? std::exp(temperature * (w - mx)) : Scalar(0);
+        z += w;
+      }
+      const auto times = anticipation_times(double(now_s), double(receiver_.newest_send_time_s()),
+                                            double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
+      const Scalar t_ref = Scalar(times.reference_s);
+      const Scalar t_new = receiver_.newest_send_time_s() - onset_.onset_time_s();
+      soft_disp_.setZero();
+      for (Eigen::Index k = 0; k < k_count; ++k) {
+        const Scalar w = task_loglik_[std::size_t(k)] / z;
+        if (!(w > Scalar(1e-4))) continue;  // negligible tasks are skipped
+        const Scalar dur = task_duration_[std::size_t(k)];
+        tasks_->prior_mean_at(k, t_ref / dur, mean_);
+        soft_disp_ += w * mean_;
+        tasks_->prior_mean_at(k, t_new / dur, mean_);
+        soft_disp_ -= w * mean_;
+      }
+      return soft_disp_.allFinite();
     }
-    if (!std::isfinite(mx)) return false;
-    Scalar z = 0;
-    const Scalar temperature = Scalar(s_.recognition.temperature);
-    for (Eigen::Index k = 0; k < k_count; ++k) {
-      Scalar& w = task_loglik_[std::size_t(k)];
-      w = std::isfinite(w) ? std::exp(temperature * (w - mx)) : Scalar(0);
-      z += w;
+  }
+
+  /// Whether the recognizer has ruled task k out (never, for one that cannot).
+  [[nodiscard]] bool excluded(Eigen::Index k) const noexcept {
+    if constexpr (ExcludingClassifier<typename Parts::Recognizer>) {
+      return recognizer_.excluded(k);
+    } else {
+      static_cast<void>(k);
+      return false;
     }
-    const auto times = anticipation_times(double(now_s), double(receiver_.newest_send_time_s()),
-                                          double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
-    const Scalar t_ref = Scalar(times.reference_s);
-    const Scalar t_new = receiver_.newest_send_time_s() - onset_.onset_time_s();
-    soft_disp_.setZero();
-    for (Eigen::Index k = 0; k < k_count; ++k) {
-      const Scalar w = task_loglik_[std::size_t(k)] / z;
-      if (!(w > Scalar(1e-4))) continue;  // negligible tasks are skipped
-      const Scalar dur = task_duration_[std::size_t(k)];
-      tasks_->prior_mean_at(k, t_ref / dur, mean_);
-      soft_disp_ += w * mean_;
-      tasks_->prior_mean_at(k, t_new / dur, mean_);
-      soft_disp_ -= w * mean_;
-    }
-    return soft_disp_.allFinite();
   }
 
   /// Folds up to refold_per_tick stored samples into `c` at duration `duration`.
@@ -915,7 +950,7 @@ class PrescientPredictor {
       ++state_.fallbacks;
       // A divergence while the operator keeps moving means the decision was wrong (or the
       // operator switched): rule the task out and re-decide from the same onset.
-      retry_ = diverged && !stopped && t <= duration_;
+      retry_ = ExcludingClassifier<typename Parts::Recognizer> && diverged && !stopped && t <= duration_;
     }
   }
 
@@ -1033,6 +1068,7 @@ class PrescientPredictor {
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
+  Scalar soft_target_ = 0;  // the target of the soft anticipation's last ramp
   Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
   Eigen::Index recognized_ = 0;   // stored samples the recognizer has seen (in store order)
   Eigen::Index timing_fed_ = 0;   // stored samples the duration fit has seen since the decision
