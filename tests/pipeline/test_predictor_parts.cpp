@@ -107,8 +107,8 @@ struct FloatTimingParts : PredictorParts<double> {
   [[nodiscard]] static Timing make_timing(const Tasks&, const PredictorSettings&);
 };
 
-/// A time modulation without estimate(): a PhaseEstimator, but without the uncertainty the
-/// duration averaging needs.
+/// A time modulation without estimate(): a PhaseEstimator without the uncertainty the duration
+/// averaging uses; the predictor then predicts at its T̂ alone.
 struct NoEstimate : DiscreteAlphaEstimator<double> {
   using DiscreteAlphaEstimator<double>::DiscreteAlphaEstimator;
   void estimate() const noexcept = delete;
@@ -134,8 +134,9 @@ static_assert(RedatableOnsetDetector<MotionOnsetDetector<double>> && !RedatableO
 static_assert(ExcludingClassifier<TaskRecognizer<double>> && !ExcludingClassifier<BareRecognizer>);
 static_assert(ScoredClassifier<TaskRecognizer<double>> && !ScoredClassifier<BareRecognizer>);
 static_assert(!PredictorPartsFor<FloatTimingParts, double, Eigen::Dynamic>);
-static_assert(PhaseEstimator<NoEstimate>);
-static_assert(!PredictorPartsFor<NoEstimateParts, double, Eigen::Dynamic>);
+static_assert(PhaseEstimator<NoEstimate> && !UncertainPhaseEstimator<NoEstimate>);
+static_assert(UncertainPhaseEstimator<ContinuousAlphaEstimator<double>> && UncertainPhaseEstimator<DiscreteAlphaEstimator<double>>);
+static_assert(PredictorPartsFor<NoEstimateParts, double, Eigen::Dynamic>);
 static_assert(!PredictorPartsFor<WrongFactoryParts, double, Eigen::Dynamic>);
 
 /// A packet as the predictor received it, and the tick it arrived at.
@@ -342,4 +343,25 @@ TEST_CASE("parts that model only their concepts run the pipeline without the fea
   REQUIRE(ld.size() >= 2);
   CHECK(ld[1] == ld[0]);
   for (std::size_t i = 1; i < bd.size(); ++i) CHECK(bd[i] > bd[0]);
+}
+
+TEST_CASE("a time modulation without estimate() is predicted at its duration alone", "[pipeline][parts]") {
+  // Eq. (10) through estimate() (σ 0) and through duration_s() alone: the same references to
+  // the bit, with the library's settings (duration averaging on) around it.
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0)), learn_promp(test::shape_demos(4, 6, 12, 2.0, 3.0))},
+                              {"shape2", "shape4"});
+  const auto demo = test::shape_demos(2, 1, 700, 2.9, 2.9)[0];
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  s.grid_timing = false;  // T̂ from the part alone
+  PrescientPredictor<double, Eigen::Dynamic, PaperPredictorParts<double>> with(tasks, s);
+  PrescientPredictor<double, Eigen::Dynamic, NoEstimateParts> without(tasks, s);
+  const Trace a = stream(with, demo), b = stream(without, demo);
+  REQUIRE(count(a, PredictorMode::predicting) > 50);
+  REQUIRE(a.modes == b.modes);
+  for (std::size_t k = 0; k < a.gaps.size(); ++k) {
+    CHECK(a.durations[k] == b.durations[k]);
+    CHECK((a.gaps[k] - b.gaps[k]).norm() == 0);
+  }
+  CHECK(without.state().duration_log_sigma == 0);
 }

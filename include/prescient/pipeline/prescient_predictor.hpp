@@ -307,13 +307,24 @@ concept ScoredClassifier = TaskClassifier<C> && requires(const C& cc, std::size_
   { cc.scores().loglik(h) } noexcept -> std::convertible_to<typename C::Vector::Scalar>;
 };
 
+/// A phase estimator that also gives the uncertainty of its duration: `estimate()` has
+/// `duration_s` (T̂, as duration_s()) and `log_sigma` (≥ 0, σ of log T; 0 for none). With it,
+/// PrescientPredictor averages the prediction over that uncertainty
+/// (PredictorSettings::duration_averaging); without, it predicts at T̂ alone.
+template <typename E>
+concept UncertainPhaseEstimator = PhaseEstimator<E> && requires(const E& ce) {
+  { ce.estimate() } noexcept;
+  { ce.estimate().duration_s } -> std::convertible_to<typename E::Vector::Scalar>;
+  { ce.estimate().log_sigma } -> std::convertible_to<typename E::Vector::Scalar>;
+};
+
 /// What PrescientPredictor<Scalar, Bases, P> needs of the parts P: each type models its stage's
-/// concept over Scalar's vectors, each factory builds it from the task set and the settings,
-/// and the time modulation's `estimate()` gives `duration_s` (T̂ > 0) and `log_sigma` (≥ 0, the
-/// duration averaging's σ of log T; 0 for none). Everything else is optional: an onset that is
-/// a RedatableOnsetDetector, a recognizer that is an ExcludingClassifier or a ScoredClassifier
-/// gets the predictor's features that use them (the library's are all three). Hot-path calls
-/// are noexcept, and nothing may allocate after construction.
+/// concept over Scalar's vectors, and each factory builds it from the task set and the
+/// settings. Everything else is optional: an onset that is a RedatableOnsetDetector, a
+/// recognizer that is an ExcludingClassifier or a ScoredClassifier and a time modulation that
+/// is an UncertainPhaseEstimator get the predictor's features that use them (the library's
+/// parts are all of these). Hot-path calls are noexcept, and nothing may allocate after
+/// construction.
 template <typename P, typename Scalar, int Bases>
 concept PredictorPartsFor =
     OnsetDetector<typename P::Onset> && TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> &&
@@ -322,14 +333,11 @@ concept PredictorPartsFor =
     std::same_as<typename P::Recognizer::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Timing::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Blender::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
-    requires(const TaskSet<Scalar, Bases>& tasks, const PredictorSettings& s, const typename P::Timing& ctiming) {
+    requires(const TaskSet<Scalar, Bases>& tasks, const PredictorSettings& s) {
       { P::make_onset(tasks, s) } -> std::same_as<typename P::Onset>;
       { P::make_recognizer(tasks, s) } -> std::same_as<typename P::Recognizer>;
       { P::make_timing(tasks, s) } -> std::same_as<typename P::Timing>;
       { P::make_blender(tasks, s) } -> std::same_as<typename P::Blender>;
-      { ctiming.estimate() } noexcept;
-      { ctiming.estimate().duration_s } -> std::convertible_to<Scalar>;
-      { ctiming.estimate().log_sigma } -> std::convertible_to<Scalar>;
     };
 
 /// The prescient predictor for one operator stream (Fig. 7, steps 1–3).
@@ -780,7 +788,7 @@ class PrescientPredictor {
   void start_posterior(Scalar now_s) noexcept {
     feed_stored(timing_, timing_fed_, s_.timing_catch_up, [] { return true; });
     if (timing_fed_ < stored_) return;
-    const auto e = timing_.estimate();
+    const DurationEstimate<Scalar> e = timing_estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
     reset_posterior(active(), duration_);
@@ -857,6 +865,17 @@ class PrescientPredictor {
     }
   }
 
+  /// The time modulation's T̂ and σ of log T (σ 0, no duration averaging, for an estimator that
+  /// gives only duration_s()).
+  [[nodiscard]] DurationEstimate<Scalar> timing_estimate() const noexcept {
+    if constexpr (UncertainPhaseEstimator<typename Parts::Timing>) {
+      const auto e = timing_.estimate();
+      return {Scalar(e.duration_s), Scalar(e.log_sigma)};
+    } else {
+      return {Scalar(timing_.duration_s()), Scalar(0)};
+    }
+  }
+
   /// Whether the recognizer has ruled task k out (never, for one that cannot).
   [[nodiscard]] bool excluded(Eigen::Index k) const noexcept {
     if constexpr (ExcludingClassifier<typename Parts::Recognizer>) {
@@ -916,7 +935,7 @@ class PrescientPredictor {
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
     const bool grid = marginal_ && marginal_fed_ == stored_ && marginal_->informed();
-    auto e = timing_.estimate();
+    DurationEstimate<Scalar> e = timing_estimate();
     if (grid) e.duration_s = marginal_->duration_s();  // σ stays the fit's (PredictorSettings::grid_timing)
     log_sigma_ = e.log_sigma;
     if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {

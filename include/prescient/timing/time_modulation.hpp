@@ -68,8 +68,8 @@ class DiscreteAlphaEstimator {
   [[nodiscard]] Eigen::Index task() const noexcept { return task_; }
 
   using Estimate = DurationEstimate<Scalar>;
-  /// T̂ as duration_s(), with no uncertainty (log_sigma 0): the paper predicts at T̂ alone. This
-  /// is what PrescientPredictor asks of its time modulation (PaperPredictorParts).
+  /// T̂ as duration_s(), with no uncertainty (log_sigma 0): the paper predicts at T̂ alone (as
+  /// the other estimators' estimate()).
   [[nodiscard]] Estimate estimate() const noexcept { return {duration_s(), Scalar(0)}; }
 
  private:
