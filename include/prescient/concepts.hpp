@@ -119,6 +119,50 @@ concept PhaseEstimator = TaskStream<E> && requires(const E& ce) {
   { ce.task() } noexcept -> std::convertible_to<Eigen::Index>;
 };
 
+/// An onset detector whose confirmed onset can be moved: `redate(t)` moves it to t, returning
+/// invalid_input, unchanged, before the onset or for a non-finite t. With it, PrescientPredictor
+/// re-dates the onset from packets that arrived late (PredictorSettings::redate_interval_s).
+template <typename O>
+concept RedatableOnsetDetector = OnsetDetector<O> && requires(O& o, typename O::Vector::Scalar t) {
+  { o.redate(t) } noexcept -> std::same_as<Status>;
+};
+
+/// A task classifier that can rule a task out for the current motion: `exclude(k)` does and
+/// reopens the decision among the others with every observation so far (invalid_input for a bad
+/// index), `excluded(k)` says whether task k is. With it, PrescientPredictor re-decides after a
+/// decision that failed while the operator kept moving; without, it waits for the next motion.
+template <typename C>
+concept ExcludingClassifier = TaskClassifier<C> && requires(C& c, const C& cc, Eigen::Index k) {
+  { c.exclude(k) } noexcept -> std::same_as<Status>;
+  { cc.excluded(k) } noexcept -> std::same_as<bool>;
+};
+
+/// A task classifier whose running scores the soft anticipation reads: `scores()` has `size()`
+/// (task, duration) hypotheses, each with its `task(h)`, `duration_s(h)` and `loglik(h)` (a
+/// log-likelihood, tempered by RecognitionSettings::temperature into the mixture of the tasks),
+/// after `observations()` samples. With it and PredictorSettings::soft_anticipation,
+/// PrescientPredictor anticipates before the decision; without, it keeps the delayed command
+/// until the decision.
+template <typename C>
+concept ScoredClassifier = TaskClassifier<C> && requires(const C& cc, std::size_t h) {
+  { cc.scores().observations() } noexcept -> std::convertible_to<long>;
+  { cc.scores().size() } noexcept -> std::convertible_to<std::size_t>;
+  { cc.scores().task(h) } noexcept -> std::convertible_to<Eigen::Index>;
+  { cc.scores().duration_s(h) } noexcept -> std::convertible_to<typename C::Vector::Scalar>;
+  { cc.scores().loglik(h) } noexcept -> std::convertible_to<typename C::Vector::Scalar>;
+};
+
+/// A phase estimator that also gives the uncertainty of its duration: `estimate()` has
+/// `duration_s` (T̂, as duration_s()) and `log_sigma` (≥ 0, σ of log T; 0 for none). With it,
+/// PrescientPredictor averages the prediction over that uncertainty
+/// (PredictorSettings::duration_averaging); without, it predicts at T̂ alone.
+template <typename E>
+concept UncertainPhaseEstimator = PhaseEstimator<E> && requires(const E& ce) {
+  { ce.estimate() } noexcept;
+  { ce.estimate().duration_s } -> std::convertible_to<typename E::Vector::Scalar>;
+  { ce.estimate().log_sigma } -> std::convertible_to<typename E::Vector::Scalar>;
+};
+
 /// A network that carries time-stamped samples with a forward delay: packets may be delayed,
 /// reordered, lost or duplicated.
 ///

@@ -313,6 +313,8 @@ class TaskRecognizer {
 
 }  // namespace prescient
 
-static_assert(prescient::OnsetDetector<prescient::MotionOnsetDetector<double>>);
-static_assert(prescient::TaskClassifier<prescient::TaskRecognizer<double>>);
-static_assert(prescient::TaskClassifier<prescient::TaskRecognizer<double, 20>>);
+static_assert(prescient::RedatableOnsetDetector<prescient::MotionOnsetDetector<double>>);
+static_assert(prescient::ExcludingClassifier<prescient::TaskRecognizer<double>>);
+static_assert(prescient::ScoredClassifier<prescient::TaskRecognizer<double>>);
+static_assert(prescient::ExcludingClassifier<prescient::TaskRecognizer<double, 20>>);
+static_assert(prescient::ScoredClassifier<prescient::TaskRecognizer<double, 20>>);

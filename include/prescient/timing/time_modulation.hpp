@@ -460,7 +460,7 @@ template <typename Scalar, typename At, typename Out, typename Scratch>
 
 }  // namespace prescient
 
-static_assert(prescient::PhaseEstimator<prescient::DiscreteAlphaEstimator<double>>);
-static_assert(prescient::PhaseEstimator<prescient::ContinuousAlphaEstimator<double>>);
-static_assert(prescient::PhaseEstimator<prescient::MarginalAlphaEstimator<double>>);
-static_assert(prescient::PhaseEstimator<prescient::MarginalAlphaEstimator<double, 20>>);
+static_assert(prescient::UncertainPhaseEstimator<prescient::DiscreteAlphaEstimator<double>>);
+static_assert(prescient::UncertainPhaseEstimator<prescient::ContinuousAlphaEstimator<double>>);
+static_assert(prescient::UncertainPhaseEstimator<prescient::MarginalAlphaEstimator<double>>);
+static_assert(prescient::UncertainPhaseEstimator<prescient::MarginalAlphaEstimator<double, 20>>);
