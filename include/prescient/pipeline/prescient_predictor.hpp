@@ -255,9 +255,8 @@ struct PredictorParts {
   [[nodiscard]] static Blender make_blender(const Tasks& tasks, const PredictorSettings& s) {
     if (s.ticks_per_unit.size() != 0 && s.ticks_per_unit.size() != tasks.signals())
       throw Error("PrescientPredictor: ticks_per_unit needs one value per signal (" + std::to_string(tasks.signals()) + ")");
-    const Eigen::Matrix<Scalar, Eigen::Dynamic, 1> per_unit =
-        s.ticks_per_unit.size() ? Eigen::Matrix<Scalar, Eigen::Dynamic, 1>(s.ticks_per_unit.template cast<Scalar>())
-                                : Eigen::Matrix<Scalar, Eigen::Dynamic, 1>::Ones(tasks.signals());
+    using V = typename Blender::Vector;
+    const V per_unit = s.ticks_per_unit.size() ? V(s.ticks_per_unit.template cast<Scalar>()) : V(V::Ones(tasks.signals()));
     return Blender(per_unit, s.min_ramp_ticks, s.max_ramp_ticks);
   }
 };
@@ -310,7 +309,6 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic, typename Parts =
 class PrescientPredictor {
  public:
   using Tasks = TaskSet<Scalar, Bases>;
-  using PartsType = Parts;
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
 
