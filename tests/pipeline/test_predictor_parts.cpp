@@ -118,6 +118,19 @@ struct NoEstimateParts : PredictorParts<double> {
   [[nodiscard]] static Timing make_timing(const Tasks& tasks, const PredictorSettings&) { return Timing(tasks); }
 };
 
+/// A backward-delay estimator that says the robot's state comes back at once: τ̂_b = 0 whatever
+/// it measures.
+struct NoBackwardDelay {
+  long added = 0;
+  void reset() noexcept { added = 0; }
+  void add(double) noexcept { ++added; }
+  [[nodiscard]] double estimate_s() const noexcept { return 0.0; }
+};
+struct NoBackwardDelayParts : PredictorParts<double> {
+  using BackwardDelay = NoBackwardDelay;
+  [[nodiscard]] static BackwardDelay make_backward_delay(const Tasks&, const PredictorSettings&) { return {}; }
+};
+
 /// A factory that returns something else than the part's type.
 struct WrongFactoryParts : PredictorParts<double> {
   [[nodiscard]] static int make_recognizer(const Tasks&, const PredictorSettings&) { return 0; }
@@ -138,6 +151,7 @@ static_assert(PhaseEstimator<NoEstimate> && !UncertainPhaseEstimator<NoEstimate>
 static_assert(UncertainPhaseEstimator<ContinuousAlphaEstimator<double>> && UncertainPhaseEstimator<DiscreteAlphaEstimator<double>>);
 static_assert(PredictorPartsFor<NoEstimateParts, double, Eigen::Dynamic>);
 static_assert(!PredictorPartsFor<WrongFactoryParts, double, Eigen::Dynamic>);
+static_assert(PredictorPartsFor<NoBackwardDelayParts, double, Eigen::Dynamic>);
 
 /// A packet as the predictor received it, and the tick it arrived at.
 struct Arrival {
@@ -149,16 +163,17 @@ struct Arrival {
 /// What a streamed motion gave: per tick the mode and the state's duration; every arrival.
 struct Trace {
   std::vector<PredictorMode> modes;
-  std::vector<double> durations, onsets;
+  std::vector<double> durations, onsets, backward;
   std::vector<bool> soft;
   std::vector<Vector> gaps;  ///< reference − newest received sample
   std::vector<Arrival> arrivals;
 };
 
-/// Streams `demo` (held at its end for 1 s) through a constant 0.5 s forward delay at 100 Hz.
+/// Streams `demo` (held at its end for 1 s) through `delay` (by default a constant 0.5 s) at
+/// 100 Hz.
 template <typename Predictor>
-Trace stream(Predictor& p, const Demonstration& demo) {
-  DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, demo.signals());
+Trace stream(Predictor& p, const Demonstration& demo, DelayModel delay = {0.5, 0.0}) {
+  DelayedChannel<double> ch(delay, 1, 1024, demo.signals());
   Vector y(demo.signals()), ref(Vector::Zero(demo.signals()));
   Trace tr;
   for (long k = 0; k < demo.samples() + 150; ++k) {
@@ -174,6 +189,7 @@ Trace stream(Predictor& p, const Demonstration& demo) {
     tr.modes.push_back(p.state().mode);
     tr.durations.push_back(p.state().duration_s);
     tr.onsets.push_back(p.state().onset_s);
+    tr.backward.push_back(p.state().backward_delay_s);
     tr.soft.push_back(p.state().soft);
     tr.gaps.push_back(ref - p.receiver().newest());
   }
@@ -364,4 +380,61 @@ TEST_CASE("a time modulation without estimate() is predicted at its duration alo
     CHECK((a.gaps[k] - b.gaps[k]).norm() == 0);
   }
   CHECK(without.state().duration_log_sigma == 0);
+}
+
+TEST_CASE("the backward-delay estimate is a part", "[pipeline][parts]") {
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 700, 2.5, 2.5)[0];
+  // The default part against the receiver's own estimates, on a jittery channel that loses and
+  // duplicates packets: the paper's mean, or the EWMA, at every tick.
+  DelayModel jittery{0.5, 0.1};
+  jittery.loss_probability = 0.1;
+  jittery.duplicate_probability = 0.1;
+  for (const bool paper : {true, false}) {
+    PredictorSettings s;
+    s.paper_backward_delay = paper;
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch(jittery, 3, 1024, demo.signals());
+    Vector y(demo.signals()), ref(Vector::Zero(demo.signals()));
+    long differ = 0, checked = 0;
+    for (long k = 0; k < demo.samples() + 150; ++k) {
+      const double now = 0.01 * double(k);
+      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      if (p.tick(now, ref) == Status::warming_up) continue;
+      const double mean = p.receiver().mean_forward_delay_s(), recent = p.receiver().recent_forward_delay_s();
+      CHECK(p.state().backward_delay_s == (paper ? mean : recent));
+      differ += std::abs(mean - recent) > 1e-3;
+      ++checked;
+    }
+    CAPTURE(paper, checked, differ, p.receiver().duplicates(), p.receiver().stale(), p.receiver().lost());
+    CHECK(checked > 300);
+    CHECK(differ > 100);  // the two estimates are told apart
+    CHECK(p.receiver().duplicates() > 10);
+    CHECK(p.receiver().stale() > 10);
+  }
+
+  // A caller's estimator of τ̂_b = 0 turns Eq. (18)'s anticipation t* + τ_f + τ̂_b into Eq. (17)'s
+  // t* + τ_f: the same references to the bit as the library's with forward compensation, and
+  // not those of the library's round trip.
+  PredictorSettings round_trip, forward;
+  forward.compensation = Compensation::forward;
+  PrescientPredictor<double, Eigen::Dynamic, NoBackwardDelayParts> zero(tasks, round_trip);
+  PrescientPredictor<double> fwd(tasks, forward), full(tasks, round_trip);
+  const Trace z = stream(zero, demo), f = stream(fwd, demo), r = stream(full, demo);
+  REQUIRE(count(z, PredictorMode::predicting) > 50);
+  REQUIRE(z.modes == f.modes);
+  double rt_gap = 0;
+  for (std::size_t k = 0; k < z.gaps.size(); ++k) {
+    CHECK((z.gaps[k] - f.gaps[k]).norm() == 0);
+    CHECK(z.backward[k] == 0);
+    rt_gap = std::max(rt_gap, (r.gaps[k] - f.gaps[k]).norm());
+  }
+  CAPTURE(rt_gap, r.backward.back());
+  CHECK(r.backward.back() >= 0.5 - 1e-9);  // the channel's 0.5 s, measured at 10 ms ticks
+  CHECK(r.backward.back() <= 0.51);
+  CHECK(rt_gap > 0.05);
+  // It was fed every packet the receiver did not reject or drop as a duplicate.
+  CHECK(zero.backward_delay().added == zero.receiver().received());
 }

@@ -162,6 +162,18 @@ struct EwmaDelayEstimator {
   [[nodiscard]] double estimate_s() const noexcept { return mean_s; }
 };
 
+/// The predictor's default τ̂_b: the paper's mean of the measured forward delays, or the
+/// time-varying EWMA estimate (PredictorSettings::paper_backward_delay chooses at construction).
+/// Both are kept, so that the choice costs nothing per packet.
+struct BackwardDelayEstimator {
+  bool paper = true;  ///< true: MeanDelayEstimator; false: EwmaDelayEstimator.
+  MeanDelayEstimator mean;
+  EwmaDelayEstimator recent;
+  void reset() noexcept { mean.reset(), recent.reset(); }
+  void add(double measured_forward_s) noexcept { mean.add(measured_forward_s), recent.add(measured_forward_s); }
+  [[nodiscard]] double estimate_s() const noexcept { return paper ? mean.estimate_s() : recent.estimate_s(); }
+};
+
 /// Clock-offset estimate for unsynchronised clocks from request/response time stamps (the NTP
 /// formula, keeping the exchange with the smallest round trip): offset = receiver − sender clock.
 struct ClockOffsetEstimator {
@@ -321,3 +333,4 @@ static_assert(prescient::DelayChannel<prescient::DelayedChannel<double>>);
 static_assert(prescient::SampleReceiver<prescient::PacketReceiver<double>>);
 static_assert(prescient::DelayEstimator<prescient::MeanDelayEstimator>);
 static_assert(prescient::DelayEstimator<prescient::EwmaDelayEstimator>);
+static_assert(prescient::DelayEstimator<prescient::BackwardDelayEstimator>);

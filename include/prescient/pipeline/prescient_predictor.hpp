@@ -42,7 +42,7 @@ struct PredictorSettings {
   bool grid_timing = true;
   MarginalTimingSettings marginal_timing = MarginalTimingSettings::predictive();
   Compensation compensation = Compensation::round_trip;
-  bool paper_backward_delay = true;  ///< τ̂_b = mean measured τ_f (paper); false: EWMA estimate.
+  bool paper_backward_delay = true;  ///< τ̂_b = mean measured τ_f (paper); false: EWMA estimate (PredictorParts::make_backward_delay).
   double period_s = 0.01;            ///< Control period (100 Hz).
   double onset_fraction = 0.05;      ///< Onset: speed above this fraction of the typical peak speed.
   double stop_fraction = 0.02;       ///< Stopped: speed below this fraction of the peak speed …
@@ -215,10 +215,12 @@ struct PredictorState {
 
 /// The stages PrescientPredictor composes that a caller may replace: each a type and a factory
 /// that builds it from the task set and the settings. The defaults are this library's: the
-/// onset detector (threshold PredictorSettings::onset_fraction × the typical peak speed), the
-/// recognizer (PredictorSettings::recognition), the continuous time modulation
-/// (PredictorSettings::timing) and the policy blender (Eq. (19)–(20) with
-/// PredictorSettings::ticks_per_unit, min_ramp_ticks, max_ramp_ticks).
+/// backward-delay estimator (the paper's mean of the measured τ_f, or the EWMA estimate, by
+/// PredictorSettings::paper_backward_delay), the onset detector (threshold
+/// PredictorSettings::onset_fraction × the typical peak speed), the recognizer
+/// (PredictorSettings::recognition), the continuous time modulation (PredictorSettings::timing)
+/// and the policy blender (Eq. (19)–(20) with PredictorSettings::ticks_per_unit,
+/// min_ramp_ticks, max_ramp_ticks).
 ///
 /// To replace one stage, derive from this and declare the new type and its factory under the
 /// same names; the others are inherited:
@@ -229,18 +231,24 @@ struct PredictorState {
 ///     };
 ///     PrescientPredictor<double, Eigen::Dynamic, MyParts> predictor(tasks, settings);
 ///
-/// PredictorPartsFor says what the predictor needs of each part. The receiver, the buffer of
+/// PredictorPartsFor says what the predictor needs of each part. The backward-delay estimator
+/// is fed τ_f (Eq. (15)) of every packet that is neither a duplicate nor rejected, late ones
+/// included, and its estimate is τ̂_b of Eq. (18). The receiver, the buffer of
 /// following samples, the ProMP conditioners and the optional grid time modulation and
 /// continuation stay the library's: they are the protocol and the model, not a choice of
 /// algorithm.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 struct PredictorParts {
   using Tasks = TaskSet<Scalar, Bases>;
+  using BackwardDelay = BackwardDelayEstimator;
   using Onset = MotionOnsetDetector<Scalar>;
   using Recognizer = TaskRecognizer<Scalar, Bases>;
   using Timing = ContinuousAlphaEstimator<Scalar, Bases>;
   using Blender = PolicyBlender<Scalar>;
 
+  [[nodiscard]] static BackwardDelay make_backward_delay(const Tasks&, const PredictorSettings& s) {
+    return BackwardDelay{s.paper_backward_delay, {}, {}};
+  }
   /// Throws Error if PredictorSettings::onset_fraction is not positive.
   [[nodiscard]] static Onset make_onset(const Tasks& tasks, const PredictorSettings& s) {
     if (!(s.onset_fraction > 0) || !std::isfinite(s.onset_fraction))
@@ -282,13 +290,14 @@ struct PaperPredictorParts : PredictorParts<Scalar, Bases> {
 /// construction.
 template <typename P, typename Scalar, int Bases>
 concept PredictorPartsFor =
-    OnsetDetector<typename P::Onset> && TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> &&
+    DelayEstimator<typename P::BackwardDelay> && OnsetDetector<typename P::Onset> && TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> &&
     Blender<typename P::Blender> &&
     std::same_as<typename P::Onset::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Recognizer::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Timing::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Blender::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     requires(const TaskSet<Scalar, Bases>& tasks, const PredictorSettings& s) {
+      { P::make_backward_delay(tasks, s) } -> std::same_as<typename P::BackwardDelay>;
       { P::make_onset(tasks, s) } -> std::same_as<typename P::Onset>;
       { P::make_recognizer(tasks, s) } -> std::same_as<typename P::Recognizer>;
       { P::make_timing(tasks, s) } -> std::same_as<typename P::Timing>;
@@ -302,7 +311,7 @@ concept PredictorPartsFor =
 /// modulation's grid of conditioners per task, with continuation_weight > 0 the tables of every
 /// demonstration, the sample history, the buffers);
 /// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
-/// `Parts` are the onset detector, recognizer, time modulation and blender it composes
+/// `Parts` are the backward-delay estimator, onset detector, recognizer, time modulation and blender it composes
 /// (PredictorParts, the library's, by default; PaperPredictorParts for Eq. (10)).
 template <typename Scalar = double, int Bases = Eigen::Dynamic, typename Parts = PredictorParts<Scalar, Bases>>
   requires PredictorPartsFor<Parts, Scalar, Bases>
@@ -317,6 +326,7 @@ class PrescientPredictor {
         s_(with_history(tasks, std::move(settings))),
         n_(tasks.signals()),
         receiver_(tasks.signals(), s_.max_delay_s),
+        backward_(Parts::make_backward_delay(tasks, s_)),
         onset_(Parts::make_onset(tasks, s_)),
         redater_(Parts::make_onset(tasks, s_)),
         recognizer_(Parts::make_recognizer(tasks, s_)),
@@ -394,6 +404,7 @@ class PrescientPredictor {
   /// Forgets the motion and every packet (a new session).
   void reset() noexcept {
     receiver_.reset();
+    backward_.reset();
     new_motion();
     state_ = {};
     reference_.setZero();
@@ -408,6 +419,7 @@ class PrescientPredictor {
     if (verdict == PacketReceiver<Scalar>::Verdict::rejected) return Status::invalid_input;
     if (verdict == PacketReceiver<Scalar>::Verdict::duplicate) return Status::ok;
     const Scalar sent = p.send_time_s + clock_offset_s;
+    backward_.add(double(now_s - sent));
     const bool newest = verdict == PacketReceiver<Scalar>::Verdict::newest;
     const bool kept = store(sent, p.values);
     if (newest) track_speed(sent, p.values);
@@ -473,7 +485,7 @@ class PrescientPredictor {
     }
     delayed_ = receiver_.newest();
     state_.forward_delay_s = double(receiver_.newest_delay_s());
-    state_.backward_delay_s = s_.paper_backward_delay ? receiver_.mean_forward_delay_s() : receiver_.recent_forward_delay_s();
+    state_.backward_delay_s = double(backward_.estimate_s());
     if (mode_ == PredictorMode::waiting) mode_ = PredictorMode::delayed;
 
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !decided_once_ && !state_.unknown_task &&
@@ -540,6 +552,8 @@ class PrescientPredictor {
 
   [[nodiscard]] const PredictorState& state() const noexcept { return state_; }
   [[nodiscard]] const PacketReceiver<Scalar>& receiver() const noexcept { return receiver_; }
+  /// The backward-delay estimator: τ̂_b is its estimate at the last tick (PredictorState).
+  [[nodiscard]] const typename Parts::BackwardDelay& backward_delay() const noexcept { return backward_; }
   /// The recognizer. Once the prediction of a decided task has blended in, it is not fed until
   /// the decision fails (PredictorSettings::recognition_catch_up): its scores then stop there.
   [[nodiscard]] const typename Parts::Recognizer& recognizer() const noexcept { return recognizer_; }
@@ -1025,6 +1039,7 @@ class PrescientPredictor {
   PredictorSettings s_;
   Eigen::Index n_;
   PacketReceiver<Scalar> receiver_;
+  typename Parts::BackwardDelay backward_;
   typename Parts::Onset onset_, redater_;  // redater_: onset re-dating over the sorted history
   typename Parts::Recognizer recognizer_;
   typename Parts::Timing timing_;
