@@ -6,6 +6,7 @@
 
 #include <prescient/prescient.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <optional>
 #include <string>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 namespace prescient::eval {
@@ -55,18 +57,31 @@ inline Eigen::Index training_index(const TaskSet<double>& tasks, const std::stri
   throw Error("test task '" + name + "' is not among the training tasks");
 }
 
-/// RMS over the samples [from, end) of a demo, per signal, then averaged over signals, of the
-/// difference between the demo and `predict(t_since_start, out)`.
+/// `predict(t_since_start, out)` at every sample [from, end) of a demo, one row per sample.
 template <typename F>
-double rms_after(const Demonstration& d, Eigen::Index from, F&& predict) {
-  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(d.signals());
+Eigen::MatrixXd predictions_after(const Demonstration& d, Eigen::Index from, F&& predict) {
+  Eigen::MatrixXd rows(std::max<Eigen::Index>(0, d.samples() - from), d.signals());
   Eigen::VectorXd out(d.signals());
-  if (from >= d.samples()) return 0.0;
   for (Eigen::Index k = from; k < d.samples(); ++k) {
     predict(d.time_s(k) - d.time_s(0), out);
-    sq += (out - d.values.row(k).transpose()).array().square();
+    rows.row(k - from) = out.transpose();
   }
+  return rows;
+}
+
+/// RMS over the samples [from, end) of a demo, per signal, then averaged over signals, of the
+/// difference between the demo and `predicted` (predictions_after()); 0 if there is none.
+inline double rms_of(const Demonstration& d, Eigen::Index from, const Eigen::MatrixXd& predicted) {
+  if (from >= d.samples()) return 0.0;
+  Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(d.signals());
+  for (Eigen::Index k = from; k < d.samples(); ++k) sq += (predicted.row(k - from) - d.values.row(k)).array().square().transpose();
   return (sq / double(d.samples() - from)).sqrt().mean();
+}
+
+/// rms_of() the predictions `predict(t_since_start, out)`.
+template <typename F>
+double rms_after(const Demonstration& d, Eigen::Index from, F&& predict) {
+  return rms_of(d, from, predictions_after(d, from, std::forward<F>(predict)));
 }
 
 /// The file name stem of a demo in the files `--predictions` writes: its CSV file's stem, or
@@ -108,20 +123,18 @@ void write_csv(const std::filesystem::path& file, const std::vector<std::string>
 }
 
 /// Writes the prediction of the rest after a cut (`--predictions`): `t` (seconds since the demo's
-/// first sample), the demo's signals and `<signal>_predicted`, at every sample from `from` on.
-/// These are the samples and the values the cut's RMS error is computed from.
-template <typename F>
-void write_rest(const std::filesystem::path& file, const Demonstration& d, Eigen::Index from, F&& predict) {
+/// first sample), the demo's signals and `<signal>_predicted` (the rows of `predicted`, from
+/// predictions_after()), at every sample from `from` on. These are the samples and the values
+/// the cut's RMS error is computed from.
+inline void write_rest(const std::filesystem::path& file, const Demonstration& d, Eigen::Index from,
+                       const Eigen::MatrixXd& predicted) {
   std::vector<std::string> columns = d.names;
   for (const auto& n : d.names) columns.push_back(n + "_predicted");
   const Eigen::Index n = d.signals();
-  Eigen::VectorXd out(n);
   write_csv(file, columns, from, d.samples(), [&](Eigen::Index k, Eigen::VectorXd& values) {
-    const double t = d.time_s(k) - d.time_s(0);
-    predict(t, out);
     values.head(n) = d.values.row(k).transpose();
-    values.tail(n) = out;
-    return t;
+    values.tail(n) = predicted.row(k - from).transpose();
+    return d.time_s(k) - d.time_s(0);
   });
 }
 
@@ -243,8 +256,9 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
         out(n) = m(n) + offset_fade_factor(var_t(n), var_last(n), s.predictor.offset_fade) * (out(n) - m(n));
     }
   };
-  if (!write_to.empty()) write_rest(write_to, d, cut, prediction);
-  return rms_after(d, cut, prediction);
+  const Eigen::MatrixXd rest = predictions_after(d, cut, prediction);
+  if (!write_to.empty()) write_rest(write_to, d, cut, rest);
+  return rms_of(d, cut, rest);
 }
 
 /// `t` with its means and counts computed from its per-trial figures; each cut's mean is over
