@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 using namespace prescient;
@@ -116,6 +117,42 @@ TEST_CASE("the receiver keeps the newest sample and measures tau_f (Eq. 15)", "[
   p.values = Eigen::VectorXd::Zero(1);
   CHECK(off.receive(p, 3.5, -97.0) == V::newest);
   CHECK(off.newest_delay_s() == Approx(0.5));
+}
+
+TEST_CASE("the receiver rejects values outside its bounds", "[channel][errors]") {
+  using V = PacketReceiver<double>::Verdict;
+  PacketReceiver<double> rx(2);
+  const auto packet = [](std::uint64_t seq, double a, double b) {
+    Packet<double> p;
+    p.sequence = seq;
+    p.send_time_s = 0.1 * double(seq);
+    p.values = Eigen::Vector2d(a, b);
+    return p;
+  };
+  // By default: ± the cube root of the largest double.
+  const double big = PacketReceiver<double>::largest_value();
+  CHECK(big == Approx(5.64e102).epsilon(1e-3));
+  CHECK(std::isfinite(1e6 * big * big));  // a million squares sum without overflow
+  CHECK(rx.receive(packet(0, 1e100, -1e100), 1.0) == V::newest);
+  CHECK(rx.receive(packet(1, 1e200, 0), 1.0) == V::rejected);
+  CHECK(rx.receive(packet(2, 0, -std::numeric_limits<double>::infinity()), 1.0) == V::rejected);
+  CHECK(rx.newest() == Eigen::Vector2d(1e100, -1e100));
+  // Narrowed per signal; the bounds themselves are inside; infinite ones are clipped.
+  const double inf = std::numeric_limits<double>::infinity();
+  CHECK(rx.set_bounds(Eigen::Vector2d(-1, -inf), Eigen::Vector2d(1, 5)) == Status::ok);
+  CHECK(rx.lower_bounds()(1) == -big);
+  CHECK(rx.receive(packet(3, 1, -1e50), 1.0) == V::newest);
+  CHECK(rx.receive(packet(4, 1.5, 0), 1.0) == V::rejected);
+  CHECK(rx.receive(packet(5, 0, 5.001), 1.0) == V::rejected);
+  CHECK(rx.rejected() == 4);
+  CHECK(rx.lost() == 2);  // 4 and 5 were never taken
+  // Bad bounds leave them as they were; reset() keeps them.
+  CHECK(rx.set_bounds(Eigen::Vector2d(2, 0), Eigen::Vector2d(1, 1)) == Status::invalid_input);
+  CHECK(rx.set_bounds(Eigen::Vector2d(0, std::nan("")), Eigen::Vector2d(1, 1)) == Status::invalid_input);
+  CHECK(rx.set_bounds(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones()) == Status::invalid_input);
+  rx.reset();
+  CHECK(rx.upper_bounds() == Eigen::Vector2d(1, 5));
+  CHECK(rx.receive(packet(6, 1.5, 0), 1.0) == V::rejected);
 }
 
 TEST_CASE("a sender that restarts its numbering is followed, and its earlier packets in flight are stale", "[channel]") {

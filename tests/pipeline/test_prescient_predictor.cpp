@@ -7,6 +7,7 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -545,6 +546,81 @@ TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][error
   none = {};
   none.timing_catch_up = 1;
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, none), Catch::Contains("timing_catch_up"));
+}
+
+TEST_CASE("a glitched packet outside the bounds is rejected as if it had been lost", "[pipeline][errors]") {
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 700, 2.5, 2.5)[0];
+  // Signal 0 of the packet sent at 1.5 s, mid-motion, becomes `glitch`; or that packet is lost.
+  struct Result {
+    std::vector<Eigen::VectorXd> refs;
+    long predicting = 0, rejected = 0;
+  };
+  const auto run = [&](const PredictorSettings& s, double glitch, bool lost) {
+    PrescientPredictor<double> p(tasks, s);
+    Result r;
+    Eigen::VectorXd ref = Eigen::VectorXd::Zero(2);
+    stream_demo(
+        demo,
+        [&](const Packet<double>& pk, double now) {
+          if (pk.sequence != 150) {
+            static_cast<void>(p.receive(pk, now));
+          } else if (!lost) {
+            Packet<double> g = pk;
+            g.values(0) = glitch;
+            r.rejected += p.receive(g, now) == Status::invalid_input;
+          }
+        },
+        [&](double now) {
+          static_cast<void>(p.tick(now, ref));
+          r.refs.push_back(ref);
+          r.predicting += now > 2.0 && p.state().mode == PredictorMode::predicting;
+        });
+    CHECK(p.receiver().rejected() == r.rejected);
+    return r;
+  };
+  const auto same = [](const Result& a, const Result& b) {
+    for (std::size_t k = 0; k < a.refs.size(); ++k)
+      if (!(a.refs[k] == b.refs[k])) return false;
+    return a.refs.size() == b.refs.size();
+  };
+  const auto finite = [](const Result& a) {
+    return std::all_of(a.refs.begin(), a.refs.end(), [](const Eigen::VectorXd& v) { return v.allFinite(); });
+  };
+  PredictorSettings defaults;
+  const Result lost = run(defaults, 0, true);
+  REQUIRE(lost.predicting > 20);  // the glitch arrives while the prediction runs
+  // By default a value the conditioning cannot square is rejected: the references are those of
+  // the lost packet to the bit. A finite glitch within the bound is taken (and fallen back from);
+  // the references stay finite.
+  const Result huge = run(defaults, 1e200, false), large = run(defaults, 1e6, false);
+  CHECK(huge.rejected == 1);
+  CHECK(same(huge, lost));
+  CHECK(large.rejected == 0);
+  CHECK(!same(large, lost));
+  CHECK(finite(large));
+  // With the caller's bounds (the shape's workspace), the same glitch is rejected.
+  PredictorSettings bounded;
+  bounded.lower_bounds = Eigen::Vector2d(-100, -100);
+  bounded.upper_bounds = Eigen::Vector2d(100, 100);
+  const Result kept_out = run(bounded, 1e6, false);
+  CHECK(kept_out.rejected == 1);
+  CHECK(same(kept_out, lost));
+  // One side alone is a bound on that side; the other stays at the default.
+  PredictorSettings upper;
+  upper.upper_bounds = Eigen::Vector2d(100, 100);
+  CHECK(run(upper, 1e6, false).rejected == 1);
+  CHECK(run(upper, -1e6, false).rejected == 0);
+  // Bad bounds: a clear error.
+  PredictorSettings bad;
+  bad.lower_bounds = Eigen::Vector3d::Zero();
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("lower_bounds"));
+  bad = {};
+  bad.lower_bounds = Eigen::Vector2d(0, 1);
+  bad.upper_bounds = Eigen::Vector2d(1, 0);
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("lower <= upper"));
+  bad.upper_bounds = Eigen::Vector2d(1, std::nan(""));
+  CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("lower <= upper"));
 }
 
 TEST_CASE("anchoring makes the prediction continuous with the newest received sample", "[pipeline]") {

@@ -192,6 +192,22 @@ TEST_CASE("learning rejects bad demonstrations with a message naming them", "[le
     demos[0].values(3, 1) = std::nan("");
     CHECK_THROWS_WITH(learn_promp(demos), Catch::Contains("synthetic demo 0") && Catch::Contains("not finite"));
   }
+  SECTION("a value too large to square") {
+    // Up to the cube root of the largest double (5.6e102) a model is learned, and it is the
+    // unscaled one scaled; above it, an error names the demo, the sample and the signal.
+    auto scaled = demos;
+    for (auto& d : scaled) d.values *= 1e100;
+    const auto model = learn_promp(scaled), unscaled = learn_promp(demos);
+    CHECK(model.mean_weights().allFinite());
+    CHECK((model.mean_weights() / 1e100 - unscaled.mean_weights()).norm() <= 1e-9 * unscaled.mean_weights().norm());
+    CHECK((model.mean_at(0.5) / 1e100 - unscaled.mean_at(0.5)).norm() <= 1e-9 * unscaled.mean_at(0.5).norm());
+    demos[1].values(4, 0) = -1e200;
+    CHECK_THROWS_WITH(learn_promp(demos), Catch::Contains("synthetic demo 1") && Catch::Contains("sample 4") &&
+                                              Catch::Contains("-1e+200") && Catch::Contains("rescale"));
+    demos[1].values(4, 0) = 1e13;  // finite in float, but not its square's square
+    CHECK_NOTHROW(learn_promp(demos));
+    CHECK_THROWS_WITH(learn_promp<float>(demos), Catch::Contains("sample 4") && Catch::Contains("rescale"));
+  }
   SECTION("one sample") {
     demos[0].time_s.conservativeResize(1);
     demos[0].values.conservativeResize(1, 2);

@@ -205,6 +205,10 @@ struct ClockOffsetEstimator {
 /// every packet after a restart would be stale, and the newest sample would stay the last one
 /// before it. Losses are counted per numbering, from the lowest sequence number received.
 ///
+/// A value outside the receiver's bounds is rejected like a non-finite one. The bounds are
+/// ± largest_value() unless set_bounds() narrows them (a joint's limits, a workspace): a glitch
+/// of 10¹⁵⁰ in one packet is finite, but it would overflow the conditioning's squares.
+///
 /// Not a buffer of every packet: the caller decides what to keep (the predictor stores the
 /// observations it conditions on). Allocation-free after construction.
 template <typename Scalar = double>
@@ -221,7 +225,28 @@ class PacketReceiver {
     if (signals < 1) throw Error("PacketReceiver: need at least one signal");
     if (!(max_delay_s > 0) || !std::isfinite(max_delay_s)) throw Error("PacketReceiver: max_delay_s must be > 0");
     newest_.setZero();
+    lower_ = Vector::Constant(signals, -largest_value());
+    upper_ = Vector::Constant(signals, largest_value());
   }
+
+  /// The largest magnitude a value may have: the cube root of Scalar's largest (5.6 · 10¹⁰² for
+  /// double, 7 · 10¹² for float). The conditioning squares the values and multiplies them once
+  /// more; learn_promp() refuses demonstrations beyond it for the same reason.
+  [[nodiscard]] static Scalar largest_value() noexcept { return std::cbrt(std::numeric_limits<Scalar>::max()); }
+
+  /// Packets with a value outside [lower, upper] (per signal) are rejected from now on; the
+  /// bounds are clipped to ± largest_value(), so infinite ones mean no bound but that. Wrong
+  /// sizes, NaN or lower > upper: invalid_input, bounds unchanged. reset() keeps them.
+  [[nodiscard]] Status set_bounds(const Eigen::Ref<const Vector>& lower, const Eigen::Ref<const Vector>& upper) noexcept {
+    if (lower.size() != newest_.size() || upper.size() != newest_.size()) return Status::invalid_input;
+    for (Eigen::Index i = 0; i < lower.size(); ++i)
+      if (!(lower(i) <= upper(i))) return Status::invalid_input;  // NaN too
+    lower_ = lower.cwiseMax(-largest_value());
+    upper_ = upper.cwiseMin(largest_value());
+    return Status::ok;
+  }
+  [[nodiscard]] const Vector& lower_bounds() const noexcept { return lower_; }
+  [[nodiscard]] const Vector& upper_bounds() const noexcept { return upper_; }
 
   void reset() noexcept {
     has_newest_ = restarted_ = false;
@@ -237,14 +262,14 @@ class PacketReceiver {
 
   /// Processes one packet that arrived at `now_s` (receiver clock). `clock_offset_s` is added to
   /// the send stamp when the clocks are not synchronised (receiver − sender). A packet with
-  /// non-finite content, wrong size, an arrival before its send time or a delay above
-  /// `max_delay_s` is rejected (counted, never used).
+  /// non-finite content or a value outside the bounds (set_bounds()), wrong size, an arrival
+  /// before its send time or a delay above `max_delay_s` is rejected (counted, never used).
   Verdict receive(const Packet<Scalar>& p, Scalar now_s, Scalar clock_offset_s = 0) noexcept {
     const Scalar sent = p.send_time_s + clock_offset_s;
     const Scalar delay = now_s - sent;
-    bool finite = p.values.size() == newest_.size() && std::isfinite(sent) && std::isfinite(now_s);
-    for (Eigen::Index i = 0; finite && i < p.values.size(); ++i) finite = std::isfinite(p.values(i));
-    if (!finite || delay < Scalar(-1e-9) || delay > Scalar(max_delay_s_)) {
+    bool good = p.values.size() == newest_.size() && std::isfinite(sent) && std::isfinite(now_s);
+    for (Eigen::Index i = 0; good && i < p.values.size(); ++i) good = p.values(i) >= lower_(i) && p.values(i) <= upper_(i);
+    if (!good || delay < Scalar(-1e-9) || delay > Scalar(max_delay_s_)) {
       ++rejected_;
       return Verdict::rejected;
     }
@@ -310,7 +335,7 @@ class PacketReceiver {
   [[nodiscard]] long restarts() const noexcept { return restarts_; }
 
  private:
-  Vector newest_;
+  Vector newest_, lower_, upper_;
   double max_delay_s_;
   std::vector<std::uint64_t> seen_;  // sequence numbers seen, by sequence modulo the window
   bool has_newest_ = false;

@@ -155,6 +155,12 @@ struct PredictorSettings {
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
   double max_delay_s = 30.0;        ///< Packets later than this are rejected.
+  /// Packets with a value outside [lower_bounds, upper_bounds] (per signal: a joint's limits, a
+  /// workspace) are rejected as non-finite ones are: receive() returns invalid_input and
+  /// receiver().rejected() counts them. Empty: ± PacketReceiver::largest_value() (5.6 · 10¹⁰²
+  /// for double), so that one glitched packet cannot overflow the conditioning; infinite
+  /// entries are clipped to it.
+  Eigen::VectorXd lower_bounds, upper_bounds;
 
   /// The paper's method, with PaperPredictorParts: recognition by Eq. (9)'s L1 distance at the
   /// mean duration T̄ only, decided after RecognitionSettings::decision_time_s (1 s) of motion,
@@ -371,6 +377,16 @@ class PrescientPredictor {
       throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
     if (!(s_.offset_fade >= 0) || !std::isfinite(s_.offset_fade))
       throw Error("PrescientPredictor: offset_fade must be finite and >= 0");
+    if (s_.lower_bounds.size() || s_.upper_bounds.size()) {
+      const Eigen::Index n = tasks.signals();
+      const Vector lo = s_.lower_bounds.size() ? Vector(s_.lower_bounds.template cast<Scalar>())
+                                               : Vector(Vector::Constant(n, -std::numeric_limits<Scalar>::infinity()));
+      const Vector hi = s_.upper_bounds.size() ? Vector(s_.upper_bounds.template cast<Scalar>())
+                                               : Vector(Vector::Constant(n, std::numeric_limits<Scalar>::infinity()));
+      if (lo.size() != n || hi.size() != n || receiver_.set_bounds(lo, hi) != Status::ok)
+        throw Error("PrescientPredictor: lower_bounds and upper_bounds need one value per signal (" + std::to_string(n) +
+                    ") or none, and lower <= upper");
+    }
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));

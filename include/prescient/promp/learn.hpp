@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
@@ -62,7 +63,10 @@ struct LearningSettings {
 
 namespace detail {
 
-inline void check_demonstration(const Demonstration& d, const std::vector<std::string>& names) {
+/// Throws Error naming the demonstration if it does not fit `names`, has fewer than 2 samples,
+/// non-finite or non-increasing times, or a value that is not finite or above `largest` in
+/// magnitude.
+inline void check_demonstration(const Demonstration& d, const std::vector<std::string>& names, double largest) {
   const std::string where = d.source.empty() ? std::string("demonstration") : d.source;
   if (d.names != names) throw Error(where + ": its signals differ from the first demonstration's");
   if (d.values.cols() != Eigen::Index(names.size()))
@@ -80,6 +84,12 @@ inline void check_demonstration(const Demonstration& d, const std::vector<std::s
       if (!std::isfinite(d.values(k, n)))
         throw Error(where + ": sample " + std::to_string(k) + " of signal '" + names[std::size_t(n)] +
                     "' is not finite");
+      else if (std::abs(d.values(k, n)) > largest) {
+        char text[96];
+        std::snprintf(text, sizeof text, "%.6g, above %.3g", d.values(k, n), largest);
+        throw Error(where + ": sample " + std::to_string(k) + " of signal '" + names[std::size_t(n)] + "' is " + text +
+                    " in magnitude: the covariances of Eq. (8) and the conditioning would overflow; rescale the signal");
+      }
   }
 }
 
@@ -91,7 +101,8 @@ inline void check_demonstration(const Demonstration& d, const std::vector<std::s
 /// Φᵀ Φ + λ I solved by Cholesky/LDLᵀ, no resampling; λ raised where Φᵀ Φ is ill-conditioned, see
 /// LearningSettings::max_condition); μ_w and Σ_w follow Eq. (8) plus the floor
 /// of LearningSettings. The durations T_i are kept: they are the time-modulation set S_α of
-/// Eq. (10) (α_i = T̄ / T_i). Throws Error naming the demonstration on bad input.
+/// Eq. (10) (α_i = T̄ / T_i). Throws Error naming the demonstration on bad input, a value above
+/// the cube root of Scalar's largest (5.6 · 10¹⁰² for double, 7 · 10¹² for float) included.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 [[nodiscard]] ProMP<Scalar, Bases> learn_promp(const std::vector<Demonstration>& demos,
                                                const LearningSettings& settings = {}) {
@@ -115,7 +126,9 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     throw Error("learn_promp: amplitude_sigma must be >= 0 and finite");
   const std::vector<std::string>& names = demos.front().names;
   if (names.empty()) throw Error("learn_promp: the demonstrations have no signals");
-  for (const auto& d : demos) detail::check_demonstration(d, names);
+  // The covariances square the values and the conditioning multiplies them once more.
+  const double largest = std::cbrt(double(std::numeric_limits<Scalar>::max()));
+  for (const auto& d : demos) detail::check_demonstration(d, names, largest);
 
   typename Model::Basis basis(settings.bases, Scalar(settings.width));
   const Eigen::Index m = basis.size();
