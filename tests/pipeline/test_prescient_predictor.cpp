@@ -623,6 +623,58 @@ TEST_CASE("a glitched packet outside the bounds is rejected as if it had been lo
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("lower <= upper"));
 }
 
+TEST_CASE("unsynchronised clocks: with the estimated offset the predictor predicts as with one clock", "[pipeline]") {
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 700, 2.5, 2.5)[0];
+  // The operator's clock is 1024 s behind the robot's. The robot ticks at 128 Hz, so that every
+  // time of either clock, and their difference, is exact in binary: the stamps moved to the
+  // robot's clock are then the one-clock stamps to the bit, and so must the references be.
+  const double behind = 1024.0, period = 1.0 / 128;
+  // The offset (robot − operator) from four request/response exchanges with one-way delays of
+  // 47 to 70 ms, the same both ways (the NTP formula's assumption).
+  ClockOffsetEstimator clock;
+  for (int i = 0; i < 4; ++i) {
+    const double t1 = 0.25 * i, one_way = period * (6 + i), t2 = t1 + one_way + behind, t3 = t2 + period / 4;
+    clock.add_exchange(t1, t2, t3, t3 - behind + one_way);
+  }
+  REQUIRE(clock.offset_s == behind);
+  PredictorSettings s;
+  s.period_s = period;
+  struct Result {
+    std::vector<Eigen::VectorXd> refs;
+    std::vector<PredictorMode> modes;
+    long rejected = 0;
+  };
+  const auto run = [&](double stamp_shift, double offset) {
+    PrescientPredictor<double> p(tasks, s);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    Result r;
+    Eigen::VectorXd y(2), ref = Eigen::VectorXd::Zero(2);
+    for (long k = 0; k <= 512; ++k) {
+      const double now = period * double(k);
+      y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
+      REQUIRE(is_success(ch.send(now - stamp_shift, y)));  // stamped by the operator's clock
+      ch.receive(now - stamp_shift, [&](const Packet<double>& pk) {
+        r.rejected += p.receive(pk, now, offset) == Status::invalid_input;
+      });
+      static_cast<void>(p.tick(now, ref));
+      r.refs.push_back(ref);
+      r.modes.push_back(p.state().mode);
+    }
+    return r;
+  };
+  const Result one_clock = run(0, 0), offset = run(behind, clock.offset_s), ignored = run(behind, 0);
+  REQUIRE(std::count(one_clock.modes.begin(), one_clock.modes.end(), PredictorMode::predicting) > 50);
+  CHECK(offset.rejected == 0);
+  CHECK(offset.modes == one_clock.modes);
+  long same = 0;
+  for (std::size_t k = 0; k < one_clock.refs.size(); ++k) same += offset.refs[k] == one_clock.refs[k];
+  CHECK(same == long(one_clock.refs.size()));
+  // Without the offset every packet seems 1024 s late: all rejected, the predictor keeps waiting.
+  CHECK(ignored.rejected == long(one_clock.refs.size()) - 64);  // 0.5 s of packets still in flight
+  CHECK(std::all_of(ignored.modes.begin(), ignored.modes.end(), [](PredictorMode m) { return m == PredictorMode::waiting; }));
+}
+
 TEST_CASE("anchoring makes the prediction continuous with the newest received sample", "[pipeline]") {
   // Zero delay and forward compensation: the anticipated time is the newest sample's own time, so
   // the anchored reference must be that sample exactly, however well the posterior fits it; the
