@@ -42,7 +42,8 @@ struct PredictorSettings {
   bool grid_timing = true;
   MarginalTimingSettings marginal_timing = MarginalTimingSettings::predictive();
   Compensation compensation = Compensation::round_trip;
-  bool paper_backward_delay = true;  ///< τ̂_b = mean measured τ_f (paper); false: EWMA estimate (PredictorParts::make_backward_delay).
+  /// τ̂_b = mean measured τ_f (paper); false: EWMA estimate (PredictorParts::make_backward_delay).
+  bool paper_backward_delay = true;
   double period_s = 0.01;            ///< Control period (100 Hz).
   double onset_fraction = 0.05;      ///< Onset: speed above this fraction of the typical peak speed.
   double stop_fraction = 0.02;       ///< Stopped: speed below this fraction of the peak speed …
@@ -296,8 +297,8 @@ struct PaperPredictorParts : PredictorParts<Scalar, Bases> {
 /// construction.
 template <typename P, typename Scalar, int Bases>
 concept PredictorPartsFor =
-    DelayEstimator<typename P::BackwardDelay> && OnsetDetector<typename P::Onset> && TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> &&
-    Blender<typename P::Blender> &&
+    DelayEstimator<typename P::BackwardDelay> && OnsetDetector<typename P::Onset> &&
+    TaskClassifier<typename P::Recognizer> && PhaseEstimator<typename P::Timing> && Blender<typename P::Blender> &&
     std::same_as<typename P::Onset::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Recognizer::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
     std::same_as<typename P::Timing::Vector, Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> &&
@@ -317,8 +318,9 @@ concept PredictorPartsFor =
 /// modulation's grid of conditioners per task, with continuation_weight > 0 the tables of every
 /// demonstration, the sample history, the buffers);
 /// receive() and tick() are noexcept and allocation-free. The task set must outlive it.
-/// `Parts` are the backward-delay estimator, onset detector, recognizer, time modulation and blender it composes
-/// (PredictorParts, the library's, by default; PaperPredictorParts for Eq. (10)).
+/// `Parts` are the backward-delay estimator, onset detector, recognizer, time modulation and
+/// blender it composes (PredictorParts, the library's, by default; PaperPredictorParts for
+/// Eq. (10)).
 template <typename Scalar = double, int Bases = Eigen::Dynamic, typename Parts = PredictorParts<Scalar, Bases>>
   requires PredictorPartsFor<Parts, Scalar, Bases>
 class PrescientPredictor {
