@@ -4,7 +4,9 @@
 #include <prescient/channel/delayed_channel.hpp>
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <limits>
 #include <vector>
 
@@ -223,4 +225,50 @@ TEST_CASE("delay estimators: mean, EWMA tracking a change, clock offset", "[chan
     c.add_exchange(t1, t2, t3, t4);
   }
   CHECK(c.offset_s == Approx(42.0).margin(1e-9));
+}
+
+TEST_CASE("a drifting clock: the offset line follows it, the single best exchange does not", "[channel]") {
+  // Real time is the sender's clock. The receiver's clock runs 50 ppm fast and is 42 s ahead:
+  // offset(t) = 42 + 5e-5 t. An exchange every 2 s for 20 min; each way 20 ms plus exponential
+  // queueing (mean 10 ms), drawn independently both ways.
+  const auto truth = [](double t) { return 42.0 + 5e-5 * t; };
+  std::mt19937 rng(5);
+  std::exponential_distribution<double> queue(100.0);
+  // One exchange started at t1 with the receiver's clock stepped by `step`; returns t4.
+  const auto exchange = [&](auto& estimator, double t1, double step) {
+    const double tau2 = t1 + 0.02 + queue(rng), tau3 = tau2 + 0.001, t4 = tau3 + 0.02 + queue(rng);
+    estimator.add_exchange(t1, tau2 + truth(tau2) + step, tau3 + truth(tau3) + step, t4);
+    return t4;
+  };
+  DriftingClockOffsetEstimator<> line;  // 256 exchanges (512 s) in 16 runs
+  ClockOffsetEstimator best;
+  double worst_line = 0, worst_best = 0, mean_line = 0;
+  for (int i = 0; i < 600; ++i) {
+    const std::mt19937 state = rng;
+    const double t4 = exchange(line, 2.0 * i, 0.0);
+    rng = state;  // the same exchange for both
+    exchange(best, 2.0 * i, 0.0);
+    if (i < 63) continue;  // a line from four complete runs of 16 exchanges on
+    worst_line = std::max(worst_line, std::abs(line.offset_at(t4) - truth(t4)));
+    mean_line += std::abs(line.offset_at(t4) - truth(t4)) / (600 - 63);
+    worst_best = std::max(worst_best, std::abs(best.offset_s - truth(t4)));
+  }
+  CAPTURE(worst_line, mean_line, worst_best, line.drift());
+  CHECK(worst_line < 0.006);
+  CHECK(mean_line < 0.001);
+  CHECK(worst_best > 0.02);  // 50 ppm over 20 min is 60 ms
+  CHECK(line.drift() == Approx(5e-5).margin(1e-5));
+  CHECK(line.exchanges() == 256);
+  // The receiver's clock is stepped by 1 s: after a ring of exchanges the line follows it.
+  double t4 = 0;
+  for (int i = 600; i < 856; ++i) t4 = exchange(line, 2.0 * i, 1.0);
+  CHECK(std::abs(line.offset_at(t4) - (truth(t4) + 1.0)) < 0.002);
+  // Bad exchanges are ignored; before any exchange the offset is 0.
+  const double before = line.offset_at(t4);
+  line.add_exchange(0, 1, 2, std::nan(""));
+  line.add_exchange(10, 11, 12, 10.5);  // negative round trip
+  CHECK(line.offset_at(t4) == before);
+  line.reset();
+  CHECK(line.offset_at(5.0) == 0);
+  CHECK(line.exchanges() == 0);
 }

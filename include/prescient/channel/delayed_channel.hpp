@@ -191,6 +191,94 @@ struct ClockOffsetEstimator {
   }
 };
 
+/// Clock offset and drift for unsynchronised clocks that also run at different rates (crystal
+/// tolerances of tens of ppm: 50 ppm is 3 ms a minute, which ClockOffsetEstimator's single
+/// best exchange does not follow). Keeps the last `Capacity` request/response exchanges, time
+/// stamped as ClockOffsetEstimator's, in up to `Segments` complete runs of Capacity / Segments
+/// consecutive ones. The exchange with the smallest round trip of each run (the least
+/// queueing) gives the NTP offset at its midpoint (t1 + t4) / 2 on the sender clock;
+/// offset_at(t) is the least-squares line through these, drift() its slope. Before min_runs
+/// runs are complete, the offset is that of the best exchange, a constant that lags a drifting
+/// clock. An exchange with a negative or
+/// non-finite round trip is ignored. Like the NTP formula it cannot see an asymmetric route:
+/// half the difference of the one-way delays stays in the offset. Fixed size, allocation-free.
+template <std::size_t Capacity = 256, std::size_t Segments = 16>
+class DriftingClockOffsetEstimator {
+  static_assert(Segments >= 4 && Capacity >= Segments && Capacity % Segments == 0,
+                "DriftingClockOffsetEstimator: Capacity a multiple of Segments, at least 4 runs");
+
+ public:
+  /// Complete runs the line needs; before, the best exchange's offset (a line through two or
+  /// three noisy offsets a few runs apart extrapolates their noise).
+  static constexpr std::size_t min_runs = 4;
+
+  void reset() noexcept { count_ = next_ = 0, intercept_ = slope_ = centre_ = 0; }
+
+  /// t1: request sent (sender clock), t2: request received (receiver clock), t3: response sent
+  /// (receiver clock), t4: response received (sender clock).
+  void add_exchange(double t1, double t2, double t3, double t4) noexcept {
+    const double rtt = (t4 - t1) - (t3 - t2), offset = ((t2 - t1) + (t3 - t4)) / 2, at = (t1 + t4) / 2;
+    if (!(rtt >= 0) || !std::isfinite(rtt) || !std::isfinite(offset) || !std::isfinite(at)) return;
+    kept_[next_] = {at, offset, rtt};
+    next_ = (next_ + 1) % Capacity;
+    count_ = std::min(count_ + 1, Capacity);
+    fit();
+  }
+
+  /// Receiver − sender clock at sender time `sender_time_s`; 0 before any exchange.
+  [[nodiscard]] double offset_at(double sender_time_s) const noexcept {
+    return intercept_ + slope_ * (sender_time_s - centre_);
+  }
+  /// The receiver clock's rate minus the sender's (s per s); 0 before min_runs complete runs.
+  [[nodiscard]] double drift() const noexcept { return slope_; }
+  /// Exchanges kept (at most Capacity).
+  [[nodiscard]] std::size_t exchanges() const noexcept { return count_; }
+
+ private:
+  struct Exchange {
+    double at = 0, offset = 0, rtt = 0;
+  };
+  void fit() noexcept {
+    // Complete runs of Capacity / Segments consecutive exchanges, newest first (the newest
+    // exchanges of an incomplete run wait); until the first run is complete, all of them as one.
+    // The best of each.
+    constexpr std::size_t run = Capacity / Segments;
+    const std::size_t runs = std::max<std::size_t>(1, count_ / run), length = count_ < run ? count_ : run;
+    const std::size_t newest = (next_ + Capacity - 1) % Capacity, skip = count_ < run ? 0 : count_ % run;
+    Exchange picked[Segments];
+    for (std::size_t j = 0; j < runs; ++j) {
+      const auto at = [&](std::size_t i) -> const Exchange& {
+        return kept_[(newest + Capacity - skip - j * run - i) % Capacity];
+      };
+      picked[j] = at(0);
+      for (std::size_t i = 1; i < length; ++i)
+        if (at(i).rtt < picked[j].rtt) picked[j] = at(i);
+    }
+    const std::size_t picks = runs;
+    if (picks < min_runs) {  // too short a line: the best exchange's offset
+      const Exchange* b = &picked[0];
+      for (std::size_t j = 1; j < picks; ++j)
+        if (picked[j].rtt < b->rtt) b = &picked[j];
+      centre_ = b->at, intercept_ = b->offset, slope_ = 0;
+      return;
+    }
+    double sx = 0, sy = 0;
+    for (std::size_t j = 0; j < picks; ++j) sx += picked[j].at, sy += picked[j].offset;
+    centre_ = sx / double(picks);
+    intercept_ = sy / double(picks);
+    double sxx = 0, sxy = 0;
+    for (std::size_t j = 0; j < picks; ++j) {
+      const double dx = picked[j].at - centre_;
+      sxx += dx * dx, sxy += dx * (picked[j].offset - intercept_);
+    }
+    slope_ = sxx > 0 ? sxy / sxx : 0.0;
+  }
+
+  Exchange kept_[Capacity];
+  std::size_t count_ = 0, next_ = 0;
+  double intercept_ = 0, slope_ = 0, centre_ = 0;
+};
+
 /// Receiver side of the channel: keeps the newest sample (by send order), drops duplicates
 /// (any packet whose sequence number was seen among the last `window` ones), flags stale packets
 /// that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)), counts losses from
