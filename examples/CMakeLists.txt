@@ -70,6 +70,11 @@ if(PRESCIENT_BUILD_TESTS)
   add_test(NAME example.predictor_loop COMMAND predictor_loop)
   set_tests_properties(example.predictor_loop PROPERTIES
     PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-9]+ " FAIL_REGULAR_EXPRESSION "ratio [1-9]")
+  # Unsynchronised clocks: the operator's 100 s behind and 50 ppm slow, the offset estimated.
+  add_test(NAME example.predictor_loop_clocks COMMAND predictor_loop --clock-offset 100 --clock-drift 50)
+  set_tests_properties(example.predictor_loop_clocks PROPERTIES
+    PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-9]+ [^\n]*\noperator clock 100 s behind, 50 ppm slow: the offset's error [0-9]?[0-9]\\.[0-9] ms on average"
+    FAIL_REGULAR_EXPRESSION "ratio [1-9]")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
@@ -136,6 +141,7 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "predictor_loop.error.unknown_option|predictor_loop|unknown option --speed|--speed!2"
       "predictor_loop.error.test_demo|predictor_loop|--test-demo 9: task 'task0' has 5|--test-demo!9"
+      "predictor_loop.error.clock_drift|predictor_loop|--clock-drift: expected a number from -1000 to 1000, got '5000'|--clock-drift!5000"
       "predictor_loop.error.empty_signal|predictor_loop|--signals: empty name in 'x,'|--signals!x,"
       "eval.error.empty_signal|prescient-eval|--signals: empty name in .x,,y.*usage:|table1!--train!${tiny}!--test!${tiny}!--signals!x,,y"
       "predictor_loop.error.missing_folder|predictor_loop|does not exist|--data!${tiny}/nope"
