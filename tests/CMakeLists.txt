@@ -52,6 +52,21 @@ add_test(NAME compile_fail.non_model_predictor
 set_tests_properties(compile_fail.non_model_predictor PROPERTIES
   PASS_REGULAR_EXPRESSION "constraints not satisfied|TrajectoryPredictor")
 
+# The README's C++ snippets compile against the headers as they are (tests/readme/prelude.hpp
+# declares what they take as given). Generated at configure time; README.md re-runs it. With
+# the examples, as they are examples (the sanitizer build has neither).
+if(PRESCIENT_BUILD_EXAMPLES)
+  set(PRESCIENT_README ${PROJECT_SOURCE_DIR}/README.md)
+  set(PRESCIENT_SNIPPETS ${CMAKE_CURRENT_BINARY_DIR}/readme_snippets.cpp)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/readme/snippets.cmake)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PRESCIENT_README})
+  add_library(prescient_readme_snippets OBJECT EXCLUDE_FROM_ALL ${PRESCIENT_SNIPPETS})
+  target_include_directories(prescient_readme_snippets PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/readme)
+  target_link_libraries(prescient_readme_snippets PRIVATE prescient::prescient)
+  target_compile_options(prescient_readme_snippets PRIVATE -O0)  # compiled, never run
+  add_test(NAME readme.snippets COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target prescient_readme_snippets)
+endif()
+
 # The package is consumable by find_package (after install), add_subdirectory and FetchContent.
 if(PRESCIENT_INSTALL)
   foreach(mode find_package add_subdirectory fetchcontent)

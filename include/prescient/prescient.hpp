@@ -8,6 +8,8 @@
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
+#include <prescient/control/whole_body_controller.hpp>
+#include <prescient/hqp/hierarchical_qp.hpp>
 #include <prescient/io/csv.hpp>
 #include <prescient/io/model_file.hpp>
 #include <prescient/promp/basis.hpp>
@@ -18,5 +20,8 @@
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/recognition/task_set.hpp>
+#include <prescient/retarget/retargeting.hpp>
+#include <prescient/robot/icub.hpp>
+#include <prescient/robot/kinematic_tree.hpp>
 #include <prescient/status.hpp>
 #include <prescient/timing/time_modulation.hpp>

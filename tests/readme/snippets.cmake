@@ -1,0 +1,40 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Writes every ```cpp block of PRESCIENT_README into PRESCIENT_SNIPPETS as the body of a function of
+# its own, after tests/readme/prelude.hpp, so that building it checks that the README's code
+# compiles against the headers as they are. A block's #include lines go to the top of the file,
+# its `using namespace` lines are left out (every function has `using namespace prescient`).
+# Included at configure time with both set.
+file(READ "${PRESCIENT_README}" text)
+# One line per list element; semicolons and brackets in the code must survive the list.
+string(REPLACE ";" "<semicolon>" text "${text}")
+string(REPLACE "[" "<open>" text "${text}")
+string(REPLACE "]" "<close>" text "${text}")
+string(REPLACE "\n" ";" lines "${text}")
+set(head "// Generated from README.md by tests/readme/snippets.cmake: do not edit.\n#include \"prelude.hpp\"\n")
+set(body "")
+set(index 0)
+set(inside FALSE)
+foreach(line IN LISTS lines)
+  if(NOT inside)
+    if(line STREQUAL "```cpp")
+      set(inside TRUE)
+      math(EXPR index "${index} + 1")
+      string(APPEND body "namespace readme::block${index} {\n<open><open>maybe_unused<close><close> void run() {\n  using namespace prescient<semicolon>\n")
+    endif()
+  elseif(line STREQUAL "```")
+    set(inside FALSE)
+    string(APPEND body "}\n}  // namespace readme::block${index}\n\n")
+  elseif(line MATCHES "^#include ")
+    string(APPEND head "${line}\n")
+  elseif(NOT line MATCHES "^using namespace ")
+    string(APPEND body "  ${line}\n")
+  endif()
+endforeach()
+if(index EQUAL 0 OR inside)
+  message(FATAL_ERROR "${PRESCIENT_README}: no complete ```cpp block")
+endif()
+set(out "${head}\n${body}")
+string(REPLACE "<semicolon>" ";" out "${out}")
+string(REPLACE "<open>" "[" out "${out}")
+string(REPLACE "<close>" "]" out "${out}")
+file(WRITE "${PRESCIENT_SNIPPETS}" "${out}")
