@@ -77,14 +77,12 @@ class OperatorClock {
       pending_.push_back({t1, t2, t3, t1 + up + 0.001 + one_way()});
       next_request_s_ += interval_s;
     }
-    for (std::size_t i = 0; i < pending_.size();)  // answers received by now
-      if (pending_[i][3] <= robot_s) {
-        estimator_.add_exchange(pending_[i][0], pending_[i][1], pending_[i][2], pending_[i][3]);
-        pending_[i] = pending_.back();
-        pending_.pop_back();
-      } else {
-        ++i;
-      }
+    for (;;) {  // answers received by now, in the order they arrived (a jittery network reorders them)
+      auto first = std::min_element(pending_.begin(), pending_.end(), [](const auto& a, const auto& b) { return a[3] < b[3]; });
+      if (first == pending_.end() || (*first)[3] > robot_s) break;
+      estimator_.add_exchange((*first)[0], (*first)[1], (*first)[2], (*first)[3]);
+      pending_.erase(first);
+    }
     return -estimator_.offset_at(robot_s);  // the estimator's offset is operator − robot
   }
   /// The true robot − operator clock at robot time `robot_s`.

@@ -173,7 +173,7 @@ double quantised_delay_error(C& c, R& r, D& d) {
     }
     if (!r.has_sample()) return 1e9;
     worst = std::max({worst, std::abs(r.newest()(0) - r.newest_send_time_s()), std::abs(now - r.newest_send_time_s() - 0.21),
-                      std::abs(d.estimate_s() - 0.21), std::abs(r.mean_forward_delay_s() - 0.21)});
+                      std::abs(d.estimate_s() - 0.21)});
   }
   return worst;
 }

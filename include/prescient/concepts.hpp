@@ -187,8 +187,8 @@ concept DelayChannel = requires(C& c, const C& cc, typename C::Vector::Scalar t,
 /// reordered), a duplicate or a bad one (non-finite, wrong size, arriving before it was sent, or
 /// later than the receiver's limit) does not replace the newest; `has_sample()` is false until
 /// the first good packet, `newest()` is that sample (zeros before) and `newest_send_time_s()`
-/// its send time; `mean_forward_delay_s()` is the mean measured τ_f (the paper's τ̂_b).
-/// `reset()` forgets everything. Nothing allocates.
+/// its send time. `reset()` forgets everything. Nothing allocates. Estimating τ̂_b from the
+/// measured τ_f is a DelayEstimator's job, not the receiver's.
 template <typename R>
 concept SampleReceiver = requires(R& r, const R& cr, const typename R::PacketType& p, typename R::Vector::Scalar now) {
   typename R::Vector;
@@ -198,7 +198,6 @@ concept SampleReceiver = requires(R& r, const R& cr, const typename R::PacketTyp
   { cr.has_sample() } noexcept -> std::same_as<bool>;
   { cr.newest() } noexcept -> std::convertible_to<const typename R::Vector&>;
   { cr.newest_send_time_s() } noexcept -> std::convertible_to<typename R::Vector::Scalar>;
-  { cr.mean_forward_delay_s() } noexcept -> std::convertible_to<double>;
 };
 
 /// An estimate of a delay from its measurements, in seconds (e.g. τ̂_b from the measured τ_f).

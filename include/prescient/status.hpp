@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Library-wide status codes, the setup-path error type and the debug assertion.
+/// @brief Library-wide status codes, the setup-path error type, the bound on signal values and the
+/// debug assertion.
 #pragma once
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -62,6 +65,15 @@ class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// The largest magnitude a signal value may have: the cube root of Scalar's largest (5.6 · 10¹⁰²
+/// for double, 7 · 10¹² for float). The conditioning squares the values and multiplies them once
+/// more, so a finite value beyond it can overflow to infinity. learn_promp() refuses
+/// demonstrations beyond it and PacketReceiver rejects packets beyond it.
+template <typename Scalar>
+[[nodiscard]] inline Scalar largest_value() noexcept {
+  return std::cbrt(std::numeric_limits<Scalar>::max());
+}
 
 namespace detail {
 [[noreturn]] inline void assert_fail(const char* cond, const char* msg, const char* file, int line) noexcept {

@@ -4,7 +4,9 @@
 #include <prescient/channel/delayed_channel.hpp>
 
 #include <catch2/catch.hpp>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 #include <limits>
@@ -94,7 +96,6 @@ TEST_CASE("the receiver keeps the newest sample and measures tau_f (Eq. 15)", "[
   CHECK(rx.newest()(0) == 3.0);
   CHECK(rx.newest_send_time_s() == 1.2);
   CHECK(rx.newest_delay_s() == Approx(0.6));
-  CHECK(rx.mean_forward_delay_s() == Approx((0.7 + 0.6 + 0.8) / 3));
   CHECK(rx.receive(packet(5, 1.5, 4), 2.0) == V::newest);
   CHECK(rx.lost() == 2);  // 3 and 4 never came
   // Rejected: non-finite value, wrong size, arrival before sending, absurd delay.
@@ -271,4 +272,40 @@ TEST_CASE("a drifting clock: the offset line follows it, the single best exchang
   line.reset();
   CHECK(line.offset_at(5.0) == 0);
   CHECK(line.exchanges() == 0);
+}
+
+TEST_CASE("a drifting clock through Gaussian jitter: the runs' weighted means average it out", "[channel]") {
+  // The paper's channel both ways, 0.75 s ± 0.1 s (σ), one exchange every 0.5 s for 20 min. A
+  // small round trip says nothing about the offset's error here: for independent Gaussian
+  // delays the sum and the difference of the two are independent, so the best exchange of a run
+  // is as far off as any (σ / √2 = 71 ms). The second method: the least-squares line through
+  // every exchange kept, the best one can do with Gaussian errors.
+  const auto truth = [](double t) { return 42.0 + 5e-5 * t; };
+  std::mt19937 rng(3);
+  std::normal_distribution<double> one_way(0.75, 0.1);
+  DriftingClockOffsetEstimator<> line;
+  std::vector<std::array<double, 2>> kept;  // midpoint and offset of every exchange
+  double mean_line = 0, mean_all = 0, worst_line = 0;
+  long scored = 0;
+  for (int i = 0; i < 2400; ++i) {
+    const double t1 = 0.5 * i, tau2 = t1 + std::max(0.0, one_way(rng)), tau3 = tau2 + 0.001;
+    const double t4 = tau3 + std::max(0.0, one_way(rng)), t2 = tau2 + truth(tau2), t3 = tau3 + truth(tau3);
+    line.add_exchange(t1, t2, t3, t4);
+    kept.push_back({(t1 + t4) / 2, ((t2 - t1) + (t3 - t4)) / 2});
+    if (kept.size() > 256) kept.erase(kept.begin());
+    if (i < 63) continue;  // a line from four complete runs of 16 on
+    double mx = 0, my = 0, sxx = 0, sxy = 0;
+    for (const auto& k : kept) mx += k[0] / double(kept.size()), my += k[1] / double(kept.size());
+    for (const auto& k : kept) sxx += (k[0] - mx) * (k[0] - mx), sxy += (k[0] - mx) * (k[1] - my);
+    const double all = my + sxy / sxx * (t4 - mx), error = std::abs(line.offset_at(t4) - truth(t4));
+    mean_line += error, mean_all += std::abs(all - truth(t4)), worst_line = std::max(worst_line, error);
+    ++scored;
+  }
+  mean_line /= double(scored), mean_all /= double(scored);
+  CAPTURE(mean_line, mean_all, worst_line, line.drift());
+  CHECK(mean_line < 0.015);            // the best exchange of each run: about 30 ms
+  CHECK(mean_line < 2.0 * mean_all);   // close to the line through every exchange
+  CHECK(worst_line < 0.1);
+  // The drift is not resolved here: the runs' means still err by about 20 ms over a 128 s
+  // window, a slope of about 10⁻⁴. The line's offset is what the predictor uses, and it holds.
 }

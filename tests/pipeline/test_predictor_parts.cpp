@@ -385,8 +385,9 @@ TEST_CASE("a time modulation without estimate() is predicted at its duration alo
 TEST_CASE("the backward-delay estimate is a part", "[pipeline][parts]") {
   const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
   const auto demo = test::shape_demos(2, 1, 700, 2.5, 2.5)[0];
-  // The default part against the receiver's own estimates, on a jittery channel that loses and
-  // duplicates packets: the paper's mean, or the EWMA, at every tick.
+  // The default part against the paper's mean and the EWMA computed here from a second receiver's
+  // verdicts (every packet that is neither a duplicate nor rejected, late ones included), on a
+  // jittery channel that loses and duplicates packets: one or the other at every tick.
   DelayModel jittery{0.5, 0.1};
   jittery.loss_probability = 0.1;
   jittery.duplicate_probability = 0.1;
@@ -396,14 +397,22 @@ TEST_CASE("the backward-delay estimate is a part", "[pipeline][parts]") {
     PrescientPredictor<double> p(tasks, s);
     DelayedChannel<double> ch(jittery, 3, 1024, demo.signals());
     Vector y(demo.signals()), ref(Vector::Zero(demo.signals()));
+    PacketReceiver<double> second(demo.signals());
+    MeanDelayEstimator mean_of;
+    EwmaDelayEstimator recent_of;
     long differ = 0, checked = 0;
     for (long k = 0; k < demo.samples() + 150; ++k) {
       const double now = 0.01 * double(k);
       y = demo.values.row(std::min<Eigen::Index>(demo.samples() - 1, k)).transpose();
       REQUIRE(is_success(ch.send(now, y)));
-      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      ch.receive(now, [&](const Packet<double>& pk) {
+        static_cast<void>(p.receive(pk, now));
+        const auto verdict = second.receive(pk, now);
+        if (verdict == PacketReceiver<double>::Verdict::newest || verdict == PacketReceiver<double>::Verdict::stale)
+          mean_of.add(now - pk.send_time_s), recent_of.add(now - pk.send_time_s);
+      });
       if (p.tick(now, ref) == Status::warming_up) continue;
-      const double mean = p.receiver().mean_forward_delay_s(), recent = p.receiver().recent_forward_delay_s();
+      const double mean = mean_of.estimate_s(), recent = recent_of.estimate_s();
       CHECK(p.state().backward_delay_s == (paper ? mean : recent));
       differ += std::abs(mean - recent) > 1e-3;
       ++checked;

@@ -195,12 +195,16 @@ struct ClockOffsetEstimator {
 /// tolerances of tens of ppm: 50 ppm is 3 ms a minute, which ClockOffsetEstimator's single
 /// best exchange does not follow). Keeps the last `Capacity` request/response exchanges, time
 /// stamped as ClockOffsetEstimator's, in up to `Segments` complete runs of Capacity / Segments
-/// consecutive ones. The exchange with the smallest round trip of each run (the least
-/// queueing) gives the NTP offset at its midpoint (t1 + t4) / 2 on the sender clock;
-/// offset_at(t) is the least-squares line through these, drift() its slope. Before min_runs
-/// runs are complete, the offset is that of the best exchange, a constant that lags a drifting
-/// clock. An exchange with a negative or
-/// non-finite round trip is ignored. Like the NTP formula it cannot see an asymmetric route:
+/// consecutive ones. Each exchange gives the NTP offset at its midpoint (t1 + t4) / 2 on the
+/// sender clock. Each run gives the weighted mean of its exchanges' offsets and midpoints, with
+/// weight exp(−(rtt − r₀) / (r½ − r₀)), r₀ the run's smallest round trip and r½ its median:
+/// queueing that inflates a round trip also skews its offset, so the exchanges near the
+/// smallest round trip count most. When every round trip is about the same (Gaussian jitter,
+/// no queue to speak of), the weights are near each other and the run's mean averages the
+/// jitter out, which the single best exchange cannot. offset_at(t) is the least-squares line
+/// through the runs' means, drift() its slope. Before min_runs runs are complete, the offset is
+/// that of the best exchange, a constant that lags a drifting clock. An exchange with a negative
+/// or non-finite round trip is ignored. Like the NTP formula it cannot see an asymmetric route:
 /// half the difference of the one-way delays stays in the offset. Fixed size, allocation-free.
 template <std::size_t Capacity = 256, std::size_t Segments = 16>
 class DriftingClockOffsetEstimator {
@@ -241,26 +245,36 @@ class DriftingClockOffsetEstimator {
   void fit() noexcept {
     // Complete runs of Capacity / Segments consecutive exchanges, newest first (the newest
     // exchanges of an incomplete run wait); until the first run is complete, all of them as one.
-    // The best of each.
     constexpr std::size_t run = Capacity / Segments;
     const std::size_t runs = std::max<std::size_t>(1, count_ / run), length = count_ < run ? count_ : run;
     const std::size_t newest = (next_ + Capacity - 1) % Capacity, skip = count_ < run ? 0 : count_ % run;
-    Exchange picked[Segments];
-    for (std::size_t j = 0; j < runs; ++j) {
-      const auto at = [&](std::size_t i) -> const Exchange& {
-        return kept_[(newest + Capacity - skip - j * run - i) % Capacity];
-      };
-      picked[j] = at(0);
-      for (std::size_t i = 1; i < length; ++i)
-        if (at(i).rtt < picked[j].rtt) picked[j] = at(i);
-    }
-    const std::size_t picks = runs;
-    if (picks < min_runs) {  // too short a line: the best exchange's offset
-      const Exchange* b = &picked[0];
-      for (std::size_t j = 1; j < picks; ++j)
-        if (picked[j].rtt < b->rtt) b = &picked[j];
+    const auto at = [&](std::size_t j, std::size_t i) -> const Exchange& {
+      return kept_[(newest + Capacity - skip - j * run - i) % Capacity];
+    };
+    if (runs < min_runs) {  // too short a line: the best exchange's offset
+      const Exchange* b = &at(0, 0);
+      for (std::size_t j = 0; j < runs; ++j)
+        for (std::size_t i = 0; i < length; ++i)
+          if (at(j, i).rtt < b->rtt) b = &at(j, i);
       centre_ = b->at, intercept_ = b->offset, slope_ = 0;
       return;
+    }
+    // Each run's mean, weighted by the round trip's excess over the run's smallest.
+    Exchange picked[Segments];
+    const std::size_t picks = runs;
+    for (std::size_t j = 0; j < runs; ++j) {
+      double rtt[run];
+      for (std::size_t i = 0; i < run; ++i) rtt[i] = at(j, i).rtt;
+      const double smallest = *std::min_element(rtt, rtt + run);
+      std::nth_element(rtt, rtt + run / 2, rtt + run);
+      const double scale = rtt[run / 2] - smallest;
+      double w_sum = 0, at_sum = 0, offset_sum = 0;
+      for (std::size_t i = 0; i < run; ++i) {
+        const Exchange& e = at(j, i);
+        const double w = scale > 0 ? std::exp(-(e.rtt - smallest) / scale) : (e.rtt == smallest ? 1.0 : 0.0);
+        w_sum += w, at_sum += w * e.at, offset_sum += w * e.offset;
+      }
+      picked[j] = {at_sum / w_sum, offset_sum / w_sum, smallest};
     }
     double sx = 0, sy = 0;
     for (std::size_t j = 0; j < picks; ++j) sx += picked[j].at, sy += picked[j].offset;
@@ -281,8 +295,10 @@ class DriftingClockOffsetEstimator {
 
 /// Receiver side of the channel: keeps the newest sample (by send order), drops duplicates
 /// (any packet whose sequence number was seen among the last `window` ones), flags stale packets
-/// that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)), counts losses from
-/// sequence gaps and maintains the backward-delay estimates.
+/// that arrive after a newer one, measures τ_f = t_robot − t_human (Eq. (15)) and counts losses
+/// from sequence gaps. It keeps no estimate of τ̂_b: a DelayEstimator does (the predictor's
+/// PredictorParts::BackwardDelay), fed now − send time of every packet whose verdict is newest or
+/// stale.
 ///
 /// A sender that restarts numbers its packets from the start again while its clock goes on. A
 /// packet numbered below the newest but sent after it is taken as such a restart (restarts()
@@ -317,10 +333,9 @@ class PacketReceiver {
     upper_ = Vector::Constant(signals, largest_value());
   }
 
-  /// The largest magnitude a value may have: the cube root of Scalar's largest (5.6 · 10¹⁰² for
-  /// double, 7 · 10¹² for float). The conditioning squares the values and multiplies them once
-  /// more; learn_promp() refuses demonstrations beyond it for the same reason.
-  [[nodiscard]] static Scalar largest_value() noexcept { return std::cbrt(std::numeric_limits<Scalar>::max()); }
+  /// The largest magnitude a value may have: prescient::largest_value<Scalar>() (5.6 · 10¹⁰² for
+  /// double), the bound learn_promp() puts on demonstrations.
+  [[nodiscard]] static Scalar largest_value() noexcept { return prescient::largest_value<Scalar>(); }
 
   /// Packets with a value outside [lower, upper] (per signal) are rejected from now on; the
   /// bounds are clipped to ± largest_value(), so infinite ones mean no bound but that. Wrong
@@ -344,8 +359,6 @@ class PacketReceiver {
     numbering_received_ = lost_before_ = 0;
     restart_time_s_ = 0;
     std::fill(seen_.begin(), seen_.end(), ~std::uint64_t(0));
-    mean_.reset();
-    ewma_.reset();
   }
 
   /// Processes one packet that arrived at `now_s` (receiver clock). `clock_offset_s` is added to
@@ -379,8 +392,6 @@ class PacketReceiver {
       return Verdict::duplicate;
     }
     ++received_;
-    mean_.add(double(delay));
-    ewma_.add(double(delay));
     if (earlier_numbering) {
       ++stale_;
       return Verdict::stale;
@@ -408,10 +419,6 @@ class PacketReceiver {
   [[nodiscard]] Scalar newest_send_time_s() const noexcept { return newest_time_s_; }
   /// τ_f(t) of the newest sample, Eq. (15).
   [[nodiscard]] Scalar newest_delay_s() const noexcept { return newest_delay_s_; }
-  /// τ̂_b as in the paper: the mean of all measured forward delays.
-  [[nodiscard]] double mean_forward_delay_s() const noexcept { return mean_.estimate_s(); }
-  /// A time-varying τ̂_b (EWMA with outlier clipping).
-  [[nodiscard]] double recent_forward_delay_s() const noexcept { return ewma_.estimate_s(); }
   [[nodiscard]] long received() const noexcept { return received_; }
   [[nodiscard]] long stale() const noexcept { return stale_; }
   [[nodiscard]] long duplicates() const noexcept { return duplicates_; }
@@ -436,8 +443,6 @@ class PacketReceiver {
   bool restarted_ = false;
   long received_ = 0, stale_ = 0, duplicates_ = 0, rejected_ = 0, restarts_ = 0;
   long numbering_received_ = 0, lost_before_ = 0;  // packets of the current numbering; losses of earlier ones
-  MeanDelayEstimator mean_;
-  EwmaDelayEstimator ewma_;
 };
 
 }  // namespace prescient

@@ -102,7 +102,7 @@ inline void check_demonstration(const Demonstration& d, const std::vector<std::s
 /// LearningSettings::max_condition); μ_w and Σ_w follow Eq. (8) plus the floor
 /// of LearningSettings. The durations T_i are kept: they are the time-modulation set S_α of
 /// Eq. (10) (α_i = T̄ / T_i). Throws Error naming the demonstration on bad input, a value above
-/// the cube root of Scalar's largest (5.6 · 10¹⁰² for double, 7 · 10¹² for float) included.
+/// largest_value<Scalar>() (5.6 · 10¹⁰² for double, 7 · 10¹² for float) included.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 [[nodiscard]] ProMP<Scalar, Bases> learn_promp(const std::vector<Demonstration>& demos,
                                                const LearningSettings& settings = {}) {
@@ -127,7 +127,7 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   const std::vector<std::string>& names = demos.front().names;
   if (names.empty()) throw Error("learn_promp: the demonstrations have no signals");
   // The covariances square the values and the conditioning multiplies them once more.
-  const double largest = std::cbrt(double(std::numeric_limits<Scalar>::max()));
+  const double largest = double(largest_value<Scalar>());
   for (const auto& d : demos) detail::check_demonstration(d, names, largest);
 
   typename Model::Basis basis(settings.bases, Scalar(settings.width));
