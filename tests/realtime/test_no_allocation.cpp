@@ -12,6 +12,9 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <limits>
 #include <memory>
 #include <random>
@@ -259,6 +262,30 @@ TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[real
   });
   CHECK(all_ok);
   CHECK(c.aligned() == 0);
+  CHECK(count == 0);
+}
+
+TEST_CASE("estimating the clock offset allocates nothing", "[realtime]") {
+  // Through the best-exchange phase, the weighted runs' line and many rings of 256 exchanges.
+  std::mt19937 rng(8);
+  std::normal_distribution<double> one_way(0.05, 0.01);
+  std::vector<std::array<double, 4>> exchanges;
+  for (int i = 0; i < 2000; ++i) {
+    const double t1 = 0.5 * i, t2 = t1 + std::max(0.0, one_way(rng)) + 7.0 + 3e-5 * t1;
+    exchanges.push_back({t1, t2, t2 + 0.001, t2 + 0.001 - 7.0 - 3e-5 * t1 + std::max(0.0, one_way(rng))});
+  }
+  ClockOffsetEstimator best;
+  DriftingClockOffsetEstimator<> line;
+  double worst = 0;
+  const long count = allocations_in([&] {
+    for (const auto& e : exchanges) {
+      best.add_exchange(e[0], e[1], e[2], e[3]);
+      line.add_exchange(e[0], e[1], e[2], e[3]);
+      worst = std::max(worst, std::abs(line.offset_at(e[3]) - (7.0 + 3e-5 * e[3])));
+    }
+  });
+  CHECK(worst < 0.05);  // 10 ms of jitter each way, and the line from the fourth run on
+  CHECK(std::abs(best.offset_s - 7.0) < 0.1);
   CHECK(count == 0);
 }
 
