@@ -241,7 +241,7 @@ TEST_CASE("a drifting clock: the offset line follows it, the single best exchang
     estimator.add_exchange(t1, tau2 + truth(tau2) + step, tau3 + truth(tau3) + step, t4);
     return t4;
   };
-  DriftingClockOffsetEstimator<> line;  // 256 exchanges (512 s) in 16 runs
+  DriftingClockOffsetEstimator<> line;  // 256 exchanges (512 s)
   ClockOffsetEstimator best;
   double worst_line = 0, worst_best = 0, mean_line = 0;
   for (int i = 0; i < 600; ++i) {
@@ -249,7 +249,7 @@ TEST_CASE("a drifting clock: the offset line follows it, the single best exchang
     const double t4 = exchange(line, 2.0 * i, 0.0);
     rng = state;  // the same exchange for both
     exchange(best, 2.0 * i, 0.0);
-    if (i < 63) continue;  // a line from four complete runs of 16 exchanges on
+    if (i < 63) continue;  // a line from min_exchanges (64) on
     worst_line = std::max(worst_line, std::abs(line.offset_at(t4) - truth(t4)));
     mean_line += std::abs(line.offset_at(t4) - truth(t4)) / (600 - 63);
     worst_best = std::max(worst_best, std::abs(best.offset_s - truth(t4)));
@@ -274,7 +274,7 @@ TEST_CASE("a drifting clock: the offset line follows it, the single best exchang
   CHECK(line.exchanges() == 0);
 }
 
-TEST_CASE("a drifting clock through Gaussian jitter: the runs' weighted means average it out", "[channel]") {
+TEST_CASE("a drifting clock through Gaussian jitter: the weighted line averages it out", "[channel]") {
   // The paper's channel both ways, 0.75 s ± 0.1 s (σ), one exchange every 0.5 s for 20 min. A
   // small round trip says nothing about the offset's error here: for independent Gaussian
   // delays the sum and the difference of the two are independent, so the best exchange of a run
@@ -293,7 +293,7 @@ TEST_CASE("a drifting clock through Gaussian jitter: the runs' weighted means av
     line.add_exchange(t1, t2, t3, t4);
     kept.push_back({(t1 + t4) / 2, ((t2 - t1) + (t3 - t4)) / 2});
     if (kept.size() > 256) kept.erase(kept.begin());
-    if (i < 63) continue;  // a line from four complete runs of 16 on
+    if (i < 63) continue;  // a line from min_exchanges (64) on
     double mx = 0, my = 0, sxx = 0, sxy = 0;
     for (const auto& k : kept) mx += k[0] / double(kept.size()), my += k[1] / double(kept.size());
     for (const auto& k : kept) sxx += (k[0] - mx) * (k[0] - mx), sxy += (k[0] - mx) * (k[1] - my);
@@ -306,6 +306,38 @@ TEST_CASE("a drifting clock through Gaussian jitter: the runs' weighted means av
   CHECK(mean_line < 0.015);            // the best exchange of each run: about 30 ms
   CHECK(mean_line < 2.0 * mean_all);   // close to the line through every exchange
   CHECK(worst_line < 0.1);
-  // The drift is not resolved here: the runs' means still err by about 20 ms over a 128 s
-  // window, a slope of about 10⁻⁴. The line's offset is what the predictor uses, and it holds.
+  // The drift is not resolved here: 71 ms of error per exchange over a 128 s window leaves the
+  // slope uncertain by about 10⁻⁴. The line's offset is what the predictor uses, and it holds.
+}
+
+TEST_CASE("a drifting clock through bursts of queueing: the delayed exchanges do not count", "[channel]") {
+  // 20 ms ± 2 ms each way, one exchange a second for 20 min; with a chance of 2 % per exchange a
+  // burst of 10 exchanges starts whose requests queue 0.3 s more. A burst's offsets are 0.15 s
+  // off; two bursts can cover most of 16 consecutive exchanges, so no small group of them is
+  // sure to hold a clean one.
+  const auto truth = [](double t) { return -7.0 - 3e-5 * t; };
+  std::mt19937 rng(4);
+  std::normal_distribution<double> jitter(0.0, 0.002);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  DriftingClockOffsetEstimator<> line;
+  int burst = 0;
+  long bursts = 0, scored = 0;
+  double mean_line = 0, worst_line = 0;
+  for (int i = 0; i < 1200; ++i) {
+    if (burst == 0 && uniform(rng) < 0.02) burst = 10, ++bursts;
+    const double t1 = double(i), tau2 = t1 + 0.02 + jitter(rng) + (burst > 0 ? 0.3 : 0.0), tau3 = tau2 + 0.001;
+    const double t4 = tau3 + 0.02 + jitter(rng);
+    burst = std::max(0, burst - 1);
+    line.add_exchange(t1, tau2 + truth(tau2), tau3 + truth(tau3), t4);
+    if (i < 63) continue;
+    const double error = std::abs(line.offset_at(t4) - truth(t4));
+    mean_line += error, worst_line = std::max(worst_line, error);
+    ++scored;
+  }
+  mean_line /= double(scored);
+  CAPTURE(bursts, mean_line, worst_line, line.drift());
+  REQUIRE(bursts > 10);
+  CHECK(worst_line < 0.005);
+  CHECK(mean_line < 0.001);
+  CHECK(line.drift() == Approx(-3e-5).margin(1e-5));
 }

@@ -266,7 +266,7 @@ TEST_CASE("aligning and continuing the demonstrations allocates nothing", "[real
 }
 
 TEST_CASE("estimating the clock offset allocates nothing", "[realtime]") {
-  // Through the best-exchange phase, the weighted runs' line and many rings of 256 exchanges.
+  // Through the best-exchange phase, the weighted line and many rings of 256 exchanges.
   std::mt19937 rng(8);
   std::normal_distribution<double> one_way(0.05, 0.01);
   std::vector<std::array<double, 4>> exchanges;

@@ -194,27 +194,31 @@ struct ClockOffsetEstimator {
 /// Clock offset and drift for unsynchronised clocks that also run at different rates (crystal
 /// tolerances of tens of ppm: 50 ppm is 3 ms a minute, which ClockOffsetEstimator's single
 /// best exchange does not follow). Keeps the last `Capacity` request/response exchanges, time
-/// stamped as ClockOffsetEstimator's, in up to `Segments` complete runs of Capacity / Segments
-/// consecutive ones. Each exchange gives the NTP offset at its midpoint (t1 + t4) / 2 on the
-/// sender clock. Each run gives the weighted mean of its exchanges' offsets and midpoints, with
-/// weight exp(−(rtt − r₀) / (r½ − r₀)), r₀ the run's smallest round trip and r½ its median:
-/// queueing that inflates a round trip also skews its offset, so the exchanges near the
-/// smallest round trip count most. When every round trip is about the same (Gaussian jitter,
-/// no queue to speak of), the weights are near each other and the run's mean averages the
-/// jitter out, which the single best exchange cannot. offset_at(t) is the least-squares line
-/// through the runs' means, drift() its slope. Before min_runs runs are complete, the offset is
-/// that of the best exchange, a constant that lags a drifting clock. An exchange with a negative
-/// or non-finite round trip is ignored. Like the NTP formula it cannot see an asymmetric route:
-/// half the difference of the one-way delays stays in the offset. Fixed size, allocation-free.
-template <std::size_t Capacity = 256, std::size_t Segments = 16>
+/// stamped as ClockOffsetEstimator's. Each gives the NTP offset at its midpoint (t1 + t4) / 2 on
+/// the sender clock. offset_at(t) is the weighted least-squares line through them, drift() its
+/// slope, with exchange i weighted by
+///
+///     exp(−(rtt_i − r₀) / s),   s = min(r½ − r₀, 2 (r¼ − r₀)),
+///
+/// r₀ the smallest round trip kept, r½ the median and r¼ the lower quartile. Queueing that
+/// inflates a round trip also skews its offset, so the exchanges near the smallest round trip
+/// count most. When every round trip is about the same (Gaussian jitter, no queue to speak of),
+/// the weights are near each other and the line averages the jitter out, which the single best
+/// exchange cannot: for two independent Gaussian delays the sum and the difference are
+/// independent, so a small round trip says nothing of the offset's error. The quartile keeps the
+/// scale narrow when more than half of the exchanges are delayed far more than the rest. Before
+/// `min_exchanges` are kept, the offset is that of the best exchange, a constant that lags a
+/// drifting clock (a line through a few noisy offsets extrapolates their noise). An exchange with
+/// a negative or non-finite round trip is ignored. Like the NTP formula it cannot see an
+/// asymmetric route: half the difference of the one-way delays stays in the offset. Fixed size,
+/// allocation-free; each exchange costs O(Capacity).
+template <std::size_t Capacity = 256>
 class DriftingClockOffsetEstimator {
-  static_assert(Segments >= 4 && Capacity >= Segments && Capacity % Segments == 0,
-                "DriftingClockOffsetEstimator: Capacity a multiple of Segments, at least 4 runs");
+  static_assert(Capacity >= 16, "DriftingClockOffsetEstimator: keep at least 16 exchanges");
 
  public:
-  /// Complete runs the line needs; before, the best exchange's offset (a line through two or
-  /// three noisy offsets a few runs apart extrapolates their noise).
-  static constexpr std::size_t min_runs = 4;
+  /// Exchanges the line needs; before, the best exchange's offset.
+  static constexpr std::size_t min_exchanges = Capacity / 4;
 
   void reset() noexcept { count_ = next_ = 0, intercept_ = slope_ = centre_ = 0; }
 
@@ -233,7 +237,7 @@ class DriftingClockOffsetEstimator {
   [[nodiscard]] double offset_at(double sender_time_s) const noexcept {
     return intercept_ + slope_ * (sender_time_s - centre_);
   }
-  /// The receiver clock's rate minus the sender's (s per s); 0 before min_runs complete runs.
+  /// The receiver clock's rate minus the sender's (s per s); 0 before min_exchanges.
   [[nodiscard]] double drift() const noexcept { return slope_; }
   /// Exchanges kept (at most Capacity).
   [[nodiscard]] std::size_t exchanges() const noexcept { return count_; }
@@ -243,47 +247,32 @@ class DriftingClockOffsetEstimator {
     double at = 0, offset = 0, rtt = 0;
   };
   void fit() noexcept {
-    // Complete runs of Capacity / Segments consecutive exchanges, newest first (the newest
-    // exchanges of an incomplete run wait); until the first run is complete, all of them as one.
-    constexpr std::size_t run = Capacity / Segments;
-    const std::size_t runs = std::max<std::size_t>(1, count_ / run), length = count_ < run ? count_ : run;
-    const std::size_t newest = (next_ + Capacity - 1) % Capacity, skip = count_ < run ? 0 : count_ % run;
-    const auto at = [&](std::size_t j, std::size_t i) -> const Exchange& {
-      return kept_[(newest + Capacity - skip - j * run - i) % Capacity];
-    };
-    if (runs < min_runs) {  // too short a line: the best exchange's offset
-      const Exchange* b = &at(0, 0);
-      for (std::size_t j = 0; j < runs; ++j)
-        for (std::size_t i = 0; i < length; ++i)
-          if (at(j, i).rtt < b->rtt) b = &at(j, i);
-      centre_ = b->at, intercept_ = b->offset, slope_ = 0;
+    const Exchange* best = &kept_[0];
+    for (std::size_t i = 1; i < count_; ++i)
+      if (kept_[i].rtt < best->rtt) best = &kept_[i];
+    if (count_ < min_exchanges) {  // too short a line: the best exchange's offset
+      centre_ = best->at, intercept_ = best->offset, slope_ = 0;
       return;
     }
-    // Each run's mean, weighted by the round trip's excess over the run's smallest.
-    Exchange picked[Segments];
-    const std::size_t picks = runs;
-    for (std::size_t j = 0; j < runs; ++j) {
-      double rtt[run];
-      for (std::size_t i = 0; i < run; ++i) rtt[i] = at(j, i).rtt;
-      const double smallest = *std::min_element(rtt, rtt + run);
-      std::nth_element(rtt, rtt + run / 2, rtt + run);
-      const double scale = rtt[run / 2] - smallest;
-      double w_sum = 0, at_sum = 0, offset_sum = 0;
-      for (std::size_t i = 0; i < run; ++i) {
-        const Exchange& e = at(j, i);
-        const double w = scale > 0 ? std::exp(-(e.rtt - smallest) / scale) : (e.rtt == smallest ? 1.0 : 0.0);
-        w_sum += w, at_sum += w * e.at, offset_sum += w * e.offset;
-      }
-      picked[j] = {at_sum / w_sum, offset_sum / w_sum, smallest};
+    double rtt[Capacity];
+    for (std::size_t i = 0; i < count_; ++i) rtt[i] = kept_[i].rtt;
+    std::nth_element(rtt, rtt + count_ / 2, rtt + count_);
+    const double smallest = best->rtt, median = rtt[count_ / 2];
+    std::nth_element(rtt, rtt + count_ / 4, rtt + count_ / 2);  // the lower quartile, among the lower half
+    const double scale = std::min(median - smallest, 2 * (rtt[count_ / 4] - smallest));
+    const auto weight = [&](const Exchange& e) {
+      return scale > 0 ? std::exp(-(e.rtt - smallest) / scale) : (e.rtt == smallest ? 1.0 : 0.0);
+    };
+    double w_sum = 0, at_sum = 0, offset_sum = 0;
+    for (std::size_t i = 0; i < count_; ++i) {
+      const double w = weight(kept_[i]);
+      w_sum += w, at_sum += w * kept_[i].at, offset_sum += w * kept_[i].offset;
     }
-    double sx = 0, sy = 0;
-    for (std::size_t j = 0; j < picks; ++j) sx += picked[j].at, sy += picked[j].offset;
-    centre_ = sx / double(picks);
-    intercept_ = sy / double(picks);
+    centre_ = at_sum / w_sum, intercept_ = offset_sum / w_sum;
     double sxx = 0, sxy = 0;
-    for (std::size_t j = 0; j < picks; ++j) {
-      const double dx = picked[j].at - centre_;
-      sxx += dx * dx, sxy += dx * (picked[j].offset - intercept_);
+    for (std::size_t i = 0; i < count_; ++i) {
+      const double w = weight(kept_[i]), dx = kept_[i].at - centre_;
+      sxx += w * dx * dx, sxy += w * dx * (kept_[i].offset - intercept_);
     }
     slope_ = sxx > 0 ? sxy / sxx : 0.0;
   }
