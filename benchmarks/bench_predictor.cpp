@@ -4,15 +4,18 @@
 /// recognise, time-modulate, condition, anticipate, blend) with 10 tasks of 20 signals × 20
 /// basis functions, streamed through a 0.75 s ± 0.3 s channel at 100 Hz; and the same tick
 /// with other duration estimates, without the demonstrations' continuation, or without velocity
-/// matching.
+/// matching; and one exchange into each clock-offset estimator.
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
 #include "harness.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 using namespace prescient;
 
@@ -151,5 +154,31 @@ int main() {
   bench::print_row("tick, the paper's method (PaperPredictorParts, per-signal)", bench::summarise(us[5]));
   bench::print_row("tick receiving a burst of ~200 packets (2 s outage)", bench::summarise(burst_us));
   bench::print_row("the 50 ticks after the burst", bench::summarise(after_us));
+
+  // The clock-offset estimators, one request/response exchange each, through 0.75 s ± 0.1 s
+  // each way; the drifting one with its window of 256 exchanges full. The exchanges are drawn
+  // before the timing.
+  std::mt19937 clock_rng(3);
+  std::normal_distribution<double> one_way(0.75, 0.1);
+  std::vector<std::array<double, 4>> exchanges(20256);
+  for (std::size_t i = 0; i < exchanges.size(); ++i) {
+    const double t1 = 0.5 * double(i), t2 = t1 + std::max(0.0, one_way(clock_rng)) + 42.0 + 5e-5 * t1;
+    exchanges[i] = {t1, t2, t2 + 0.001, t2 + 0.001 - 42.0 - 5e-5 * t1 + std::max(0.0, one_way(clock_rng))};
+  }
+  ClockOffsetEstimator best;
+  DriftingClockOffsetEstimator<> line;
+  for (std::size_t i = 0; i < 256; ++i) line.add_exchange(exchanges[i][0], exchanges[i][1], exchanges[i][2], exchanges[i][3]);
+  const auto line_timing = bench::time_each(20000, [&](std::size_t i) {
+    const auto& e = exchanges[256 + i];
+    line.add_exchange(e[0], e[1], e[2], e[3]);
+    bench::keep(line.offset_at(e[3]));
+  });
+  const auto best_timing = bench::time_each(20000, [&](std::size_t i) {
+    const auto& e = exchanges[i];
+    best.add_exchange(e[0], e[1], e[2], e[3]);
+    bench::keep(best.offset_s);
+  });
+  bench::print_row("clock offset, one exchange: DriftingClockOffsetEstimator", line_timing);
+  bench::print_row("clock offset, one exchange: ClockOffsetEstimator", best_timing);
   return 0;
 }
