@@ -284,7 +284,7 @@ TEST_CASE("estimating the clock offset allocates nothing", "[realtime]") {
       worst = std::max(worst, std::abs(line.offset_at(e[3]) - (7.0 + 3e-5 * e[3])));
     }
   });
-  CHECK(worst < 0.05);  // 10 ms of jitter each way, and the line from the fourth run on
+  CHECK(worst < 0.05);  // 10 ms of jitter each way; the best exchange, then the line from 64 exchanges on
   CHECK(std::abs(best.offset_s - 7.0) < 0.1);
   CHECK(count == 0);
 }

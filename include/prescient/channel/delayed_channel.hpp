@@ -260,19 +260,18 @@ class DriftingClockOffsetEstimator {
     const double smallest = best->rtt, median = rtt[count_ / 2];
     std::nth_element(rtt, rtt + count_ / 4, rtt + count_ / 2);  // the lower quartile, among the lower half
     const double scale = std::min(median - smallest, 2 * (rtt[count_ / 4] - smallest));
-    const auto weight = [&](const Exchange& e) {
-      return scale > 0 ? std::exp(-(e.rtt - smallest) / scale) : (e.rtt == smallest ? 1.0 : 0.0);
-    };
+    double* const weight = rtt;  // the round trips' order is no longer needed
     double w_sum = 0, at_sum = 0, offset_sum = 0;
     for (std::size_t i = 0; i < count_; ++i) {
-      const double w = weight(kept_[i]);
-      w_sum += w, at_sum += w * kept_[i].at, offset_sum += w * kept_[i].offset;
+      const Exchange& e = kept_[i];
+      const double w = scale > 0 ? std::exp(-(e.rtt - smallest) / scale) : (e.rtt == smallest ? 1.0 : 0.0);
+      weight[i] = w, w_sum += w, at_sum += w * e.at, offset_sum += w * e.offset;
     }
     centre_ = at_sum / w_sum, intercept_ = offset_sum / w_sum;
     double sxx = 0, sxy = 0;
     for (std::size_t i = 0; i < count_; ++i) {
-      const double w = weight(kept_[i]), dx = kept_[i].at - centre_;
-      sxx += w * dx * dx, sxy += w * dx * (kept_[i].offset - intercept_);
+      const double dx = kept_[i].at - centre_;
+      sxx += weight[i] * dx * dx, sxy += weight[i] * dx * (kept_[i].offset - intercept_);
     }
     slope_ = sxx > 0 ? sxy / sxx : 0.0;
   }
