@@ -65,11 +65,22 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --method paper)
   set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json eval.paper_table2_json
                        PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
+  # No delay: the reference is the newest sample (to rounding), there is nothing to compensate,
+  # and the ratio is undefined (null), not 0.
+  add_test(NAME eval.zero_delay_ratio COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5-5 --delay 0 --jitter 0 --seed 1)
+  set_tests_properties(eval.zero_delay_ratio PROPERTIES PASS_REGULAR_EXPRESSION
+    "^{\"compensation\": (0|[0-9.]+e-(1[3-9]|[2-9][0-9]|[1-9][0-9][0-9])), \"no_compensation\": 0, \"ratio\": null, \"trials\": 3}\n$")
   # The control-loop example on the tiny set: every task recognised, and every trial's error
   # with the predictor below the delayed command's.
   add_test(NAME example.predictor_loop COMMAND predictor_loop)
   set_tests_properties(example.predictor_loop PROPERTIES
     PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-9]+ " FAIL_REGULAR_EXPRESSION "ratio [1-9]")
+  # No delay: every reference equals what the operator does now, and there is no ratio to give.
+  add_test(NAME example.predictor_loop_no_delay COMMAND predictor_loop --delay 0)
+  set_tests_properties(example.predictor_loop_no_delay PROPERTIES
+    PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, no ratio \\(nothing delayed\\) "
+    FAIL_REGULAR_EXPRESSION "ratio [0-9];now: ([1-9]|0\\.)[0-9.]*(e[+]?[0-9]+|e-0?[0-9]|e-1[0-2])? with the predictor")
   # Unsynchronised clocks: the operator's 100 s behind and 50 ppm slow, the offset estimated.
   add_test(NAME example.predictor_loop_clocks COMMAND predictor_loop --clock-offset 100 --clock-drift 50)
   set_tests_properties(example.predictor_loop_clocks PROPERTIES

@@ -155,6 +155,7 @@ int main(int argc, char** argv) {
 
     int recognised = 0;
     double sum_ratio = 0, tick_sum_us = 0, tick_max_us = 0;
+    int ratios = 0;
     long timed = 0, scored = 0;
     for (std::size_t k = 0; k < operators.size(); ++k) {
       const Demonstration& op = operators[k];
@@ -211,14 +212,19 @@ int main(int argc, char** argv) {
       if (ticks == 0) throw Error(op.source + ": no packet arrived");
       const double with = (sq_predicted / double(ticks)).sqrt().mean();
       const double without = (sq_delayed / double(ticks)).sqrt().mean();
-      const double ratio = without > 0 ? with / without : 0.0;
       recognised += decided == Eigen::Index(k);
-      sum_ratio += ratio;
-      std::printf("  RMS error to the operator now: %.4g with the predictor, %.4g delayed (ratio %.3f)\n", with, without,
-                  ratio);
+      std::printf("  RMS error to the operator now: %.4g with the predictor, %.4g delayed", with, without);
+      if (without > 0) {  // with no delay there is nothing to compensate, and no ratio
+        sum_ratio += with / without;
+        ++ratios;
+        std::printf(" (ratio %.3f)", with / without);
+      }
+      std::printf("\n");
     }
-    std::printf("%d of %zu recognised, mean ratio %.3f (%.2f s mean forward delay, jitter %.2f s)\n", recognised,
-                operators.size(), sum_ratio / double(operators.size()), network.mean_s, 3 * network.sigma_s);
+    std::printf("%d of %zu recognised, ", recognised, operators.size());
+    if (ratios > 0) std::printf("mean ratio %.3f", sum_ratio / double(ratios));
+    else std::printf("no ratio (nothing delayed)");
+    std::printf(" (%.2f s mean forward delay, jitter %.2f s)\n", network.mean_s, 3 * network.sigma_s);
     if (clock.unsynchronised())
       std::printf("operator clock %g s behind, %g ppm slow: the offset's error %.1f ms on average, %.1f ms at worst\n",
                   o.clock_offset_s, o.clock_drift_ppm, 1e3 * sum_clock_error_s / double(std::max<long>(1, scored)),

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -71,6 +72,8 @@ Table2Trial stream_trial_with(const TaskSet<double>& tasks, const Settings& s, c
   const long sends = long(std::floor(duration / period + 1e-9)) + 1;
   bool any_arrived = false;
   for (long k = 0;; ++k) {
+    // Every packet sent has arrived (or been lost): the last scored tick was the last arrival's.
+    if (k >= sends && channel.in_flight() == 0 && any_arrived) break;
     const double now = double(k) * period;
     if (k < sends) {
       d.value_at(now, y);
@@ -93,7 +96,6 @@ Table2Trial stream_trial_with(const TaskSet<double>& tasks, const Settings& s, c
         trace.push_back(st == Status::ok ? 1.0 : 0.0);
       }
     }
-    if (k >= sends && channel.in_flight() == 0 && any_arrived) break;
     if (k > sends + long(o.rate_hz * (o.delay_s + 10 * o.jitter_s + 5))) break;  // every packet lost
   }
   Table2Trial r;
@@ -163,7 +165,9 @@ inline Table2 table2(const std::vector<Task>& train, const std::vector<Task>& te
   if (out.trials == 0) throw Error("no test demonstration");
   out.compensation /= out.trials;
   out.no_compensation /= out.trials;
-  out.ratio = out.no_compensation > 0 ? out.compensation / out.no_compensation : 0.0;
+  // With no delay there is nothing to compensate: no_compensation is 0 and the ratio undefined
+  // (NaN, printed as null), not 0, which would read as a perfect prediction.
+  out.ratio = out.no_compensation > 0 ? out.compensation / out.no_compensation : std::numeric_limits<double>::quiet_NaN();
   return out;
 }
 
