@@ -540,10 +540,13 @@ int main(int argc, char** argv) {
     ref_line("waist z [cm]", &TrialResult::ref_waist_cm, 2);
     ref_line("joints (14) [rad]", &TrialResult::ref_joints_rad, 4);
     const double plain_ref = field(row.plain, &TrialResult::ref_hands_cm).mean;
-    std::printf("hands ratio compensated / not: %.2f (the time before the first command reaches the robot: a floor\n"
-                "of %.2f on this ratio)\n\n",
-                field(row.forward, &TrialResult::ref_hands_cm).mean / plain_ref,
-                field(row.plain, &TrialResult::ref_hands_first_delay_cm).mean / plain_ref);
+    if (plain_ref > 0)
+      std::printf("hands ratio compensated / not: %.2f (the time before the first command reaches the robot: a floor\n"
+                  "of %.2f on this ratio)\n\n",
+                  field(row.forward, &TrialResult::ref_hands_cm).mean / plain_ref,
+                  field(row.plain, &TrialResult::ref_hands_first_delay_cm).mean / plain_ref);
+    else
+      std::printf("no hands ratio: with no delay the command reaches the robot at once, and there is nothing to compensate\n\n");
   }
   std::printf("the controller's tracking error per task while executing the %zu training demonstrations (RMS over\n"
               "each demonstration; median [quartiles], max over the demonstrations; %s/tracking_error.csv,\n"
