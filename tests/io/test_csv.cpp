@@ -100,6 +100,19 @@ TEST_CASE("task folders are read in natural order and checked for consistent sig
   dir.write("mixed2/t1/a.csv", "t,x,y\n0,1,2\n1,2,3\n");
   dir.write("mixed2/t2/a.csv", "t,x\n0,1\n1,2\n");
   CHECK_THROWS_WITH(read_task_set(dir.path / "mixed2"), Contains("t2") && Contains("differ from task 't1'"));
+  // The same signals in another order are matched by name, in the first file's (task's) order.
+  dir.write("order/t1/a.csv", "t,x,y\n0,1,2\n1,2,3\n");
+  dir.write("order/t1/b.csv", "t,y,x\n0,20,10\n1,30,40\n");
+  dir.write("order/t2/a.csv", "t,y,x\n0,-2,-1\n1,-3,-4\n");
+  const auto ordered = read_task_set(dir.path / "order");
+  REQUIRE(ordered.size() == 2);
+  for (const auto& t : ordered)
+    for (const auto& d : t.demonstrations) CHECK(d.names == std::vector<std::string>{"x", "y"});
+  CHECK(ordered[0].demonstrations[1].values == (Eigen::MatrixXd(2, 2) << 10, 20, 40, 30).finished());
+  CHECK(ordered[1].demonstrations[0].values == (Eigen::MatrixXd(2, 2) << -1, -2, -4, -3).finished());
+  dir.write("order3/t1/a.csv", "t,x,y\n0,1,2\n1,2,3\n");
+  dir.write("order3/t1/b.csv", "t,y,x,z\n0,1,2,3\n1,2,3,4\n");
+  CHECK_THROWS_WITH(read_task_folder(dir.path / "order3/t1"), Contains("b.csv") && Contains("(y,x,z) differ"));
   CHECK_THROWS_WITH(read_demonstration_csv(dir.path / "nofile.csv"), Contains("cannot open"));
   // Column selection applies to every file of the set.
   const auto xs = read_task_set(dir.path / "set", {"y"});

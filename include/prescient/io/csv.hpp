@@ -14,6 +14,7 @@
 #include <fstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace prescient {
@@ -74,6 +75,24 @@ inline std::string join_names(const std::vector<std::string>& names) {
   std::string s;
   for (std::size_t i = 0; i < names.size(); ++i) s += (i ? "," : "") + names[i];
   return s;
+}
+
+/// Puts d's columns in the order of `names` when d has the same signals in another order (names
+/// are unique within a file). False, and d unchanged, if the signals differ.
+inline bool order_like(Demonstration& d, const std::vector<std::string>& names) {
+  if (d.names == names) return true;
+  if (d.names.size() != names.size()) return false;
+  std::vector<Eigen::Index> from(names.size());
+  for (std::size_t n = 0; n < names.size(); ++n) {
+    const auto it = std::find(d.names.begin(), d.names.end(), names[n]);
+    if (it == d.names.end()) return false;
+    from[n] = Eigen::Index(it - d.names.begin());
+  }
+  Eigen::MatrixXd values(d.values.rows(), d.values.cols());
+  for (std::size_t n = 0; n < names.size(); ++n) values.col(Eigen::Index(n)) = d.values.col(from[n]);
+  d.values = std::move(values);
+  d.names = names;
+  return true;
 }
 
 }  // namespace detail
@@ -172,7 +191,8 @@ inline std::string join_names(const std::vector<std::string>& names) {
 }
 
 /// Reads every `*.csv` of a folder (natural order: demo2 before demo10) as one task named after
-/// the folder. All files must have the same signals. Throws on a missing folder or no CSV.
+/// the folder. All files must have the same signals, in any order: columns are matched by name
+/// and put in the first file's order. Throws on a missing folder, no CSV, or other signals.
 [[nodiscard]] inline Task read_task_folder(const std::filesystem::path& dir, const std::vector<std::string>& select = {}) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a folder");
@@ -186,8 +206,8 @@ inline std::string join_names(const std::vector<std::string>& names) {
   if (task.name.empty()) task.name = dir.parent_path().filename().string();
   for (const auto& f : files) {
     task.demonstrations.push_back(read_demonstration_csv(dir / f, select));
-    const auto& d = task.demonstrations.back();
-    if (d.names != task.demonstrations.front().names)
+    auto& d = task.demonstrations.back();
+    if (!detail::order_like(d, task.demonstrations.front().names))
       throw Error(d.source + ": signals (" + detail::join_names(d.names) + ") differ from " +
                   task.demonstrations.front().source + " (" + detail::join_names(task.demonstrations.front().names) + ")");
   }
@@ -195,8 +215,9 @@ inline std::string join_names(const std::vector<std::string>& names) {
 }
 
 /// Reads a data set laid out as `DIR/<task>/<demo>.csv`: every sub-folder is a task (natural
-/// order). All tasks must have the same signals. Throws on a missing folder, no task, or a task
-/// without demonstrations.
+/// order). All tasks must have the same signals, in any order (matched by name, put in the first
+/// task's order). Throws on a missing folder, no task, a task without demonstrations, or other
+/// signals.
 [[nodiscard]] inline std::vector<Task> read_task_set(const std::filesystem::path& dir,
                                                      const std::vector<std::string>& select = {}) {
   namespace fs = std::filesystem;
@@ -209,9 +230,11 @@ inline std::string join_names(const std::vector<std::string>& names) {
   std::vector<Task> tasks;
   for (const auto& s : subdirs) {
     tasks.push_back(read_task_folder(dir / s, select));
-    const auto& names = tasks.back().demonstrations.front().names;
+    const auto names = tasks.back().demonstrations.front().names;
     const auto& first = tasks.front().demonstrations.front().names;
-    if (names != first)
+    bool same = true;
+    for (auto& d : tasks.back().demonstrations) same = same && detail::order_like(d, first);
+    if (!same)
       throw Error((dir / s).string() + ": task signals (" + detail::join_names(names) + ") differ from task '" +
                   tasks.front().name + "' (" + detail::join_names(first) + ")");
   }
