@@ -65,6 +65,10 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --method paper)
   set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json eval.paper_table2_json
                        PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
+  # A demonstration in milliseconds among ones in seconds is learned when asked for.
+  add_test(NAME eval.duration_ratio_inf COMMAND prescient-eval table1 --train ${PROJECT_SOURCE_DIR}/tests/data/tiny_units
+           --test ${PROJECT_SOURCE_DIR}/tests/data/tiny_units --train-demos 1-3 --test-demos 1 --max-duration-ratio inf)
+  set_tests_properties(eval.duration_ratio_inf PROPERTIES PASS_REGULAR_EXPRESSION "\"trials\": 1")
   # No delay: the reference is the newest sample (to rounding), there is nothing to compensate,
   # and the ratio is undefined (null), not 0.
   add_test(NAME eval.zero_delay_ratio COMMAND prescient-eval table2 --train ${tiny} --test ${tiny}
@@ -130,6 +134,8 @@ if(PRESCIENT_BUILD_TESTS)
       "eval.error.basis_width_zero|prescient-eval|--basis-width: expected a value > 0|table1!--train!${tiny}!--test!${tiny}!--basis-width!0"
       "eval.error.auto_width_one_demo|prescient-eval|--basis-width auto.: no task has two training demonstrations|table1!--train!${tiny}!--test!${tiny}!--train-demos!1!--basis-width!auto"
       "eval.error.max_condition_one|prescient-eval|--max-condition: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-condition!1"
+      "eval.error.max_duration_ratio_one|prescient-eval|--max-duration-ratio: expected a value > 1, or inf|table1!--train!${tiny}!--test!${tiny}!--max-duration-ratio!1"
+      "eval.error.duration_in_ms|prescient-eval|demo3.csv: lasts 1[0-9.]+ s, [0-9.]+ times the median duration of its task's 3 demonstrations|table1!--train!${PROJECT_SOURCE_DIR}/tests/data/tiny_units!--test!${tiny}!--train-demos!1-3!--test-demos!5"
       "eval.error.missing_value|prescient-eval|--seed needs a value|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed"
       "eval.error.stray_argument|prescient-eval|unexpected argument 'extra'|table1!--train!${tiny}!--test!${tiny}!extra"
       "eval.error.not_a_number|prescient-eval|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"

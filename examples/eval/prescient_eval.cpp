@@ -41,6 +41,9 @@ const char* usage =
     "                                        alone, reported as \"basis_width\" and \"width_selection\"\n"
     "  --max-condition K                     cap on the condition number of Eq. (7)'s regression\n"
     "                                        (LearningSettings::max_condition, default 1e4; K > 1, or inf)\n"
+    "  --max-duration-ratio R                refuse a demonstration more than R times longer or shorter\n"
+    "                                        than its task's median (LearningSettings::max_duration_ratio,\n"
+    "                                        default 10; R > 1, or inf)\n"
     "  --coupling full|per-signal            the ProMPs' coupling (default full)\n"
     "  --coupling-shrinkage L                with full coupling: cross-signal covariances x (1 - L),\n"
     "                                        L in [0, 1] (LearningSettings::coupling_shrinkage, default 0)\n"
@@ -175,7 +178,7 @@ int main(int argc, char** argv) {
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
-                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
+                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition", "--max-duration-ratio",
                                   "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon",
                                   "--offset-fade", "--predictions"};
     for (const auto& [k, v] : args) {
@@ -212,6 +215,12 @@ int main(int argc, char** argv) {
                                                         : number(args, "--max-condition");
       if (!(k > 1)) throw Error("--max-condition: expected a value > 1, or inf");
       settings.learning.max_condition = k;
+    }
+    if (args.count("--max-duration-ratio")) {
+      const double r = args["--max-duration-ratio"] == "inf" ? std::numeric_limits<double>::infinity()
+                                                             : number(args, "--max-duration-ratio");
+      if (!(r > 1)) throw Error("--max-duration-ratio: expected a value > 1, or inf");
+      settings.learning.max_duration_ratio = r;
     }
     if (args.count("--coupling")) {
       if (method == "paper") throw Error("--coupling: --method paper fixes per-signal ProMPs");

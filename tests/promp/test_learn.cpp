@@ -208,6 +208,28 @@ TEST_CASE("learning rejects bad demonstrations with a message naming them", "[le
     CHECK_NOTHROW(learn_promp(demos));
     CHECK_THROWS_WITH(learn_promp<float>(demos), Catch::Contains("sample 4") && Catch::Contains("rescale"));
   }
+  SECTION("a duration far from the task's median") {
+    // Milliseconds written for seconds in one file, or a recording cut short: refused with the
+    // demo's name; a spread within the factor, or any spread at max_duration_ratio = ∞, is not.
+    const double median = demos[1].duration_s();  // the three demos last about the same
+    auto ms = demos;
+    ms[2].time_s *= 1000.0;
+    CHECK_THROWS_WITH(learn_promp(ms), Catch::Contains("synthetic demo 2") && Catch::Contains("times the median") &&
+                                           Catch::Contains("max_duration_ratio (10)"));
+    auto cut = demos;
+    cut[0].time_s = cut[0].time_s(0) + (cut[0].time_s.array() - cut[0].time_s(0)) * (median / 11.0 / cut[0].duration_s());
+    CHECK_THROWS_WITH(learn_promp(cut), Catch::Contains("synthetic demo 0") && Catch::Contains("times the median"));
+    auto slow = demos;
+    slow[2].time_s = slow[2].time_s(0) + (slow[2].time_s.array() - slow[2].time_s(0)) * (9.0 * median / slow[2].duration_s());
+    CHECK_NOTHROW(learn_promp(slow));
+    LearningSettings any;
+    any.max_duration_ratio = std::numeric_limits<double>::infinity();
+    CHECK(learn_promp(ms, any).mean_duration_s() > 300 * median);
+    for (double r : {1.0, 0.5, std::numeric_limits<double>::quiet_NaN()}) {
+      any.max_duration_ratio = r;
+      CHECK_THROWS_WITH(learn_promp(demos, any), Catch::Contains("max_duration_ratio must be > 1"));
+    }
+  }
   SECTION("one sample") {
     demos[0].time_s.conservativeResize(1);
     demos[0].values.conservativeResize(1, 2);

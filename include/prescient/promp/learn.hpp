@@ -59,6 +59,11 @@ struct LearningSettings {
   /// motion performed 10 % larger or smaller about the end the demonstrations share more
   /// closely. 0 (the default) leaves it out: docs/promp.md has the figures that kept it off.
   double amplitude_sigma = 0.0;
+  /// A demonstration lasting more than this factor longer or shorter than the median duration of
+  /// its task's demonstrations is refused: it is most likely a unit mistake (milliseconds for
+  /// seconds) or a recording cut short, and it would skew T̄ and the prior on the duration that
+  /// recognition and time modulation use. > 1; +∞ accepts any spread.
+  double max_duration_ratio = 10.0;
 };
 
 namespace detail {
@@ -93,6 +98,29 @@ inline void check_demonstration(const Demonstration& d, const std::vector<std::s
   }
 }
 
+/// Throws Error naming the first demonstration whose duration is more than `ratio` times longer
+/// or shorter than the median of all (LearningSettings::max_duration_ratio).
+inline void check_durations(const std::vector<Demonstration>& demos, double ratio) {
+  if (demos.size() < 2 || std::isinf(ratio)) return;
+  std::vector<double> durations;
+  for (const auto& d : demos) durations.push_back(d.duration_s());
+  std::sort(durations.begin(), durations.end());
+  const std::size_t half = durations.size() / 2;
+  const double median = durations.size() % 2 ? durations[half] : 0.5 * (durations[half - 1] + durations[half]);
+  for (const auto& d : demos) {
+    const double factor = d.duration_s() / median;
+    if (factor > ratio || factor * ratio < 1) {
+      char text[320];
+      std::snprintf(text, sizeof text,
+                    "lasts %.6g s, %.3g times the median duration of its task's %zu demonstrations (%.6g s): a unit "
+                    "mistake or a recording cut short? LearningSettings::max_duration_ratio (%g) sets how far a "
+                    "duration may be from the median",
+                    d.duration_s(), factor, demos.size(), median, ratio);
+      throw Error((d.source.empty() ? std::string("demonstration") : d.source) + ": " + text);
+    }
+  }
+}
+
 }  // namespace detail
 
 /// Learns a ProMP from demonstrations of one task.
@@ -124,11 +152,13 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     throw Error("learn_promp: phase_length must be > 0 and finite");
   if (!(settings.amplitude_sigma >= 0) || !std::isfinite(settings.amplitude_sigma))
     throw Error("learn_promp: amplitude_sigma must be >= 0 and finite");
+  if (!(settings.max_duration_ratio > 1)) throw Error("learn_promp: max_duration_ratio must be > 1 (or infinity)");
   const std::vector<std::string>& names = demos.front().names;
   if (names.empty()) throw Error("learn_promp: the demonstrations have no signals");
   // The covariances square the values and the conditioning multiplies them once more.
   const double largest = double(largest_value<Scalar>());
   for (const auto& d : demos) detail::check_demonstration(d, names, largest);
+  detail::check_durations(demos, settings.max_duration_ratio);
 
   typename Model::Basis basis(settings.bases, Scalar(settings.width));
   const Eigen::Index m = basis.size();
