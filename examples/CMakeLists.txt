@@ -65,6 +65,14 @@ if(PRESCIENT_BUILD_TESTS)
            --train-demos 1-4 --test-demos 5-5 --delay 0.3 --jitter 0.12 --seed 4 --method paper)
   set_tests_properties(eval.table2_json eval.fit_timing_json eval.long_delay_json eval.paper_table2_json
                        PROPERTIES PASS_REGULAR_EXPRESSION "${table2_json}")
+  # Test demos that are also training demos (one folder, overlapping lists): a warning, and the run.
+  add_test(NAME eval.in_sample_warning COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 4-5)
+  set_tests_properties(eval.in_sample_warning PROPERTIES PASS_REGULAR_EXPRESSION
+    "warning: 3 of the 6 test demonstrations are also training demonstrations .first: [^)]*task0/demo4.csv.: their figures are in-sample")
+  add_test(NAME eval.no_in_sample_warning COMMAND prescient-eval table1 --train ${tiny} --test ${tiny}
+           --train-demos 1-4 --test-demos 5)
+  set_tests_properties(eval.no_in_sample_warning PROPERTIES FAIL_REGULAR_EXPRESSION "warning")
   # A demonstration in milliseconds among ones in seconds is learned when asked for.
   add_test(NAME eval.duration_ratio_inf COMMAND prescient-eval table1 --train ${PROJECT_SOURCE_DIR}/tests/data/tiny_units
            --test ${PROJECT_SOURCE_DIR}/tests/data/tiny_units --train-demos 1-3 --test-demos 1 --max-duration-ratio inf)

@@ -133,6 +133,35 @@ void select_demos(std::vector<Task>& tasks, const std::string& list, const char*
   }
 }
 
+/// Warns on stderr when test demonstrations are also training demonstrations (the same file, as
+/// with one folder for both and overlapping --train-demos / --test-demos): their figures are
+/// in-sample. Not an error: an in-sample run can be wanted, as a check.
+void warn_in_sample(const std::vector<Task>& train, const std::vector<Task>& test) {
+  namespace fs = std::filesystem;
+  const auto same_file = [](const std::string& a, const std::string& b) {
+    std::error_code ec;
+    return fs::equivalent(a, b, ec) && !ec;
+  };
+  std::size_t shared = 0, tested = 0;
+  std::string first;
+  for (const auto& t : test)
+    for (const auto& d : t.demonstrations) {
+      ++tested;
+      for (const auto& u : train)
+        if (u.name == t.name &&
+            std::any_of(u.demonstrations.begin(), u.demonstrations.end(),
+                        [&](const Demonstration& e) { return same_file(e.source, d.source); })) {
+          if (shared++ == 0) first = d.source;
+          break;
+        }
+    }
+  if (shared > 0)
+    std::fprintf(stderr,
+                 "prescient-eval: warning: %zu of the %zu test demonstrations are also training demonstrations "
+                 "(first: %s): their figures are in-sample\n",
+                 shared, tested, first.c_str());
+}
+
 /// A number for the JSON; NaN or ±∞ (a figure that does not exist, e.g. a cut no trial scores)
 /// is null.
 std::string json_number(double v) {
@@ -296,6 +325,7 @@ int main(int argc, char** argv) {
     auto test = read_task_set(args["--test"], signals);
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
     if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
+    warn_in_sample(train, test);
     // Settings chosen on the training demos alone (the width first, then the shrinkage at that
     // width, then the continuation's weight); the test demos play no part in them.
     std::string chosen_json;
