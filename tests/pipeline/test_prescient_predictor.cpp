@@ -11,6 +11,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <random>
 
 using namespace prescient;
 
@@ -546,6 +547,90 @@ TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][error
   none = {};
   none.timing_catch_up = 1;
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, none), Catch::Contains("timing_catch_up"));
+}
+
+TEST_CASE("a hostile stream never gives a non-finite reference, and a clean motion after it is predicted", "[pipeline][errors]") {
+  // 20 s of packets of every bad kind mixed with reordered, duplicated, renumbered and
+  // off-demonstration ones, and ticks with a NaN time; then a rest and one clean motion.
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PredictorSettings s;
+  s.compensation = Compensation::forward;
+  for (const unsigned seed : {1u, 2u, 3u}) {
+    CAPTURE(seed);
+    PrescientPredictor<double> p(tasks, s);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    Eigen::VectorXd y(2), ref(Eigen::VectorXd::Zero(2));
+    std::uint64_t seq = 0;
+    long invalid = 0, refused = 0, nan_ticks = 0, error_ticks = 0, finite_refs = 0;
+    double now = 0;
+    for (long k = 0; k < 2000; ++k) {
+      now = 0.01 * double(k);
+      smooth_motion(std::fmod(now, 4.0), y);  // a motion every 4 s, restarting abruptly
+      Packet<double> pk;
+      pk.sequence = seq++;
+      pk.send_time_s = now - 0.5 - 0.3 * u(rng);
+      pk.values = y;
+      bool bad = true;
+      switch (rng() % 20) {
+        case 0: pk.send_time_s = std::nan(""); break;
+        case 1: pk.values(long(rng() % 2)) = std::numeric_limits<double>::infinity(); break;
+        case 2: pk.values(long(rng() % 2)) = -1e200; break;            // finite, but its square's square is not
+        case 3: pk.values = Eigen::VectorXd::Ones(3); break;            // wrong size
+        case 4: pk.send_time_s = now + 1 + 10 * u(rng); break;          // from the future
+        case 5: pk.send_time_s = now - 1e6; break;                      // far later than max_delay_s
+        default: bad = false;
+      }
+      if (!bad) switch (rng() % 10) {
+          case 0: pk.sequence = rng() % (seq + 5); break;                  // reordered, duplicated or ahead
+          case 1: pk.sequence = seq + 1000000; break;                      // a jump in the numbering
+          case 2: pk.values += 20 * Eigen::VectorXd::Random(2); break;     // far from every demonstration
+          case 3: seq = 0; pk.sequence = 0; break;                         // the operator side restarts
+          default: break;
+        }
+      const Status r = p.receive(pk, now);
+      invalid += bad;
+      refused += bad && r == Status::invalid_input;
+      const bool nan_tick = u(rng) < 0.01;
+      nan_ticks += nan_tick;
+      const Status st = p.tick(nan_tick ? std::nan("") : now, ref);
+      error_ticks += is_error(st);
+      if (!is_error(st)) {
+        REQUIRE(ref.allFinite());
+        ++finite_refs;
+      }
+    }
+    CHECK(refused == invalid);  // every bad packet refused, none taken
+    CHECK(invalid > 400);
+    CHECK(error_ticks == nan_ticks);  // only the ticks with a NaN time fail, and they say so
+    CHECK(nan_ticks > 5);
+    CHECK(finite_refs == 2000 - nan_ticks);
+    // The same predictor, 3 s of rest, then one clean motion through a constant 0.5 s delay.
+    DelayedChannel<double> ch({0.5, 0.0}, seed, 1024, 2);
+    const double start = now + 0.01;
+    double sc = 0, sd = 0;
+    long scored = 0, predicting = 0;
+    Eigen::VectorXd truth(2);
+    for (long k = 0; k <= 700; ++k) {
+      now = start + 0.01 * double(k);
+      const double t = 0.01 * double(k) - 3.0;  // the motion starts 3 s into the rest
+      smooth_motion(std::max(0.0, t), y);
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) { static_cast<void>(p.receive(pk, now)); });
+      const Status st = p.tick(now, ref);
+      REQUIRE(!is_error(st));
+      REQUIRE(ref.allFinite());
+      if (t < 1.5 || t > 3.0) continue;
+      smooth_motion(t, truth);
+      sc += (ref - truth).squaredNorm();
+      sd += (p.receiver().newest() - truth).squaredNorm();
+      predicting += p.state().mode == PredictorMode::predicting;
+      ++scored;
+    }
+    CAPTURE(std::sqrt(sc / double(scored)), std::sqrt(sd / double(scored)), predicting, scored);
+    CHECK(predicting == scored);
+    CHECK(sc < 0.02 * 0.02 * sd);  // as exact as without the hostile stream before it (above)
+  }
 }
 
 TEST_CASE("a glitched packet outside the bounds is rejected as if it had been lost", "[pipeline][errors]") {
