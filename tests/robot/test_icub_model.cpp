@@ -5,6 +5,8 @@
 #include <prescient/robot/icub.hpp>
 
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <limits>
 #include <random>
 
 using namespace prescient;
@@ -31,7 +33,7 @@ Eigen::VectorXd random_q(const KinematicTree& t, std::mt19937& rng) {
 KinematicState moved(const KinematicTree& t, Eigen::Isometry3d base, Eigen::VectorXd q, const Eigen::VectorXd& nu, double h) {
   integrate(base, q, nu, h);
   KinematicState s(t);
-  s.update(base, q);
+  REQUIRE(s.update(base, q) == Status::ok);
   return s;
 }
 }  // namespace model_test
@@ -63,7 +65,7 @@ TEST_CASE("frame and CoM Jacobians match central differences", "[robot]") {
     const auto base = random_base(rng);
     const auto q = random_q(t, rng);
     KinematicState s(t);
-    s.update(base, q);
+    REQUIRE(s.update(base, q) == Status::ok);
     Eigen::Matrix<double, 6, Eigen::Dynamic> j(6, 38);
     Eigen::Matrix<double, 3, Eigen::Dynamic> jc(3, 38);
     s.com_jacobian(jc);
@@ -94,7 +96,7 @@ TEST_CASE("the CoM equals a brute-force mass-weighted sum of the bodies", "[robo
   for (int trial = 0; trial < 5; ++trial) {
     const auto base = random_base(rng);
     const auto q = random_q(t, rng);
-    s.update(base, q);
+    REQUIRE(s.update(base, q) == Status::ok);
     // Brute force: compose each body's chain from the base explicitly.
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const auto& b : t.bodies()) {
@@ -126,4 +128,26 @@ TEST_CASE("bad kinematic trees are rejected", "[robot][errors]") {
   j[1].axis = Eigen::Vector3d::UnitX();
   CHECK_THROWS_WITH(KinematicTree(j, {{"m", 5, 1.0, {}}}, {}), Catch::Contains("missing joint"));
   CHECK_THROWS_WITH(KinematicTree(j, {{"m", -1, 0.0, {}}}, {}), Catch::Contains("mass"));
+}
+
+TEST_CASE("a joint vector of the wrong size or not finite leaves the kinematic state unchanged", "[robot][errors]") {
+  const auto t = icub::model();
+  std::mt19937 rng(4);
+  const Eigen::Isometry3d base = random_base(rng);
+  const Eigen::VectorXd q = random_q(t, rng);
+  KinematicState s(t);
+  REQUIRE(s.update(base, q) == Status::ok);
+  const Eigen::Vector3d hand = s.frame_position(icub::right_hand), com = s.com();
+  Eigen::VectorXd nan_q = q;
+  nan_q(7) = std::nan("");
+  Eigen::Isometry3d nan_base = base;
+  nan_base.translation().x() = std::numeric_limits<double>::infinity();
+  CHECK(s.update(base, Eigen::VectorXd::Zero(31)) == Status::invalid_input);
+  CHECK(s.update(base, Eigen::VectorXd::Zero(33)) == Status::invalid_input);
+  CHECK(s.update(base, nan_q) == Status::invalid_input);
+  CHECK(s.update(nan_base, q) == Status::invalid_input);
+  CHECK(s.q() == q);
+  CHECK(s.base().matrix() == base.matrix());
+  CHECK(s.frame_position(icub::right_hand) == hand);
+  CHECK(s.com() == com);
 }

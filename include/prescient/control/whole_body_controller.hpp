@@ -108,10 +108,10 @@ class WholeBodyController {
     if (q.size() != tree_->joints() || !q.allFinite()) throw Error("WholeBodyController::reset: bad joint vector");
     q_ = q;
     base_ = Eigen::Isometry3d::Identity();
-    state_.update(base_, q_);
+    static_cast<void>(state_.update(base_, q_));  // q checked above
     const Eigen::Vector3d mid = 0.5 * (state_.frame_position(icub::right_sole) + state_.frame_position(icub::left_sole));
     base_.translation() = -mid;
-    state_.update(base_, q_);
+    static_cast<void>(state_.update(base_, q_));
     for (int f : {0, 1}) {
       const int frame = f == 0 ? icub::right_sole : icub::left_sole;
       foot_pos_[f] = state_.frame_position(frame);
@@ -203,7 +203,7 @@ class WholeBodyController {
     const Status solved = qp.solve(nu_);
     if (is_error(solved)) return solved;
     integrate(base_, q_, nu_, dt);
-    state_.update(base_, q_);
+    if (const Status moved = state_.update(base_, q_); is_error(moved)) return moved;
     return solved;
   }
 

@@ -117,13 +117,16 @@ class KinematicState {
         anchor_(3, tree.joints()),
         sub_mass_(tree.joints()),
         sub_moment_(3, tree.joints()) {
-    update(Eigen::Isometry3d::Identity(), q_);
+    static_cast<void>(update(Eigen::Isometry3d::Identity(), q_));  // q_ is zero, of the tree's size
   }
 
   [[nodiscard]] const KinematicTree& tree() const noexcept { return *tree_; }
 
   /// Forward kinematics for a base pose (root frame in world) and joint positions q (rad).
-  void update(const Eigen::Isometry3d& base, const Eigen::Ref<const Eigen::VectorXd>& q) noexcept {
+  /// invalid_input, the state unchanged, if q does not have one entry per joint or q or the base
+  /// is not finite.
+  [[nodiscard]] Status update(const Eigen::Isometry3d& base, const Eigen::Ref<const Eigen::VectorXd>& q) noexcept {
+    if (q.size() != tree_->joints() || !q.allFinite() || !base.matrix().allFinite()) return Status::invalid_input;
     base_ = base;
     q_ = q;
     const int n = tree_->joints();
@@ -158,6 +161,7 @@ class KinematicState {
       }
     }
     com_ = moment / tree_->mass_kg();
+    return Status::ok;
   }
 
   [[nodiscard]] const Eigen::Isometry3d& base() const noexcept { return base_; }
