@@ -207,7 +207,8 @@ int main(int argc, char** argv) {
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
                                   "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
-                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition", "--max-duration-ratio",
+                                  "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
+                                  "--max-duration-ratio",
                                   "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon",
                                   "--offset-fade", "--predictions"};
     for (const auto& [k, v] : args) {

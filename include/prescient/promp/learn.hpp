@@ -130,7 +130,8 @@ inline void check_durations(const std::vector<Demonstration>& demos, double rati
 /// LearningSettings::max_condition); μ_w and Σ_w follow Eq. (8) plus the floor
 /// of LearningSettings. The durations T_i are kept: they are the time-modulation set S_α of
 /// Eq. (10) (α_i = T̄ / T_i). Throws Error naming the demonstration on bad input, a value above
-/// largest_value<Scalar>() (5.6 · 10¹⁰² for double, 7 · 10¹² for float) included.
+/// largest_value<Scalar>() (5.6 · 10¹⁰² for double, 7 · 10¹² for float) and a duration further
+/// from the median than LearningSettings::max_duration_ratio included.
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 [[nodiscard]] ProMP<Scalar, Bases> learn_promp(const std::vector<Demonstration>& demos,
                                                const LearningSettings& settings = {}) {
