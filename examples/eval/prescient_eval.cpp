@@ -126,7 +126,7 @@ void select_demos(std::vector<Task>& tasks, const std::string& list, const char*
   for (auto& t : tasks) {
     if (long(t.demonstrations.size()) < keep.back())
       throw Error(std::string(flag) + ": task '" + t.name + "' has only " + std::to_string(t.demonstrations.size()) +
-                  " demonstrations");
+                  (t.demonstrations.size() == 1 ? " demonstration" : " demonstrations"));
     std::vector<Demonstration> chosen;
     for (long i : keep) chosen.push_back(t.demonstrations[std::size_t(i - 1)]);
     t.demonstrations = std::move(chosen);
@@ -327,6 +327,10 @@ int main(int argc, char** argv) {
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
     if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
     warn_in_sample(train, test);
+    // The test demos are predicted, not learned from: check them as learning checks its demos
+    // (a value of 1e200 would overflow every error it enters).
+    for (const auto& t : test)
+      for (const auto& d : t.demonstrations) check_demonstration(d);
     // Settings chosen on the training demos alone (the width first, then the shrinkage at that
     // width, then the continuation's weight); the test demos play no part in them.
     std::string chosen_json;

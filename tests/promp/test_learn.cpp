@@ -207,6 +207,12 @@ TEST_CASE("learning rejects bad demonstrations with a message naming them", "[le
     demos[1].values(4, 0) = 1e13;  // finite in float, but not its square's square
     CHECK_NOTHROW(learn_promp(demos));
     CHECK_THROWS_WITH(learn_promp<float>(demos), Catch::Contains("sample 4") && Catch::Contains("rescale"));
+    // The same check for a demonstration that is predicted, not learned from.
+    CHECK_NOTHROW(check_demonstration(demos[1]));
+    CHECK_THROWS_WITH(check_demonstration<float>(demos[1]), Catch::Contains("synthetic demo 1") && Catch::Contains("sample 4"));
+    demos[1].values(4, 0) = -1e200;
+    CHECK_THROWS_WITH(check_demonstration(demos[1]), Catch::Contains("synthetic demo 1") && Catch::Contains("-1e+200"));
+    CHECK_NOTHROW(check_demonstration(demos[0]));
   }
   SECTION("a duration far from the task's median") {
     // Milliseconds written for seconds in one file, or a recording cut short: refused with the

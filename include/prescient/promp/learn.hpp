@@ -123,6 +123,15 @@ inline void check_durations(const std::vector<Demonstration>& demos, double rati
 
 }  // namespace detail
 
+/// Throws Error naming the demonstration if learn_promp() would refuse it taken on its own: value
+/// columns that do not match its names, fewer than 2 samples, non-finite or non-increasing
+/// times, or a value that is not finite or above largest_value<Scalar>() in magnitude. For
+/// demonstrations that are predicted but not learned from, such as held-out test demonstrations.
+template <typename Scalar = double>
+void check_demonstration(const Demonstration& d) {
+  detail::check_demonstration(d, d.names, double(largest_value<Scalar>()));
+}
+
 /// Learns a ProMP from demonstrations of one task.
 ///
 /// Each demonstration i is regressed on its own phases z_k = (t_k − t_0) / T_i (Eq. (7),
