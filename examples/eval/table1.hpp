@@ -71,11 +71,19 @@ Eigen::MatrixXd predictions_after(const Demonstration& d, Eigen::Index from, F&&
 
 /// RMS over the samples [from, end) of a demo, per signal, then averaged over signals, of the
 /// difference between the demo and `predicted` (predictions_after()); 0 if there is none.
+/// `rms` itself; throws Error naming `d` if it is not finite. NaN marks a cut that is not scored
+/// (table1's trials), so a figure that overflowed must not pass for one.
+inline double finite_rms(double rms, const Demonstration& d) {
+  if (!std::isfinite(rms))
+    throw Error(d.source + ": an RMS error is not finite (values beyond largest_value()? check_demonstration() tells)");
+  return rms;
+}
+
 inline double rms_of(const Demonstration& d, Eigen::Index from, const Eigen::MatrixXd& predicted) {
   if (from >= d.samples()) return 0.0;
   Eigen::ArrayXd sq = Eigen::ArrayXd::Zero(d.signals());
   for (Eigen::Index k = from; k < d.samples(); ++k) sq += (predicted.row(k - from) - d.values.row(k)).array().square().transpose();
-  return (sq / double(d.samples() - from)).sqrt().mean();
+  return finite_rms((sq / double(d.samples() - from)).sqrt().mean(), d);
 }
 
 /// rms_of() the predictions `predict(t_since_start, out)`.

@@ -112,8 +112,8 @@ Table2Trial stream_trial_with(const TaskSet<double>& tasks, const Settings& s, c
       return trace[std::size_t(k * width)];
     });
   }
-  r.compensation = (comp / double(ticks)).sqrt().mean();
-  r.no_compensation = (delayed / double(ticks)).sqrt().mean();
+  r.compensation = finite_rms((comp / double(ticks)).sqrt().mean(), d);
+  r.no_compensation = finite_rms((delayed / double(ticks)).sqrt().mean(), d);
   r.compensated_fraction = double(compensated) / double(ticks);
   return r;
 }

@@ -130,3 +130,23 @@ TEST_CASE("table1 and table2 --predictions under a file instead of a folder is a
                       Catch::Contains("--predictions: cannot create the folder"));
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("a test demo whose errors overflow is an error naming it, not a cut left out", "[eval][errors]") {
+  // Called without prescient-eval's check of the test demos: one value of 1e200 mid-motion makes
+  // the squared errors overflow. Before, table1 took the NaN for a cut with no sample after it.
+  Split split = two_shapes();
+  Demonstration& d = split.test[0].demonstrations[0];
+  d.source = "glitched.csv";
+  d.values(d.samples() * 3 / 4, 0) = 1e200;
+  CHECK_THROWS_WITH(eval::table1(split.train, split.test, eval::Settings{}),
+                    Catch::Contains("glitched.csv") && Catch::Contains("not finite"));
+  eval::Table2Options o;
+  o.delay_s = 0.5;
+  o.jitter_s = 0.2;
+  o.seed = 1;
+  CHECK_THROWS_WITH(eval::table2(split.train, split.test, eval::Settings{}, o),
+                    Catch::Contains("glitched.csv") && Catch::Contains("not finite"));
+  d.values(d.samples() * 3 / 4, 0) = 1.0;  // a plain value: both run
+  CHECK(eval::table1(split.train, split.test, eval::Settings{}).per_trial.size() == 2);
+  CHECK(eval::table2(split.train, split.test, eval::Settings{}, o).trials == 2);
+}
