@@ -2,10 +2,18 @@
 /// @file
 /// @brief Tests of the CSV demonstration reader: good files, folders and every bad file.
 #include <prescient/io/csv.hpp>
+#include <prescient/promp/learn.hpp>
+
+#include "../support/mutation.hpp"
+#include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <string>
+#include <vector>
 
 using namespace prescient;
 namespace fs = std::filesystem;
@@ -141,4 +149,49 @@ TEST_CASE("a demonstration replays its samples by linear interpolation, held at 
   Eigen::VectorXd wrong(3);
   CHECK_THROWS_WITH(d.value_at(0.1, wrong), Catch::Contains("needs 2 entries"));
   CHECK_THROWS_WITH(d.value_at(std::nan(""), v), Catch::Contains("not finite"));
+}
+
+TEST_CASE("mutated CSV texts are read or refused with an Error, and what is read keeps the format's promises",
+          "[csv][errors]") {
+  const auto demos = test::correlated_demos(2, 3, 5, 2.0, 3.0, 60);
+  std::ostringstream base_text;
+  base_text << std::setprecision(17) << "t,s0,s1,s2\n";
+  for (Eigen::Index k = 0; k < demos[0].samples(); ++k)
+    base_text << demos[0].time_s(k) << ',' << demos[0].values(k, 0) << ',' << demos[0].values(k, 1) << ','
+              << demos[0].values(k, 2) << '\n';
+  const std::string base = base_text.str();
+  REQUIRE(parse_demonstration_csv(base, "base.csv").values.isApprox(demos[0].values, 1e-15));
+  test::TextMutator mutate(11, "0123456789.-+e \t\r\n,stxn");
+  int read = 0, refused = 0, learned = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const std::string text = mutate(base);
+    Demonstration d;
+    try {
+      d = parse_demonstration_csv(text, "mutant.csv");
+    } catch (const Error& e) {
+      ++refused;
+      CHECK_THAT(std::string(e.what()), Catch::StartsWith("mutant.csv"));
+      continue;
+    }
+    ++read;
+    CAPTURE(trial, text);
+    REQUIRE(d.samples() >= 2);
+    REQUIRE(d.values.rows() == d.samples());
+    REQUIRE(d.values.cols() == Eigen::Index(d.names.size()));
+    REQUIRE(d.time_s.allFinite());
+    REQUIRE(d.values.allFinite());
+    REQUIRE((d.time_s.tail(d.samples() - 1) - d.time_s.head(d.samples() - 1)).minCoeff() > 0);
+    // What is read is learned with a good demonstration, or refused with a reason.
+    std::vector<Demonstration> pair{d, demos[1]};
+    try {
+      const auto model = learn_promp(pair, LearningSettings{8});
+      ++learned;
+      for (const double z : {0.0, 0.5, 1.0}) REQUIRE(model.mean_at(z).allFinite());
+      REQUIRE(model.weight_covariance().allFinite());
+    } catch (const Error&) {
+    }
+  }
+  CHECK(read > 200);  // the mutants reach every outcome
+  CHECK(refused > 500);
+  CHECK(learned > 100);
 }

@@ -2,12 +2,16 @@
 /// @file
 /// @brief Tests of the versioned model file: exact round trips and clear errors on bad files.
 #include <prescient/io/model_file.hpp>
+#include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
 
+#include "../support/mutation.hpp"
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -91,6 +95,12 @@ TEST_CASE("bad model files give an error naming the line and problem", "[model_f
   CHECK_THROWS_WITH(parse_promp(replaced("demonstrations 2", "demonstrations 3"), "m.txt"),
                     Contains("m.txt:16") && Contains("expected 'demo' with 9 values"));
   CHECK_THROWS_WITH(parse_promp(good.substr(0, good.size() - 4), "m.txt"), Contains("unexpected end of file"));
+  // Sizes no file of this length could hold are refused before anything is allocated for them
+  // (a basis of 4 · 10⁹ functions, or 2 · 10¹² demonstrations, was a std::bad_alloc).
+  CHECK_THROWS_WITH(parse_promp(replaced("normalised_gaussian 4", "normalised_gaussian 4000000000"), "m.txt"),
+                    Contains("m.txt:4") && Contains("basis of 4000000000 functions") && Contains("cut short or corrupted"));
+  CHECK_THROWS_WITH(parse_promp(replaced("demonstrations 2", "demonstrations 2000000000000"), "m.txt"),
+                    Contains("m.txt:13") && Contains("2000000000000 demonstrations of 9 values each cannot fit"));
   std::string negative = good;
   const auto at = negative.find("noise_variance ") + std::string("noise_variance ").size();
   negative.insert(at, "-");
@@ -158,4 +168,43 @@ TEST_CASE("a version 3 model file loads without amplitude variability", "[model_
   const std::string current =
       model_file_test::as_version(format_promp(with), model_file_version, {"amplitude_variability"});
   CHECK_THROWS_WITH(parse_promp(current, "v4.txt"), Catch::Contains("amplitude_variability <sigma>"));
+}
+
+TEST_CASE("mutated model files are loaded or refused with an Error, and what is loaded conditions to finite values",
+          "[model_file][errors]") {
+  LearningSettings s;
+  s.bases = 6;
+  const auto promp = learn_promp(test::correlated_demos(3, 2, 7), s);
+  const std::string good = format_promp(promp);
+  test::TextMutator mutate(23, "0123456789.-+e \n");
+  int loaded = 0, refused = 0, conditioned = 0;
+  Eigen::VectorXd y(2), out(2);
+  for (int trial = 0; trial < 1500; ++trial) {
+    const std::string text = mutate(good);
+    std::optional<ProMP<double>> model;
+    try {
+      model.emplace(parse_promp(text, "mutant.promp"));
+    } catch (const Error& e) {
+      ++refused;
+      CHECK_THAT(std::string(e.what()), Catch::StartsWith("mutant.promp"));
+      continue;
+    }
+    ++loaded;
+    CAPTURE(trial, text);
+    if (model->signals() != 2) continue;  // a signal line repeated with its count: another model
+    REQUIRE(model->weight_covariance().allFinite());
+    REQUIRE(model->mean_at(0.5).allFinite());
+    // Conditioning either works, to finite values, or says why not.
+    ProMPConditioner<double> c(*model);
+    y = model->mean_at(0.3) + Eigen::Vector2d(0.05, -0.05);
+    const Status observed = c.observe(0.3, y);
+    if (is_error(observed)) continue;
+    if (const Status s = c.mean_at(0.8, out); !is_error(s)) {
+      ++conditioned;
+      REQUIRE(out.allFinite());
+    }
+  }
+  CHECK(loaded > 100);  // the mutants reach both outcomes
+  CHECK(refused > 500);
+  CHECK(conditioned > 50);
 }

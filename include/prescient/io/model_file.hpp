@@ -9,6 +9,7 @@
 #include <charconv>
 #include <filesystem>
 #include <fstream>
+#include <new>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -47,6 +48,10 @@ class LineReader {
     }
     throw Error(source_ + ": unexpected end of file, expected " + expected);
   }
+  /// Characters not yet read: a bound on how many values the rest can hold (two characters
+  /// each at least, a digit and a separator), checked before a size read from the file is used
+  /// to allocate.
+  [[nodiscard]] std::size_t remaining() const noexcept { return pos_ < text_.size() ? text_.size() - pos_ : 0; }
   /// The raw text after the first token of the last line (for names with spaces).
   [[nodiscard]] std::string rest_of_last_line() const {
     const std::size_t first = last_.find_first_not_of(" \t");
@@ -154,6 +159,9 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   const long m = r.integer(tok[2]);
   const double width = r.number(tok[3]);
   if (m < 2 || !(width > 0)) throw r.error("basis needs m >= 2 and width > 0");
+  if (double(m) > double(r.remaining()) / 2)  // every demo line holds at least m values
+    throw r.error("basis of " + tok[2] + " functions: the rest of the file (" + std::to_string(r.remaining()) +
+                  " characters) cannot hold a demonstration's weights; cut short or corrupted?");
   typename ProMP<Scalar, Bases>::Basis basis = [&] {
     try {
       return typename ProMP<Scalar, Bases>::Basis(m, Scalar(width));
@@ -196,6 +204,10 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   tok = r.expect("demonstrations", 2, "demonstrations <D>");
   const long d = r.integer(tok[1]);
   if (d < 1) throw r.error("need at least one demonstration");
+  if (double(d) * double(n * m + 1) > double(r.remaining()) / 2)
+    throw r.error(std::to_string(d) + " demonstrations of " + std::to_string(n * m + 1) +
+                  " values each cannot fit in the rest of the file (" + std::to_string(r.remaining()) +
+                  " characters); cut short or corrupted?");
   typename ProMP<Scalar, Bases>::Matrix w(n * m, d);
   std::vector<Scalar> durations;
   for (long i = 0; i < d; ++i) {
@@ -212,6 +224,9 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
                                                   Scalar(amplitude_sigma)});
   } catch (const Error& e) {
     throw Error(source + ": " + e.what());
+  } catch (const std::bad_alloc&) {  // sizes the file can hold, a weight covariance memory cannot
+    throw Error(source + ": not enough memory for a model of " + std::to_string(n) + (n == 1 ? " signal x " : " signals x ") +
+                std::to_string(m) + " basis functions (a weight covariance of " + std::to_string(n * m) + "^2 values)");
   }
 }
 
