@@ -28,6 +28,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <random>
 #include <string>
 #include <vector>
@@ -232,7 +233,7 @@ int main(int argc, char** argv) {
     std::printf("receive + tick: mean %.1f us, worst %.1f us over %ld ticks (%zu tasks, %td signals, %td basis functions)\n",
                 tick_sum_us / double(std::max<long>(1, timed)), tick_max_us, timed, operators.size(), signals,
                 tasks.model(0).bases());
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {  // an Error, or what the library passes on (std::bad_alloc)
     std::fprintf(stderr, "predictor_loop: %s\n", e.what());
     return 1;
   }

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <string>
 
 using namespace prescient;
@@ -85,7 +86,7 @@ int main(int argc, char** argv) {
                   update_us / updates);
     }
     std::printf("\nThe time modulation here is the true duration of each demo; prescient-eval estimates it.\n");
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {  // an Error, or what the library passes on (std::bad_alloc)
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
   }
