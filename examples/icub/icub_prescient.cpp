@@ -562,13 +562,13 @@ int main(int argc, char** argv) {
     std::printf("| %-30s | %-27s | %9s |\n", name, mid.c_str(), fmt(sp.max, digits).c_str());
   };
   tracking_line("feet, max [mm] (1)", &TaskTracking::feet_max_mm, 3);
-  tracking_line("CoM x/y [cm] (1)", &TaskTracking::com_cm, 3);
-  tracking_line("right hand [cm] (2, 1)", &TaskTracking::right_hand_cm, 2);
-  tracking_line("left hand [cm] (2, 1)", &TaskTracking::left_hand_cm, 2);
-  tracking_line("waist z [cm] (2, 0.65)", &TaskTracking::waist_cm, 2);
-  tracking_line("head [rad] (3, 1)", &TaskTracking::head_rad, 3);
-  tracking_line("torso [rad] (3, 0.72)", &TaskTracking::torso_rad, 3);
-  tracking_line("elbows, wrists [rad] (3, 0.11)", &TaskTracking::arms_rad, 3);
+  tracking_line("CoM x/y [cm] (2)", &TaskTracking::com_cm, 3);
+  tracking_line("right hand [cm] (3, 1)", &TaskTracking::right_hand_cm, 2);
+  tracking_line("left hand [cm] (3, 1)", &TaskTracking::left_hand_cm, 2);
+  tracking_line("waist z [cm] (3, 0.65)", &TaskTracking::waist_cm, 2);
+  tracking_line("head [rad] (4, 1)", &TaskTracking::head_rad, 3);
+  tracking_line("torso [rad] (4, 0.72)", &TaskTracking::torso_rad, 3);
+  tracking_line("elbows, wrists [rad] (4, 0.11)", &TaskTracking::arms_rad, 3);
   {
     std::vector<double> v;
     for (const auto& t : training_tracking) v.push_back(t.polygon_margin_min_cm);

@@ -5,6 +5,7 @@
 #include <prescient/control/whole_body_controller.hpp>
 
 #include <catch2/catch.hpp>
+#include <random>
 
 using namespace prescient;
 using namespace prescient::icub_signals;
@@ -113,4 +114,34 @@ TEST_CASE("out-of-reach hand targets do not drive the elbows and wrists to their
   CHECK(damped.arms_rad < 0.5 * undamped.arms_rad);           // what the damping prevents
   CHECK(damped.head_rad <= undamped.head_rad);
   CHECK(damped.feet_m < 1e-3);
+}
+
+TEST_CASE("CoM reference jumps the joints cannot follow do not slide the feet", "[control]") {
+  // Random jumps of up to ±3 cm in the CoM reference every 0.5 s for 20 s, as when delayed
+  // commands resume after an outage. With the feet on a level of their own (the default) they
+  // hold; sharing a level with the CoM, the compromise slides them (by 15 mm in this run).
+  const auto model = icub::model();
+  const auto worst_feet = [&](bool feet_first) {
+    WholeBodySettings s;
+    s.feet_first = feet_first;
+    WholeBodyController c(model, s);
+    c.reset(icub::standing_posture());
+    const Eigen::VectorXd start = c.current_signals();
+    Eigen::VectorXd ref = start;
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> u(-0.03, 0.03);
+    double worst = 0, margin = 1;
+    int errors = 0;
+    for (int k = 0; k < 2000; ++k) {
+      if (k % 50 == 0) ref(com_x) = start(com_x) + u(rng), ref(com_y) = start(com_y) + u(rng);
+      errors += !is_success(c.step(ref));
+      worst = std::max(worst, c.tracking_error().feet_m);
+      margin = std::min(margin, c.tracking_error().polygon_margin_m);
+    }
+    CHECK(errors == 0);
+    CHECK(margin > 0);  // the CoM stays supported either way (level 0)
+    return worst;
+  };
+  CHECK(worst_feet(true) < 1e-3);
+  CHECK(worst_feet(false) > 5e-3);
 }

@@ -57,16 +57,23 @@ struct WholeBodySettings {
   double com_margin_m = 0.01;          ///< CoM projection kept this far inside the support polygon.
   double polygon_gain = 0.5;           ///< Fraction of the distance to the polygon edge allowed per period.
   double limit_margin_rad = 0.02;      ///< Joint position limits shrunk by this margin.
-  double hand_weight = 1.0, waist_weight = 0.65;                      ///< Level 2 (Eq. (1), paper's values)
-  double head_weight = 1.0, torso_weight = 0.72, arm_weight = 0.11;   ///< Level 3
+  double hand_weight = 1.0, waist_weight = 0.65;                      ///< Level 3 (Eq. (1), paper's values)
+  double head_weight = 1.0, torso_weight = 0.72, arm_weight = 0.11;   ///< Level 4
+  /// The feet on a level of their own, above the CoM ground projection's (the default), or both
+  /// on one level (false), as the paper gives both the top priority. On one level a CoM
+  /// reference the joints' velocity bounds cannot follow (a jump of a few centimetres, as after
+  /// an outage) is traded against the feet: in a closed loop with random CoM jumps of up to
+  /// ±3 cm every 0.5 s the soles slid by up to 1.5 cm, against under 1 mm with the feet first
+  /// (docs/icub.md). The CoM stays inside the support polygon either way (level 0).
+  bool feet_first = true;
   /// The QP's settings. Its regularisation is raised from the solver's 1e-12 to 1e-3 (relative
   /// to each level's Hessian scale): a damped least squares. When a hand target is out of reach
-  /// (the arms at their limits), an undamped level 2 drives joints that gain it almost nothing,
+  /// (the arms at their limits), an undamped hands level drives joints that gain it almost nothing,
   /// the neck and torso through the CoM coupling, to their bounds, and the postures below are
   /// lost. On the demo's training demonstrations 1e-3 lowers the median head error from 0.33 to
   /// 0.06 rad and the elbows' and wrists' from 1.07 to 0.47 rad, for 0.02 cm more hand error
   /// (docs/icub.md). Reaching forward beyond the arms, the neck still goes to its limit: with the
-  /// arms stretched it is what is left to hold the CoM, one level higher.
+  /// arms stretched it is what is left to hold the CoM, on a higher level.
   HierarchicalQPSettings qp{.regularisation = 1e-3};
 };
 
@@ -79,9 +86,10 @@ struct TrackingError {
 
 /// The iCub whole-body controller. Per period: step(reference) builds the stack
 ///   level 0 (hard): joint velocity and position limits, CoM projection inside the support polygon
-///   level 1: both feet fixed (6 + 6 rows), CoM ground projection (2 rows)
-///   level 2: hands positions (w = 1), waist height (w = 0.65)
-///   level 3: head posture (w = 1), torso (0.72), elbows and wrists (0.11)
+///   level 1: both feet fixed (6 + 6 rows)
+///   level 2: CoM ground projection (2 rows; on level 1 with WholeBodySettings::feet_first false)
+///   level 3: hands positions (w = 1), waist height (w = 0.65)
+///   level 4: head posture (w = 1), torso (0.72), elbows and wrists (0.11)
 /// solves it with HierarchicalQP, and integrates the robot state. Allocation-free after
 /// construction; step() is noexcept.
 class WholeBodyController {
@@ -148,7 +156,8 @@ class WholeBodyController {
     reference_ = reference;
     QP& qp = *qp_;
     qp.clear();
-    const int l0 = qp.add_level(), l1 = qp.add_level(), l2 = qp.add_level(), l3 = qp.add_level();
+    const int l0 = qp.add_level(), l1 = qp.add_level(), lc = s_.feet_first ? qp.add_level() : l1;
+    const int l2 = qp.add_level(), l3 = qp.add_level();
     Status st = Status::ok;
     const auto add = [&st](Status s) { if (is_error(s)) st = s; };
     // Level 0: velocity and position limits (joints), base free; the support polygon.
@@ -168,7 +177,7 @@ class WholeBodyController {
       row_.noalias() = normal_[std::size_t(e)].transpose() * jc_.topRows<2>();
       add(qp.add_inequality(l0, row_, Eigen::Matrix<double, 1, 1>(-1e30), Eigen::Matrix<double, 1, 1>(s_.polygon_gain * slack / dt)));
     }
-    // Level 1: feet fixed, CoM ground projection.
+    // Level 1: feet fixed; then the CoM ground projection.
     for (int f : {0, 1}) {
       const int frame = f == 0 ? icub::right_sole : icub::left_sole;
       state_.frame_jacobian(frame, jf_);
@@ -178,8 +187,8 @@ class WholeBodyController {
       add(qp.add_task(l1, jf_, target6_));
     }
     target2_ = ff.segment<2>(com_x) + k * (reference.segment<2>(com_x) - c);
-    add(qp.add_task(l1, jc_.topRows<2>(), target2_));
-    // Level 2: hands (w 1), waist height (w 0.65).
+    add(qp.add_task(lc, jc_.topRows<2>(), target2_));
+    // Level 3: hands (w 1), waist height (w 0.65).
     for (int hnd : {0, 1}) {
       const int frame = hnd == 0 ? icub::right_hand : icub::left_hand;
       const int sig = hnd == 0 ? r_hand_x : l_hand_x;
@@ -191,7 +200,7 @@ class WholeBodyController {
     row_(2) = 1;  // base z velocity = waist height rate
     add(qp.add_task(l2, row_, Eigen::Matrix<double, 1, 1>(ff(waist_z) + k * (reference(waist_z) - base_.translation().z())),
                     s_.waist_weight));
-    // Level 3: postures.
+    // Level 4: postures.
     for (int sig = neck_pitch; sig < count; ++sig) {
       const int j = joint_of(sig);
       row_.setZero();
