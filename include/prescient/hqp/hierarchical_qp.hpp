@@ -21,7 +21,10 @@ namespace prescient {
 struct HierarchicalQPSettings {
   int max_iterations = 400;        ///< Active-set iterations per level.
   double regularisation = 1e-12;   ///< ε‖u‖² per level, relative to the level's Hessian scale.
-  double tolerance = 1e-9;         ///< Constraint satisfaction (row-normalised).
+  /// Constraint satisfaction, absolute on row-normalised values. Scale rows near 1 (README): at
+  /// 10⁴ and more rounding can be reported as infeasible, and bounds far below the tolerance
+  /// are not told from 0.
+  double tolerance = 1e-9;
   double rank_tolerance = 1e-10;   ///< Relative pivot below which a task direction is rank-deficient.
   bool damping = true;             ///< A last level min ‖x‖² (Eq. (1)'s regularisation term Cq).
   bool warm_start = true;          ///< Try the previous solve's active constraints first.
