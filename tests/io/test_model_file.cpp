@@ -199,7 +199,7 @@ TEST_CASE("mutated model files are loaded or refused with an Error, and what is 
     y = model->mean_at(0.3) + Eigen::Vector2d(0.05, -0.05);
     const Status observed = c.observe(0.3, y);
     if (is_error(observed)) continue;
-    if (const Status s = c.mean_at(0.8, out); !is_error(s)) {
+    if (const Status predicted = c.mean_at(0.8, out); !is_error(predicted)) {
       ++conditioned;
       REQUIRE(out.allFinite());
     }
