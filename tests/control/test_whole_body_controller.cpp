@@ -145,3 +145,44 @@ TEST_CASE("CoM reference jumps the joints cannot follow do not slide the feet", 
   CHECK(worst_feet(true) < 1e-3);
   CHECK(worst_feet(false) > 5e-3);
 }
+
+TEST_CASE("random jumps in every reference keep the feet within 2 mm and every joint within its bounds", "[control]") {
+  // Every tick, with probability 0.3, all 23 references jump to within ±0.3 (m or rad) of the
+  // standing posture's. The joints then move at their velocity bounds most of the time, and the
+  // velocities held over each period move the soles by second-order terms; the feet's own gain
+  // takes them back (5 mm with the tasks' 10/s instead).
+  const auto model = icub::model();
+  const auto run = [&](double feet_gain) {
+    WholeBodySettings s;
+    s.feet_gain = feet_gain;
+    WholeBodyController c(model, s);
+    c.reset(icub::standing_posture());
+    const Eigen::VectorXd start = c.current_signals();
+    Eigen::VectorXd ref = start, before = c.q();
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-0.3, 0.3), coin(0, 1);
+    double worst_feet = 0, worst_excess = 0, worst_outside = 0;
+    int errors = 0;
+    for (int k = 0; k < 2000; ++k) {
+      if (coin(rng) < 0.3)
+        for (Eigen::Index i = 0; i < ref.size(); ++i) ref(i) = start(i) + u(rng);
+      errors += !is_success(c.step(ref));
+      worst_feet = std::max(worst_feet, c.tracking_error().feet_m);
+      for (int j = 0; j < 32; ++j) {
+        const auto& spec = model.joint(j);
+        worst_excess = std::max(worst_excess, std::abs(c.q()(j) - before(j)) / s.period_s - spec.velocity_rad_s);
+        worst_outside = std::max({worst_outside, spec.lower_rad - c.q()(j), c.q()(j) - spec.upper_rad});
+      }
+      before = c.q();
+    }
+    CHECK(errors == 0);
+    CHECK(worst_excess < 1e-5);  // rad/s: the velocity bounds hold to the solver's tolerance
+    CHECK(worst_outside <= 0);
+    return worst_feet;
+  };
+  CHECK(run(50) < 2e-3);
+  CHECK(run(10) > 3e-3);
+  WholeBodySettings bad;
+  bad.feet_gain = 150;  // more than the whole error back in one 10 ms period
+  CHECK_THROWS_WITH(WholeBodyController(model, bad), Catch::Contains("feet_gain must be in (0, 1 / period_s]"));
+}

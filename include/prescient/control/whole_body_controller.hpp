@@ -54,6 +54,11 @@ inline constexpr bool cartesian(int signal) noexcept { return signal <= waist_z;
 struct WholeBodySettings {
   double period_s = 0.01;              ///< 100 Hz.
   double gain = 10.0;                  ///< Task error feedback (1/s).
+  /// The feet's error feedback (1/s), in (0, 1 / period_s]: 50/s takes half the error back per
+  /// period at 100 Hz. Velocities held over a period move the soles by second-order terms when
+  /// the joints move fast, which the feedback takes back; with the tasks' 10/s, random jumps in
+  /// every reference slid the soles by up to 5.2 mm, against 1.1 mm at 50/s (docs/icub.md).
+  double feet_gain = 50.0;
   double com_margin_m = 0.01;          ///< CoM projection kept this far inside the support polygon.
   double polygon_gain = 0.5;           ///< Fraction of the distance to the polygon edge allowed per period.
   double limit_margin_rad = 0.02;      ///< Joint position limits shrunk by this margin.
@@ -108,6 +113,9 @@ class WholeBodyController {
         previous_(Eigen::VectorXd::Zero(icub_signals::count)) {
     if (tree.joints() != icub::joint_count) throw Error("WholeBodyController: the model must be the 32-joint iCub");
     if (!(settings.period_s > 0) || !(settings.gain > 0)) throw Error("WholeBodyController: period and gain must be > 0");
+    if (!(settings.feet_gain > 0 && settings.feet_gain * settings.period_s <= 1))
+      throw Error("WholeBodyController: feet_gain must be in (0, 1 / period_s], got " + std::to_string(settings.feet_gain) +
+                  " /s for a period of " + std::to_string(settings.period_s) + " s");
   }
 
   /// Places the robot: joint positions q and the base such that both soles lie flat at z = 0,
@@ -182,8 +190,8 @@ class WholeBodyController {
       const int frame = f == 0 ? icub::right_sole : icub::left_sole;
       state_.frame_jacobian(frame, jf_);
       const Eigen::AngleAxisd err(foot_rot_[f] * state_.frame_rotation(frame).transpose());
-      target6_.head<3>() = k * (foot_pos_[f] - state_.frame_position(frame));
-      target6_.tail<3>() = k * err.angle() * err.axis();
+      target6_.head<3>() = s_.feet_gain * (foot_pos_[f] - state_.frame_position(frame));
+      target6_.tail<3>() = s_.feet_gain * err.angle() * err.axis();
       add(qp.add_task(l1, jf_, target6_));
     }
     target2_ = ff.segment<2>(com_x) + k * (reference.segment<2>(com_x) - c);
