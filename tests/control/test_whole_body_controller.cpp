@@ -116,6 +116,44 @@ TEST_CASE("out-of-reach hand targets do not drive the elbows and wrists to their
   CHECK(damped.feet_m < 1e-3);
 }
 
+namespace wbc_test {
+
+/// What a closed loop from the standing posture did: the largest sole displacement, the smallest
+/// CoM margin to the polygon, the largest excess over a joint's velocity bound (rad/s) and
+/// beyond a joint's limits (rad), and how many steps failed.
+struct LoopFigures {
+  double feet_m = 0, margin_m = 1, velocity_excess = 0, outside_rad = 0;
+  int errors = 0;
+};
+
+/// Vectors of at most 64 entries, on the stack.
+using Small = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 64, 1>;
+
+/// Runs `ticks` steps; `move(k, start, ref)` changes the reference before step k.
+template <typename Move>
+LoopFigures closed_loop(const KinematicTree& model, const WholeBodySettings& s, int ticks, Move&& move) {
+  WholeBodyController c(model, s);
+  c.reset(icub::standing_posture());
+  const Small start = c.current_signals();
+  Small ref = start, before = c.q();
+  LoopFigures f;
+  for (int k = 0; k < ticks; ++k) {
+    move(k, start, ref);
+    f.errors += !is_success(c.step(ref));
+    f.feet_m = std::max(f.feet_m, c.tracking_error().feet_m);
+    f.margin_m = std::min(f.margin_m, c.tracking_error().polygon_margin_m);
+    for (int j = 0; j < model.joints(); ++j) {
+      const auto& spec = model.joint(j);
+      f.velocity_excess = std::max(f.velocity_excess, std::abs(c.q()(j) - before(j)) / s.period_s - spec.velocity_rad_s);
+      f.outside_rad = std::max({f.outside_rad, spec.lower_rad - c.q()(j), c.q()(j) - spec.upper_rad});
+    }
+    before = c.q();
+  }
+  return f;
+}
+
+}  // namespace wbc_test
+
 TEST_CASE("CoM reference jumps the joints cannot follow do not slide the feet", "[control]") {
   // Random jumps of up to ±3 cm in the CoM reference every 0.5 s for 20 s, as when delayed
   // commands resume after an outage. With the feet on a level of their own (the default) they
@@ -124,23 +162,14 @@ TEST_CASE("CoM reference jumps the joints cannot follow do not slide the feet", 
   const auto worst_feet = [&](bool feet_first) {
     WholeBodySettings s;
     s.feet_first = feet_first;
-    WholeBodyController c(model, s);
-    c.reset(icub::standing_posture());
-    const Eigen::VectorXd start = c.current_signals();
-    Eigen::VectorXd ref = start;
     std::mt19937 rng(1);
     std::uniform_real_distribution<double> u(-0.03, 0.03);
-    double worst = 0, margin = 1;
-    int errors = 0;
-    for (int k = 0; k < 2000; ++k) {
+    const auto f = wbc_test::closed_loop(model, s, 2000, [&](int k, const wbc_test::Small& start, wbc_test::Small& ref) {
       if (k % 50 == 0) ref(com_x) = start(com_x) + u(rng), ref(com_y) = start(com_y) + u(rng);
-      errors += !is_success(c.step(ref));
-      worst = std::max(worst, c.tracking_error().feet_m);
-      margin = std::min(margin, c.tracking_error().polygon_margin_m);
-    }
-    CHECK(errors == 0);
-    CHECK(margin > 0);  // the CoM stays supported either way (level 0)
-    return worst;
+    });
+    CHECK(f.errors == 0);
+    CHECK(f.margin_m > 0);  // the CoM stays supported either way (level 0)
+    return f.feet_m;
   };
   CHECK(worst_feet(true) < 1e-3);
   CHECK(worst_feet(false) > 5e-3);
@@ -152,36 +181,22 @@ TEST_CASE("random jumps in every reference keep the feet within 2 mm and every j
   // velocities held over each period move the soles by second-order terms; the feet's own gain
   // takes them back (5 mm with the tasks' 10/s instead).
   const auto model = icub::model();
-  const auto run = [&](double feet_gain) {
+  const auto worst_feet = [&](double feet_gain) {
     WholeBodySettings s;
     s.feet_gain = feet_gain;
-    WholeBodyController c(model, s);
-    c.reset(icub::standing_posture());
-    const Eigen::VectorXd start = c.current_signals();
-    Eigen::VectorXd ref = start, before = c.q();
     std::mt19937 rng(3);
     std::uniform_real_distribution<double> u(-0.3, 0.3), coin(0, 1);
-    double worst_feet = 0, worst_excess = 0, worst_outside = 0;
-    int errors = 0;
-    for (int k = 0; k < 2000; ++k) {
+    const auto f = wbc_test::closed_loop(model, s, 2000, [&](int, const wbc_test::Small& start, wbc_test::Small& ref) {
       if (coin(rng) < 0.3)
         for (Eigen::Index i = 0; i < ref.size(); ++i) ref(i) = start(i) + u(rng);
-      errors += !is_success(c.step(ref));
-      worst_feet = std::max(worst_feet, c.tracking_error().feet_m);
-      for (int j = 0; j < 32; ++j) {
-        const auto& spec = model.joint(j);
-        worst_excess = std::max(worst_excess, std::abs(c.q()(j) - before(j)) / s.period_s - spec.velocity_rad_s);
-        worst_outside = std::max({worst_outside, spec.lower_rad - c.q()(j), c.q()(j) - spec.upper_rad});
-      }
-      before = c.q();
-    }
-    CHECK(errors == 0);
-    CHECK(worst_excess < 1e-5);  // rad/s: the velocity bounds hold to the solver's tolerance
-    CHECK(worst_outside <= 0);
-    return worst_feet;
+    });
+    CHECK(f.errors == 0);
+    CHECK(f.velocity_excess < 1e-5);  // rad/s: the velocity bounds hold to the solver's tolerance
+    CHECK(f.outside_rad <= 0);
+    return f.feet_m;
   };
-  CHECK(run(50) < 2e-3);
-  CHECK(run(10) > 3e-3);
+  CHECK(worst_feet(50) < 2e-3);
+  CHECK(worst_feet(10) > 3e-3);
   WholeBodySettings bad;
   bad.feet_gain = 150;  // more than the whole error back in one 10 ms period
   CHECK_THROWS_WITH(WholeBodyController(model, bad), Catch::Contains("feet_gain must be in (0, 1 / period_s]"));
