@@ -201,3 +201,25 @@ TEST_CASE("random jumps in every reference keep the feet within 2 mm and every j
   bad.feet_gain = 150;  // more than the whole error back in one 10 ms period
   CHECK_THROWS_WITH(WholeBodyController(model, bad), Catch::Contains("feet_gain must be in (0, 1 / period_s]"));
 }
+
+TEST_CASE("settings that would freeze the robot or corrupt its bounds are refused at construction", "[control][errors]") {
+  // Before, each of these constructed a controller whose every step failed (a NaN weight:
+  // invalid_input; a negative QP tolerance: iteration_limit) or, for a NaN joint-limit margin,
+  // whose steps succeeded with the joints' position limits silently dropped from level 0.
+  const auto model = icub::model();
+  using Catch::Contains;
+  const auto with = [](auto change) {
+    WholeBodySettings s;
+    change(s);
+    return s;
+  };
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.hand_weight = std::nan(""); })), Contains("task weights"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.arm_weight = -1; })), Contains("task weights"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.limit_margin_rad = std::nan(""); })),
+                    Contains("limit_margin_rad must be finite and >= 0"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.com_margin_m = -0.01; })), Contains("com_margin_m"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.polygon_gain = 0; })), Contains("polygon_gain must be in (0, 1]"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.gain = INFINITY; })), Contains("period and gain must be finite"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.qp.tolerance = -1; })), Contains("HierarchicalQP: settings need"));
+  CHECK_NOTHROW(WholeBodyController(model, with([](auto& s) { s.com_margin_m = 0, s.limit_margin_rad = 0, s.polygon_gain = 1; })));
+}

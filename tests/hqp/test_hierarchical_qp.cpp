@@ -355,6 +355,13 @@ TEST_CASE("warm starts give the cold result", "[hqp]") {
 
 TEST_CASE("bad input is rejected without changing the problem", "[hqp][errors]") {
   CHECK_THROWS_WITH(QP(20), Catch::Contains("capacity"));
+  // Settings that would fail every solve (or, for a NaN, every factorisation) are refused at
+  // construction instead.
+  for (const auto& bad : {HierarchicalQPSettings{.max_iterations = 0}, HierarchicalQPSettings{.regularisation = std::nan("")},
+                          HierarchicalQPSettings{.regularisation = 0}, HierarchicalQPSettings{.tolerance = -1},
+                          HierarchicalQPSettings{.rank_tolerance = 1}, HierarchicalQPSettings{.rank_tolerance = INFINITY}})
+    CHECK_THROWS_WITH(QP(2, bad), Catch::Contains("HierarchicalQP: settings need"));
+  CHECK_NOTHROW(QP(2, HierarchicalQPSettings{.regularisation = 10}));  // heavy damping is a choice
   QP qp(2);
   Vec x(2), wrong(3);
   const int l = qp.add_level();

@@ -116,6 +116,17 @@ class WholeBodyController {
     if (!(settings.feet_gain > 0 && settings.feet_gain * settings.period_s <= 1))
       throw Error("WholeBodyController: feet_gain must be in (0, 1 / period_s], got " + std::to_string(settings.feet_gain) +
                   " /s for a period of " + std::to_string(settings.period_s) + " s");
+    if (!std::isfinite(settings.period_s) || !std::isfinite(settings.gain))
+      throw Error("WholeBodyController: period and gain must be finite");
+    const auto nonnegative = [](double v) { return std::isfinite(v) && v >= 0; };
+    if (!nonnegative(settings.com_margin_m) || !nonnegative(settings.limit_margin_rad))
+      throw Error("WholeBodyController: com_margin_m and limit_margin_rad must be finite and >= 0, got " +
+                  std::to_string(settings.com_margin_m) + " and " + std::to_string(settings.limit_margin_rad));
+    if (!(settings.polygon_gain > 0 && settings.polygon_gain <= 1))
+      throw Error("WholeBodyController: polygon_gain must be in (0, 1], got " + std::to_string(settings.polygon_gain));
+    for (const double w : {settings.hand_weight, settings.waist_weight, settings.head_weight, settings.torso_weight, settings.arm_weight})
+      if (!(w > 0) || !std::isfinite(w))
+        throw Error("WholeBodyController: task weights must be finite and > 0, got " + std::to_string(w));
   }
 
   /// Places the robot: joint positions q and the base such that both soles lie flat at z = 0,

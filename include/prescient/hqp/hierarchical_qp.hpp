@@ -83,6 +83,13 @@ class HierarchicalQP {
   explicit HierarchicalQP(Eigen::Index variables, HierarchicalQPSettings settings = {}) : n_(variables), s_(settings) {
     if (variables < 1 || variables > MaxVars)
       throw Error("HierarchicalQP: " + std::to_string(variables) + " variables, capacity is " + std::to_string(MaxVars));
+    const auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+    if (settings.max_iterations < 1 || !positive(settings.regularisation) || !positive(settings.tolerance) ||
+        !positive(settings.rank_tolerance) || settings.rank_tolerance >= 1)
+      throw Error("HierarchicalQP: settings need max_iterations >= 1 and regularisation, tolerance and rank_tolerance "
+                  "finite and > 0, rank_tolerance < 1 (got " +
+                  std::to_string(settings.max_iterations) + ", " + std::to_string(settings.regularisation) + ", " +
+                  std::to_string(settings.tolerance) + ", " + std::to_string(settings.rank_tolerance) + ")");
     ws_ = std::make_unique<Workspace>();
     ws_->rows.setZero(MaxRows, n_);
     clear();
