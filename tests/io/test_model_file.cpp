@@ -178,7 +178,6 @@ TEST_CASE("mutated model files are loaded or refused with an Error, and what is 
   const std::string good = format_promp(promp);
   test::TextMutator mutate(23, "0123456789.-+e \n");
   int loaded = 0, refused = 0, conditioned = 0;
-  Eigen::VectorXd y(2), out(2);
   for (int trial = 0; trial < 1500; ++trial) {
     const std::string text = mutate(good);
     std::optional<ProMP<double>> model;
@@ -191,12 +190,13 @@ TEST_CASE("mutated model files are loaded or refused with an Error, and what is 
     }
     ++loaded;
     CAPTURE(trial, text);
-    if (model->signals() != 2) continue;  // a signal line repeated with its count: another model
     REQUIRE(model->weight_covariance().allFinite());
     REQUIRE(model->mean_at(0.5).allFinite());
-    // Conditioning either works, to finite values, or says why not.
+    // Conditioning either works, to finite values, or says why not (on as many signals as the
+    // mutant declares: a signal line repeated with its count is another model).
     ProMPConditioner<double> c(*model);
-    y = model->mean_at(0.3) + Eigen::Vector2d(0.05, -0.05);
+    const Eigen::VectorXd y = model->mean_at(0.3) + Eigen::VectorXd::Constant(model->signals(), 0.05);
+    Eigen::VectorXd out(model->signals());
     const Status observed = c.observe(0.3, y);
     if (is_error(observed)) continue;
     if (const Status predicted = c.mean_at(0.8, out); !is_error(predicted)) {

@@ -112,20 +112,20 @@ class WholeBodyController {
         jc_(3, tree.velocity_size()),
         previous_(Eigen::VectorXd::Zero(icub_signals::count)) {
     if (tree.joints() != icub::joint_count) throw Error("WholeBodyController: the model must be the 32-joint iCub");
-    if (!(settings.period_s > 0) || !(settings.gain > 0)) throw Error("WholeBodyController: period and gain must be > 0");
-    if (!(settings.feet_gain > 0 && settings.feet_gain * settings.period_s <= 1))
+    const auto nonnegative = [](double v) { return std::isfinite(v) && v >= 0; };
+    const auto positive = [&](double v) { return nonnegative(v) && v > 0; };
+    if (!positive(settings.period_s) || !positive(settings.gain))
+      throw Error("WholeBodyController: period and gain must be finite and > 0");
+    if (!(positive(settings.feet_gain) && settings.feet_gain * settings.period_s <= 1))
       throw Error("WholeBodyController: feet_gain must be in (0, 1 / period_s], got " + std::to_string(settings.feet_gain) +
                   " /s for a period of " + std::to_string(settings.period_s) + " s");
-    if (!std::isfinite(settings.period_s) || !std::isfinite(settings.gain))
-      throw Error("WholeBodyController: period and gain must be finite");
-    const auto nonnegative = [](double v) { return std::isfinite(v) && v >= 0; };
     if (!nonnegative(settings.com_margin_m) || !nonnegative(settings.limit_margin_rad))
       throw Error("WholeBodyController: com_margin_m and limit_margin_rad must be finite and >= 0, got " +
                   std::to_string(settings.com_margin_m) + " and " + std::to_string(settings.limit_margin_rad));
     if (!(settings.polygon_gain > 0 && settings.polygon_gain <= 1))
       throw Error("WholeBodyController: polygon_gain must be in (0, 1], got " + std::to_string(settings.polygon_gain));
     for (const double w : {settings.hand_weight, settings.waist_weight, settings.head_weight, settings.torso_weight, settings.arm_weight})
-      if (!(w > 0) || !std::isfinite(w))
+      if (!positive(w))
         throw Error("WholeBodyController: task weights must be finite and > 0, got " + std::to_string(w));
   }
 
@@ -175,8 +175,8 @@ class WholeBodyController {
     reference_ = reference;
     QP& qp = *qp_;
     qp.clear();
-    const int l0 = qp.add_level(), l1 = qp.add_level(), lc = s_.feet_first ? qp.add_level() : l1;
-    const int l2 = qp.add_level(), l3 = qp.add_level();
+    const int hard = qp.add_level(), feet = qp.add_level(), com = s_.feet_first ? qp.add_level() : feet;
+    const int hands = qp.add_level(), postures = qp.add_level();
     Status st = Status::ok;
     const auto add = [&st](Status s) { if (is_error(s)) st = s; };
     // Level 0: velocity and position limits (joints), base free; the support polygon.
@@ -188,13 +188,13 @@ class WholeBodyController {
       lo_(6 + j) = std::min(0.0, std::max(-v, (spec.lower_rad + s_.limit_margin_rad - q_(j)) / dt));
       hi_(6 + j) = std::max(0.0, std::min(v, (spec.upper_rad - s_.limit_margin_rad - q_(j)) / dt));
     }
-    add(qp.add_bounds(l0, lo_, hi_));
+    add(qp.add_bounds(hard, lo_, hi_));
     state_.com_jacobian(jc_);
     const Eigen::Vector2d c = state_.com().head<2>();
     for (int e = 0; e < edges_; ++e) {
       const double slack = offset_[std::size_t(e)] - s_.com_margin_m - normal_[std::size_t(e)].dot(c);
       row_.noalias() = normal_[std::size_t(e)].transpose() * jc_.topRows<2>();
-      add(qp.add_inequality(l0, row_, Eigen::Matrix<double, 1, 1>(-1e30), Eigen::Matrix<double, 1, 1>(s_.polygon_gain * slack / dt)));
+      add(qp.add_inequality(hard, row_, Eigen::Matrix<double, 1, 1>(-1e30), Eigen::Matrix<double, 1, 1>(s_.polygon_gain * slack / dt)));
     }
     // Level 1: feet fixed; then the CoM ground projection.
     for (int f : {0, 1}) {
@@ -203,21 +203,21 @@ class WholeBodyController {
       const Eigen::AngleAxisd err(foot_rot_[f] * state_.frame_rotation(frame).transpose());
       target6_.head<3>() = s_.feet_gain * (foot_pos_[f] - state_.frame_position(frame));
       target6_.tail<3>() = s_.feet_gain * err.angle() * err.axis();
-      add(qp.add_task(l1, jf_, target6_));
+      add(qp.add_task(feet, jf_, target6_));
     }
     target2_ = ff.segment<2>(com_x) + k * (reference.segment<2>(com_x) - c);
-    add(qp.add_task(lc, jc_.topRows<2>(), target2_));
+    add(qp.add_task(com, jc_.topRows<2>(), target2_));
     // Level 3: hands (w 1), waist height (w 0.65).
     for (int hnd : {0, 1}) {
       const int frame = hnd == 0 ? icub::right_hand : icub::left_hand;
       const int sig = hnd == 0 ? r_hand_x : l_hand_x;
       state_.frame_jacobian(frame, jf_);
       target3_ = ff.segment<3>(sig) + k * (reference.segment<3>(sig) - state_.frame_position(frame));
-      add(qp.add_task(l2, jf_.topRows<3>(), target3_, s_.hand_weight));
+      add(qp.add_task(hands, jf_.topRows<3>(), target3_, s_.hand_weight));
     }
     row_.setZero();
     row_(2) = 1;  // base z velocity = waist height rate
-    add(qp.add_task(l2, row_, Eigen::Matrix<double, 1, 1>(ff(waist_z) + k * (reference(waist_z) - base_.translation().z())),
+    add(qp.add_task(hands, row_, Eigen::Matrix<double, 1, 1>(ff(waist_z) + k * (reference(waist_z) - base_.translation().z())),
                     s_.waist_weight));
     // Level 4: postures.
     for (int sig = neck_pitch; sig < count; ++sig) {
@@ -225,7 +225,7 @@ class WholeBodyController {
       row_.setZero();
       row_(6 + j) = 1;
       const double w = sig <= neck_yaw ? s_.head_weight : sig <= torso_yaw ? s_.torso_weight : s_.arm_weight;
-      add(qp.add_task(l3, row_, Eigen::Matrix<double, 1, 1>(ff(sig) + k * (reference(sig) - q_(j))), w));
+      add(qp.add_task(postures, row_, Eigen::Matrix<double, 1, 1>(ff(sig) + k * (reference(sig) - q_(j))), w));
     }
     if (is_error(st)) return st;
     const Status solved = qp.solve(nu_);
