@@ -10,6 +10,7 @@
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
 #include <prescient/recognition/recognizer.hpp>
+#include <prescient/retarget/retargeting.hpp>
 #include <prescient/timing/time_modulation.hpp>
 
 #include <catch2/catch.hpp>
@@ -76,6 +77,29 @@ struct ThrowingOnset {
 struct ThrowingPredictor : Predictor {
   [[nodiscard]] prescient::Status observe(double, const Eigen::Ref<const Vector>&) { return prescient::Status::ok; }
 };
+/// The smallest type that is a Retargeter: the operator's value, doubled from the start.
+struct Doubling {
+  using Scalar = double;
+  using Vector = Eigen::VectorXd;
+  bool on = false;
+  double r0 = 0, h0 = 0;
+  [[nodiscard]] Eigen::Index operator_size() const noexcept { return 1; }
+  [[nodiscard]] Eigen::Index robot_size() const noexcept { return 1; }
+  [[nodiscard]] bool started() const noexcept { return on; }
+  [[nodiscard]] prescient::Status start(const Eigen::Ref<const Vector>& r, const Eigen::Ref<const Vector>& h) noexcept {
+    r0 = r(0), h0 = h(0), on = true;
+    return prescient::Status::ok;
+  }
+  [[nodiscard]] prescient::Status map(const Eigen::Ref<const Vector>& h, Eigen::Ref<Vector> out) noexcept {
+    if (!on) return prescient::Status::not_initialised;
+    out(0) = r0 + 2 * (h(0) - h0);
+    return prescient::Status::ok;
+  }
+};
+/// Not a model: map() may throw.
+struct ThrowingRetargeter : Doubling {
+  [[nodiscard]] prescient::Status map(const Eigen::Ref<const Vector>&, Eigen::Ref<Vector>) { return prescient::Status::ok; }
+};
 /// Not a model: evaluate() is not noexcept.
 struct ThrowingBasis : Basis {
   void evaluate(double, Eigen::Ref<Vector>) const {}
@@ -96,6 +120,10 @@ static_assert(!prescient::TaskClassifier<prescient::ContinuousAlphaEstimator<dou
 static_assert(!prescient::Continuation<prescient::MarginalAlphaEstimator<double>>);  // no displacement_at()
 static_assert(!prescient::Blender<prescient::PacketReceiver<double>>);
 static_assert(!prescient::SampleReceiver<prescient::DelayedChannel<double>>);
+static_assert(prescient::Retargeter<archetype::Doubling>);
+static_assert(!prescient::Retargeter<archetype::ThrowingRetargeter>);
+static_assert(prescient::Retargeter<prescient::JointRetargeter<float>>);
+static_assert(!prescient::Retargeter<prescient::PolicyBlender<double>>);  // no start(robot0, operator0)
 
 namespace concepts_test {
 template <prescient::TrajectoryPredictor P>
@@ -318,4 +346,39 @@ TEST_CASE("a Continuation and a SampleBuffer keep their contracts", "[concepts][
   CHECK(one(0) == Approx(3 * 0.59).epsilon(1e-12));
   buffer.invalidate();
   CHECK(buffer.at(0.55, one) == prescient::Status::not_initialised);
+}
+
+namespace concepts_test {
+/// Starts `r` and maps the operator's first sample back: every Retargeter gives the robot's
+/// initial posture there (Eq. (2) with q_H = q_H0), then a changed sample moves the output.
+template <prescient::Retargeter R>
+void check_start_identity(R& r, const typename R::Vector& robot0, const typename R::Vector& operator0) {
+  typename R::Vector out(r.robot_size());
+  REQUIRE_FALSE(r.started());
+  CHECK(r.map(operator0, out) == prescient::Status::not_initialised);
+  REQUIRE(r.start(robot0, operator0) == prescient::Status::ok);
+  REQUIRE(r.started());
+  REQUIRE(r.map(operator0, out) == prescient::Status::ok);
+  CHECK(out.isApprox(robot0));
+  typename R::Vector moved = operator0;
+  moved(0) += 0.01;
+  REQUIRE(prescient::is_success(r.map(moved, out)));
+  CHECK_FALSE(out.isApprox(robot0));
+}
+}  // namespace concepts_test
+
+TEST_CASE("every Retargeter maps the start sample to the robot's initial posture, through the concept alone", "[concepts][retarget]") {
+  archetype::Doubling doubling;
+  check_start_identity(doubling, Eigen::VectorXd::Constant(1, 0.5), Eigen::VectorXd::Constant(1, 2.0));
+  prescient::CartesianRetargeter hand;
+  check_start_identity(hand, Eigen::Vector3d(0.1, -0.2, 0.4), Eigen::Vector3d(0.5, 0.3, 1.1));
+  // The first operator component (L5S1.x) moves no iCub joint: the map's other entries do.
+  const auto model = prescient::icub::model();
+  prescient::JointRetargeter joints(model, {{prescient::icub::r_elbow, {{0, 1.0}}}}, 66, 1.0);
+  check_start_identity(joints, prescient::icub::standing_posture(), Eigen::VectorXd::Constant(66, 3.0));
+  prescient::ComOffsetRetargeter com;
+  REQUIRE(com.set_robot_feet({0.0, -0.07}, {0.0, 0.07}) == prescient::Status::ok);
+  Eigen::VectorXd h0(6);
+  h0 << 0.0, 0.01, 0.0, -0.15, 0.0, 0.15;
+  check_start_identity(com, Eigen::Vector2d(-0.005, 0.001), h0);
 }

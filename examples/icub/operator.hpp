@@ -162,28 +162,28 @@ class IcubRetargeting {
   void start(const HumanSample& h0, const WholeBodyController& robot) {
     using namespace icub_signals;
     const auto y0 = robot.current_signals();
-    right_.start(y0.segment<3>(r_hand_x), h0.right_hand);
-    left_.start(y0.segment<3>(l_hand_x), h0.left_hand);
     waist0_r_ = y0(waist_z);
     waist0_h_ = h0.pelvis_z;
-    robot_feet_[0] = robot.state().frame_position(icub::left_sole).head<2>();
-    robot_feet_[1] = robot.state().frame_position(icub::right_sole).head<2>();
-    com0_r_ = y0.segment<2>(com_x);
-    com0_map_ = com_.map(h0.com, h0.left_foot, h0.right_foot, robot_feet_[0], robot_feet_[1]);
     q0_ = robot.q();
-    if (is_error(joints_.start(q0_, h0.joints))) throw Error("IcubRetargeting: bad initial posture");
+    if (is_error(right_.start(y0.segment<3>(r_hand_x), h0.right_hand)) ||
+        is_error(left_.start(y0.segment<3>(l_hand_x), h0.left_hand)) ||
+        is_error(com_.set_robot_feet(robot.state().frame_position(icub::left_sole).head<2>(),
+                                     robot.state().frame_position(icub::right_sole).head<2>())) ||
+        is_error(com_.start(y0.segment<2>(com_x), com_sample(h0))) || is_error(joints_.start(q0_, h0.joints)))
+      throw Error("IcubRetargeting: bad initial posture");
     q_ = q0_;
   }
 
-  /// The 23 robot references for an operator sample.
+  /// The 23 robot references for an operator sample; throws Error for a sample the retargeters
+  /// refuse (non-finite values, coincident feet).
   [[nodiscard]] Eigen::Matrix<double, icub_signals::count, 1> map(const HumanSample& h) {
     using namespace icub_signals;
     Eigen::Matrix<double, count, 1> y;
-    y.segment<3>(r_hand_x) = right_.map(h.right_hand);
-    y.segment<3>(l_hand_x) = left_.map(h.left_hand);
-    y.segment<2>(com_x) = com0_r_ + com_.map(h.com, h.left_foot, h.right_foot, robot_feet_[0], robot_feet_[1]) - com0_map_;
+    if (is_error(right_.map(h.right_hand, y.segment<3>(r_hand_x))) ||
+        is_error(left_.map(h.left_hand, y.segment<3>(l_hand_x))) || is_error(com_.map(com_sample(h), y.segment<2>(com_x))) ||
+        is_error(joints_.map(h.joints, q_)))
+      throw Error("IcubRetargeting: the operator's sample cannot be retargeted");
     y(waist_z) = waist0_r_ + waist_ratio * (h.pelvis_z - waist0_h_);
-    static_cast<void>(joints_.map(h.joints, q_));
     for (int s = neck_pitch; s < count; ++s) y(s) = q_(joint_of(s));
     return y;
   }
@@ -191,10 +191,15 @@ class IcubRetargeting {
   static constexpr double waist_ratio = 0.43;
 
  private:
-  JointRetargeter joints_;
-  CartesianRetargeter right_, left_;
-  ComOffsetRetargeter com_;
-  Eigen::Vector2d robot_feet_[2], com0_r_, com0_map_;
+  /// The CoM retargeter's operator sample: CoM, left foot, right foot on the ground.
+  [[nodiscard]] static Eigen::Matrix<double, 6, 1> com_sample(const HumanSample& h) {
+    Eigen::Matrix<double, 6, 1> c;
+    c << h.com, h.left_foot, h.right_foot;
+    return c;
+  }
+  JointRetargeter<> joints_;
+  CartesianRetargeter<> right_, left_;
+  ComOffsetRetargeter<> com_;
   double waist0_r_ = 0, waist0_h_ = 1;
   Eigen::VectorXd q0_, q_;
 };

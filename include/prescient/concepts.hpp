@@ -23,6 +23,27 @@ template <typename T>
 T prvalue() noexcept;
 }  // namespace detail
 
+/// The first stage: the operator's motion mapped to the robot's references, relative to the
+/// initial postures of both (Eq. (2) and the paper's Cartesian and CoM retargeting).
+///
+/// Semantics: `start(robot0, operator0)` records the initial postures (operator_size() and
+/// robot_size()-long vectors as each model documents; bad sizes or non-finite values:
+/// invalid_input, state unchanged); `map(operator, robot)` writes the robot's references for one
+/// operator sample: not_initialised before a successful start(), invalid_input for bad sizes,
+/// non-finite values or a non-finite result, in all three cases leaving `robot` unchanged;
+/// saturated when a reference was clamped to the robot's range, ok otherwise. What map() writes
+/// is always finite. Nothing allocates.
+template <typename R>
+concept Retargeter = requires(R& r, const R& cr, const Eigen::Ref<const typename R::Vector>& in) {
+  typename R::Scalar;
+  typename R::Vector;
+  { cr.operator_size() } noexcept -> std::convertible_to<Eigen::Index>;
+  { cr.robot_size() } noexcept -> std::convertible_to<Eigen::Index>;
+  { cr.started() } noexcept -> std::same_as<bool>;
+  { r.start(in, in) } noexcept -> std::same_as<Status>;
+  { r.map(in, detail::prvalue<Eigen::Ref<typename R::Vector>>()) } noexcept -> std::same_as<Status>;
+};
+
 /// A set of m basis functions on the phase z ∈ [0, 1].
 ///
 /// Semantics: `evaluate(z, out)` writes the m values φ(z) into `out` without allocating; phases

@@ -318,3 +318,35 @@ TEST_CASE("building and solving the hierarchical QP allocates nothing", "[realti
   CHECK(ok == 5 * 300);
   CHECK(count == 0);
 }
+
+#include <prescient/retarget/retargeting.hpp>
+
+TEST_CASE("retargeting the operator's joints, hands and CoM allocates nothing", "[realtime]") {
+  JointRetargeter joints(icub::model(), xsens_to_icub_map(), 66, icub::deg);
+  CartesianRetargeter hand;
+  ComOffsetRetargeter com;
+  Eigen::VectorXd h = Eigen::VectorXd::Zero(66), q(32);
+  Eigen::Vector3d p(0.3, -0.1, 1.2), p_robot;
+  Eigen::Matrix<double, 6, 1> c;
+  c << 0.0, 0.0, 0.0, -0.15, 0.0, 0.15;
+  Eigen::Vector2d c_robot;
+  REQUIRE(joints.start(icub::standing_posture(), h) == Status::ok);
+  REQUIRE(hand.start(Eigen::Vector3d(0.1, 0.2, 0.3), p) == Status::ok);
+  REQUIRE(com.set_robot_feet({0.0, -0.07}, {0.0, 0.07}) == Status::ok);
+  REQUIRE(com.start(Eigen::Vector2d::Zero(), c) == Status::ok);
+  int ok = 0;
+  const long count = allocations_in([&] {
+    for (int tick = 0; tick < 500; ++tick) {
+      const double s = std::sin(0.01 * tick);
+      h.setConstant(20 * s);
+      p.x() = 0.3 + 0.2 * s;
+      c(1) = 0.1 * s;
+      ok += is_success(joints.map(h, q));
+      ok += is_success(hand.map(p, p_robot));
+      ok += is_success(com.map(c, c_robot));
+    }
+  });
+  CHECK(ok == 3 * 500);
+  CHECK(q.allFinite());
+  CHECK(count == 0);
+}
