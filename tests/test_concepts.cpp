@@ -6,6 +6,8 @@
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
+#include <prescient/control/whole_body_controller.hpp>
+#include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/basis.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
@@ -18,6 +20,7 @@
 #include "support/synthetic.hpp"
 
 #include <algorithm>
+#include <type_traits>
 #include <cmath>
 #include <vector>
 
@@ -124,6 +127,29 @@ static_assert(prescient::Retargeter<archetype::Doubling>);
 static_assert(!prescient::Retargeter<archetype::ThrowingRetargeter>);
 static_assert(prescient::Retargeter<prescient::JointRetargeter<float>>);
 static_assert(!prescient::Retargeter<prescient::PolicyBlender<double>>);  // no start(robot0, operator0)
+
+// Every stage that keeps a pointer to the model or task set it is built from refuses a
+// temporary at compile time (`ProMPConditioner<double> c(learn_promp(demos));` would dangle),
+// and takes an lvalue.
+namespace lifetime {
+using namespace prescient;
+template <typename T, typename Arg, typename... Rest>
+constexpr bool lvalue_only = std::is_constructible_v<T, const Arg&, Rest...> && !std::is_constructible_v<T, Arg, Rest...> &&
+                             !std::is_constructible_v<T, const Arg&&, Rest...>;
+using Tasks = TaskSet<double>;
+static_assert(lvalue_only<ProMPConditioner<double>, ProMP<double>>);
+static_assert(lvalue_only<ProMPConditioner<double, 20>, ProMP<double, 20>>);
+static_assert(lvalue_only<HypothesisScores<double>, Tasks, std::size_t>);
+static_assert(lvalue_only<TaskRecognizer<double>, Tasks>);
+static_assert(lvalue_only<DiscreteAlphaEstimator<double>, Tasks>);
+static_assert(lvalue_only<ContinuousAlphaEstimator<double>, Tasks>);
+static_assert(lvalue_only<MarginalAlphaEstimator<double>, Tasks>);
+static_assert(lvalue_only<DemonstrationContinuation<double>, Tasks>);
+static_assert(lvalue_only<PrescientPredictor<double>, Tasks>);
+static_assert(lvalue_only<PrescientPredictor<double>, Tasks, PredictorSettings>);
+static_assert(lvalue_only<KinematicState, KinematicTree>);
+static_assert(lvalue_only<WholeBodyController, KinematicTree>);
+}  // namespace lifetime
 
 namespace concepts_test {
 template <prescient::TrajectoryPredictor P>

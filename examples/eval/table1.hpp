@@ -173,7 +173,7 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
   // Table 1 recognises from every sample before the cut: no early decision.
   RecognitionSettings rs = s.predictor.recognition;
   rs.early_margin = std::numeric_limits<double>::infinity();
-  rs.early_probability = 2.0;
+  rs.early_probability = std::numeric_limits<double>::infinity();
   TaskRecognizer<double> recognizer(tasks, rs);
   Eigen::VectorXd y(d.signals());
   for (Eigen::Index k = 0; k < cut; ++k) {

@@ -6,6 +6,7 @@
 
 #include <catch2/catch.hpp>
 #include <random>
+#include <type_traits>
 
 using namespace prescient;
 using namespace prescient::icub_signals;
@@ -201,6 +202,12 @@ TEST_CASE("random jumps in every reference keep the feet within 2 mm and every j
   bad.feet_gain = 150;  // more than the whole error back in one 10 ms period
   CHECK_THROWS_WITH(WholeBodyController(model, bad), Catch::Contains("feet_gain must be in (0, 1 / period_s]"));
 }
+
+// The controller keeps a reference to its tree: `WholeBodyController c(icub::model());` would
+// dangle, and does not compile.
+static_assert(!std::is_constructible_v<WholeBodyController, KinematicTree>);
+static_assert(!std::is_constructible_v<WholeBodyController, KinematicTree, WholeBodySettings>);
+static_assert(std::is_constructible_v<WholeBodyController, const KinematicTree&, WholeBodySettings>);
 
 TEST_CASE("settings that would freeze the robot or corrupt its bounds are refused at construction", "[control][errors]") {
   // Before, each of these constructed a controller whose every step failed (a NaN weight:

@@ -549,6 +549,75 @@ TEST_CASE("bad predictor input gives a clear status or error", "[pipeline][error
   CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, none), Catch::Contains("timing_catch_up"));
 }
 
+TEST_CASE("settings that would switch a safeguard off unasked or exhaust memory are refused at construction", "[pipeline][errors]") {
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  struct Bad {
+    const char* what;
+    std::function<void(PredictorSettings&)> set;
+  };
+  const std::vector<Bad> bad = {
+      // NaN compares false, so each of these silently turned a check off (the stop, the
+      // divergence fallback, the early decision's margin, the unknown-task test).
+      {"stop_fraction", [&](PredictorSettings& s) { s.stop_fraction = nan; }},
+      {"stop_fraction", [&](PredictorSettings& s) { s.stop_fraction = -0.1; }},
+      {"stop_fraction", [&](PredictorSettings& s) { s.stop_fraction = inf; }},
+      {"divergence_threshold", [&](PredictorSettings& s) { s.divergence_threshold = nan; }},
+      {"divergence_threshold", [&](PredictorSettings& s) { s.divergence_threshold = 0; }},
+      {"early_margin", [&](PredictorSettings& s) { s.recognition.early_margin = nan; }},
+      {"early_margin", [&](PredictorSettings& s) { s.recognition.early_margin = -1; }},
+      {"early_probability", [&](PredictorSettings& s) { s.recognition.early_probability = nan; }},
+      {"early_probability", [&](PredictorSettings& s) { s.recognition.early_probability = -0.5; }},
+      {"unknown_threshold", [&](PredictorSettings& s) { s.recognition.unknown_threshold = nan; }},
+      {"unknown_threshold", [&](PredictorSettings& s) { s.recognition.unknown_threshold = 0; }},
+      // Infinite factors, periods and weights have no meaning.
+      {"period_s", [&](PredictorSettings& s) { s.period_s = inf; }},
+      {"max_duration_factor", [&](PredictorSettings& s) { s.recognition.max_duration_factor = inf; }},
+      {"temperature", [&](PredictorSettings& s) { s.recognition.temperature = inf; }},
+      {"min_time_s", [&](PredictorSettings& s) { s.recognition.min_time_s = inf; }},
+      {"ContinuousAlphaEstimator", [&](PredictorSettings& s) { s.timing.max_factor = inf; }},
+      {"ContinuousAlphaEstimator", [&](PredictorSettings& s) { s.timing.evidence = inf; }},
+      {"ContinuousAlphaEstimator", [&](PredictorSettings& s) { s.timing.prior_floor = inf; }},
+      {"MarginalAlphaEstimator", [&](PredictorSettings& s) { s.marginal_timing.max_factor = inf; }},
+      {"MarginalAlphaEstimator", [&](PredictorSettings& s) { s.marginal_timing.prior_floor = inf; }},
+      {"MarginalAlphaEstimator", [&](PredictorSettings& s) { s.marginal_timing.tempering = inf; }},
+      {"MarginalAlphaEstimator", [&](PredictorSettings& s) { s.marginal_timing.spacing = inf; }},
+      // Sizes that would exhaust memory (10⁹ recognition hypotheses per task was killed by the
+      // kernel; a horizon of 10³⁰⁰ overflowed the buffer's size) or mean nothing.
+      {"duration_steps", [&](PredictorSettings& s) { s.recognition.duration_steps = 1000000000; }},
+      {"ContinuousAlphaEstimator", [&](PredictorSettings& s) { s.timing.grid = 1000000000; }},
+      {"MarginalAlphaEstimator", [&](PredictorSettings& s) { s.marginal_timing.grid = 1000000000; }},
+      {"horizon in [0, 1]", [&](PredictorSettings& s) { s.marginal_timing.horizon = 1e300; }},
+      {"hold more than", [&](PredictorSettings& s) { s.marginal_timing.spacing = 1e-300; }},
+      {"DemonstrationContinuation", [&](PredictorSettings& s) { s.continuation.grid = 1000000000; }},
+      {"horizon must be in [0,", [&](PredictorSettings& s) { s.horizon = -3; }},
+      {"horizon must be in [0,", [&](PredictorSettings& s) { s.horizon = Eigen::Index(1) << 40; }},
+      {"history must be at most", [&](PredictorSettings& s) { s.history = std::size_t(1) << 40; }},
+  };
+  for (const auto& b : bad) {
+    PredictorSettings s;
+    b.set(s);
+    CAPTURE(b.what);
+    CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, s), Catch::Contains(b.what));
+  }
+  // What the settings document as "off" is still accepted, and the predictor still predicts.
+  PredictorSettings off;
+  off.stop_fraction = 0;
+  off.stop_time_s = inf;
+  off.divergence_threshold = inf;
+  off.recognition.early_margin = inf;
+  off.recognition.unknown_threshold = inf;
+  off.recognition.decision_time_s = inf;
+  off.recognition.early_probability = inf;
+  off.horizon = 0;
+  off.marginal_timing.horizon = 1;
+  PrescientPredictor<double> p(tasks, off);
+  DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+  const Run r = stream(p, ch, 3.0, smooth_motion);
+  CHECK(std::count(r.modes.begin(), r.modes.end(), PredictorMode::predicting) > 50);
+  CHECK(r.comp_rms < r.delayed_rms);
+}
+
 TEST_CASE("a hostile stream never gives a non-finite reference, and a clean motion after it is predicted", "[pipeline][errors]") {
   // 20 s of packets of every bad kind mixed with reordered, duplicated, renumbered and
   // off-demonstration ones, and ticks with a NaN time; then a rest and one clean motion.

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <type_traits>
 
 using namespace prescient;
 
@@ -128,7 +129,36 @@ TEST_CASE("bad kinematic trees are rejected", "[robot][errors]") {
   j[1].axis = Eigen::Vector3d::UnitX();
   CHECK_THROWS_WITH(KinematicTree(j, {{"m", 5, 1.0, {}}}, {}), Catch::Contains("missing joint"));
   CHECK_THROWS_WITH(KinematicTree(j, {{"m", -1, 0.0, {}}}, {}), Catch::Contains("mass"));
+  // Non-finite geometry, which would make every pose NaN, and frames that are not rotations.
+  const double nan = std::nan(""), inf = std::numeric_limits<double>::infinity();
+  const std::vector<BodySpec> body = {{"m", -1, 1.0, {}}};
+  j[1].axis = Eigen::Vector3d(nan, 0, 0);
+  CHECK_THROWS_WITH(KinematicTree(j, body, {}), Catch::Contains("unit vector"));
+  j[1].axis = Eigen::Vector3d::UnitX();
+  j[1].point = Eigen::Vector3d(0, inf, 0);
+  CHECK_THROWS_WITH(KinematicTree(j, body, {}), Catch::Contains("axis point of joint 'b'"));
+  j[1].point.setZero();
+  j[1].lower_rad = nan;
+  CHECK_THROWS_WITH(KinematicTree(j, body, {}), Catch::Contains("lower <= upper"));
+  j[1].lower_rad = -inf;  // unlimited: accepted
+  CHECK_NOTHROW(KinematicTree(j, body, {}));
+  CHECK_THROWS_WITH(KinematicTree(j, {{"m", -1, inf, {}}}, {}), Catch::Contains("finite mass"));
+  CHECK_THROWS_WITH(KinematicTree(j, {{"m", -1, 1.0, {nan, 0, 0}}}, {}), Catch::Contains("centre of mass of body 'm'"));
+  FrameSpec f{"hand", 1, {0, 0, nan}, Eigen::Matrix3d::Identity()};
+  CHECK_THROWS_WITH(KinematicTree(j, body, {f}), Catch::Contains("position of frame 'hand'"));
+  f.position.setZero();
+  f.rotation = 2 * Eigen::Matrix3d::Identity();
+  CHECK_THROWS_WITH(KinematicTree(j, body, {f}), Catch::Contains("rotation of frame 'hand'"));
+  f.rotation = -Eigen::Matrix3d::Identity();  // orthogonal, but a reflection
+  CHECK_THROWS_WITH(KinematicTree(j, body, {f}), Catch::Contains("rotation of frame 'hand'"));
+  f.rotation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  CHECK_NOTHROW(KinematicTree(j, body, {f}));
 }
+
+// The state and the controller keep a reference to their tree: a temporary is refused at
+// compile time, as `KinematicState s(icub::model());` would dangle.
+static_assert(!std::is_constructible_v<KinematicState, KinematicTree>);
+static_assert(std::is_constructible_v<KinematicState, const KinematicTree&>);
 
 TEST_CASE("a joint vector of the wrong size or not finite leaves the kinematic state unchanged", "[robot][errors]") {
   const auto t = icub::model();

@@ -62,9 +62,16 @@ class DemonstrationContinuation {
   using Vector = typename Tasks::Vector;
   using Matrix = typename Tasks::Matrix;
 
+  /// The largest grid ContinuationSettings may ask for (each demonstration is tabulated on it).
+  static constexpr Eigen::Index max_grid = 100000;
+
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  explicit DemonstrationContinuation(const Tasks&&, ContinuationSettings = {}) = delete;
   explicit DemonstrationContinuation(const Tasks& tasks, ContinuationSettings settings = {})
       : tasks_(&tasks), s_(settings) {
-    if (settings.grid < 2) throw Error("DemonstrationContinuation: grid must be >= 2");
+    if (settings.grid < 2 || settings.grid > max_grid)
+      throw Error("DemonstrationContinuation: grid must be in [2, " + std::to_string(max_grid) + "], got " +
+                  std::to_string(settings.grid));
     if (!(settings.spacing > 0) || !std::isfinite(settings.spacing))
       throw Error("DemonstrationContinuation: spacing must be finite and > 0");
     if (!(settings.temperature > 0) || !std::isfinite(settings.temperature))

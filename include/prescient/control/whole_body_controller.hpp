@@ -101,6 +101,8 @@ class WholeBodyController {
  public:
   using QP = HierarchicalQP<48, 96, 6>;
 
+  /// Keeps a reference to `tree`, which must outlive the controller (a temporary is refused at
+  /// compile time).
   WholeBodyController(const KinematicTree& tree, WholeBodySettings settings = {})
       : tree_(&tree),
         s_(settings),
@@ -128,6 +130,7 @@ class WholeBodyController {
       if (!positive(w))
         throw Error("WholeBodyController: task weights must be finite and > 0, got " + std::to_string(w));
   }
+  WholeBodyController(const KinematicTree&&, WholeBodySettings = {}) = delete;
 
   /// Places the robot: joint positions q and the base such that both soles lie flat at z = 0,
   /// centred on the world origin; the current sole poses become the fixed-feet targets.

@@ -46,11 +46,12 @@ struct PredictorSettings {
   bool paper_backward_delay = true;
   double period_s = 0.01;            ///< Control period (100 Hz).
   double onset_fraction = 0.05;      ///< Onset: speed above this fraction of the typical peak speed.
-  double stop_fraction = 0.02;       ///< Stopped: speed below this fraction of the peak speed …
-  double stop_time_s = 0.4;          ///< … for this long.
+  double stop_fraction = 0.02;       ///< Stopped: speed below this fraction of the peak speed (0: never) …
+  double stop_time_s = 0.4;          ///< … for this long (> 0; infinity: never).
   /// Fall back when the exponentially weighted mean (time constant divergence_time_s) of the
   /// squared residual of the received samples, normalised by the demonstrated variance of the
-  /// recognised task, exceeds this: the operator left what was demonstrated.
+  /// recognised task, exceeds this: the operator left what was demonstrated. Both > 0; an
+  /// infinite threshold never falls back on divergence.
   double divergence_threshold = 9.0;
   double divergence_time_s = 0.3;
   /// Until the task is decided, re-date the onset this often from every stored sample in send
@@ -95,7 +96,7 @@ struct PredictorSettings {
   /// time before moving does not fill the history. Before the onset, a full history drops the
   /// samples sent more than this before the newest.
   double pre_onset_keep_s = 1.0;
-  Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets.
+  Eigen::Index horizon = 50;        ///< Following samples kept for late or lost packets (>= 0; at least 2 are kept).
   /// Anticipate from the newest received sample: the reference is y_newest + μ(z_ref) − μ(z_newest),
   /// the posterior's predicted displacement, so an offset the posterior mean keeps at the newest
   /// observation (a deviation the prior does not explain) does not carry into the prediction.
@@ -329,6 +330,13 @@ class PrescientPredictor {
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
 
+  /// The most following samples (PredictorSettings::horizon) and stored samples
+  /// (PredictorSettings::history) the settings may ask for.
+  static constexpr Eigen::Index max_horizon = 1000000;
+  static constexpr std::size_t max_history = 10000000;
+
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  PrescientPredictor(const Tasks&&, PredictorSettings = {}) = delete;
   PrescientPredictor(const Tasks& tasks, PredictorSettings settings = {})
       : tasks_(&tasks),
         s_(with_history(tasks, std::move(settings))),
@@ -363,22 +371,7 @@ class PrescientPredictor {
         task_loglik_(std::size_t(tasks.tasks())),
         task_duration_(std::size_t(tasks.tasks())),
         order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
-    if (!(s_.period_s > 0) || !(s_.stop_time_s > 0) || !(s_.divergence_time_s > 0) || s_.refold_per_tick < 1 ||
-        s_.recognition_catch_up < 2 || s_.timing_catch_up < 2 || s_.receive_budget < 1 ||
-        !(s_.retime_interval_s > 0) || !(s_.retime_tolerance >= 0) || !(s_.redate_interval_s >= 0))
-      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2, timing_catch_up >= 2, receive_budget >= 1");
-    if (!(s_.pre_onset_keep_s >= 0) || !std::isfinite(s_.pre_onset_keep_s))
-      throw Error("PrescientPredictor: pre_onset_keep_s must be finite and >= 0");
-    if (!(s_.prediction_shrinkage >= 0 && s_.prediction_shrinkage <= 1))
-      throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
-    if (!(s_.continuation_weight >= 0 && s_.continuation_weight <= 1))
-      throw Error("PrescientPredictor: continuation_weight must be in [0, 1]");
     if (s_.continuation_weight > 0) continuation_.emplace(tasks, s_.continuation);
-    if (!(s_.velocity_horizon_s >= 0) || !std::isfinite(s_.velocity_horizon_s) ||
-        (s_.velocity_horizon_s > 0 && !(s_.velocity_window_s > 0 && std::isfinite(s_.velocity_window_s))))
-      throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
-    if (!(s_.offset_fade >= 0) || !std::isfinite(s_.offset_fade))
-      throw Error("PrescientPredictor: offset_fade must be finite and >= 0");
     if (s_.lower_bounds.size() || s_.upper_bounds.size()) {
       const Eigen::Index n = tasks.signals();
       const Vector lo = s_.lower_bounds.size() ? Vector(s_.lower_bounds.template cast<Scalar>())
@@ -591,8 +584,38 @@ class PrescientPredictor {
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
  private:
+  /// The settings checked (Error for any out of range, before anything is allocated), with the
+  /// default history filled in.
   static PredictorSettings with_history(const Tasks& tasks, PredictorSettings s) {
+    if (!(s.period_s > 0) || !(s.stop_time_s > 0) || !(s.divergence_time_s > 0) || s.refold_per_tick < 1 ||
+        s.recognition_catch_up < 2 || s.timing_catch_up < 2 || s.receive_budget < 1 ||
+        !(s.retime_interval_s > 0) || !(s.retime_tolerance >= 0) || !(s.redate_interval_s >= 0))
+      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2, timing_catch_up >= 2, receive_budget >= 1");
+    if (!std::isfinite(s.period_s)) throw Error("PrescientPredictor: period_s must be finite and > 0");
+    if (!(s.stop_fraction >= 0) || !std::isfinite(s.stop_fraction))
+      throw Error("PrescientPredictor: stop_fraction must be finite and >= 0 (0: the stop is never detected), got " +
+                  std::to_string(s.stop_fraction));
+    if (!(s.divergence_threshold > 0))
+      throw Error("PrescientPredictor: divergence_threshold must be > 0 (infinity: never diverged), got " +
+                  std::to_string(s.divergence_threshold));
+    if (s.horizon < 0 || s.horizon > max_horizon)
+      throw Error("PrescientPredictor: horizon must be in [0, " + std::to_string(max_horizon) + "], got " +
+                  std::to_string(s.horizon));
+    if (!(s.pre_onset_keep_s >= 0) || !std::isfinite(s.pre_onset_keep_s))
+      throw Error("PrescientPredictor: pre_onset_keep_s must be finite and >= 0");
+    if (!(s.prediction_shrinkage >= 0 && s.prediction_shrinkage <= 1))
+      throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
+    if (!(s.continuation_weight >= 0 && s.continuation_weight <= 1))
+      throw Error("PrescientPredictor: continuation_weight must be in [0, 1]");
+    if (!(s.velocity_horizon_s >= 0) || !std::isfinite(s.velocity_horizon_s) ||
+        (s.velocity_horizon_s > 0 && !(s.velocity_window_s > 0 && std::isfinite(s.velocity_window_s))))
+      throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
+    if (!(s.offset_fade >= 0) || !std::isfinite(s.offset_fade))
+      throw Error("PrescientPredictor: offset_fade must be finite and >= 0");
     if (s.history == 0) s.history = history_for(tasks, s);
+    if (s.history > max_history)
+      throw Error("PrescientPredictor: history must be at most " + std::to_string(max_history) + " samples, got " +
+                  std::to_string(s.history));
     return s;
   }
 

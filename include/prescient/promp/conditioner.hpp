@@ -68,6 +68,8 @@ class ProMPConditioner {
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   using BasisVector = typename Model::Basis::Vector;
 
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  explicit ProMPConditioner(const Model&&) = delete;
   explicit ProMPConditioner(const Model& model)
       : model_(&model),
         n_(model.signals()),

@@ -140,7 +140,8 @@ struct RecognitionSettings {
   /// predicts from the mixture of the tasks, so a sure decision is worth more than an early one
   /// (LASA Table 2 ratio at 0.75 s, seeds 1 / 2 / 3: 0.450 / 0.413 / 0.437 with 0.25, 0.423 /
   /// 0.389 / 0.390 with 1.0).
-  /// Likelihood score: the best task's posterior probability is at least early_probability.
+  /// Likelihood score: the best task's posterior probability is at least early_probability
+  /// (above 1, e.g. infinity: no early decision).
   double early_margin = 1.0;
   double early_probability = 0.99;
   /// Likelihood tempering for the posterior probabilities (observations are autocorrelated, so
@@ -170,18 +171,45 @@ class TaskRecognizer {
   using Tasks = TaskSet<Scalar, Bases>;
   using Vector = typename Tasks::Vector;
 
+  /// The most duration steps RecognitionSettings may ask for (each task keeps one hypothesis per
+  /// step).
+  static constexpr int max_duration_steps = 10000;
+
+  /// Throws Error for settings out of range, before anything is allocated.
+  [[nodiscard]] static RecognitionSettings checked(RecognitionSettings settings) {
+    if (settings.duration_steps < 1 || settings.duration_steps > max_duration_steps ||
+        !(settings.min_duration_factor > 0) || !(settings.max_duration_factor >= settings.min_duration_factor) ||
+        !std::isfinite(settings.max_duration_factor))
+      throw Error("TaskRecognizer: need 1 <= duration_steps <= " + std::to_string(max_duration_steps) +
+                  " and 0 < min_duration_factor <= max_duration_factor, finite (got " +
+                  std::to_string(settings.duration_steps) + ", " + std::to_string(settings.min_duration_factor) + ", " +
+                  std::to_string(settings.max_duration_factor) + ")");
+    if (!(settings.decision_time_s >= settings.min_time_s) || !(settings.min_time_s >= 0) ||
+        !std::isfinite(settings.min_time_s))
+      throw Error("TaskRecognizer: need 0 <= min_time_s <= decision_time_s, min_time_s finite");
+    if (!(settings.temperature > 0) || !std::isfinite(settings.temperature))
+      throw Error("TaskRecognizer: temperature must be finite and > 0");
+    // Infinity has a meaning for these three (no early decision; nothing is unknown), NaN none.
+    if (!(settings.early_margin >= 0))
+      throw Error("TaskRecognizer: early_margin must be >= 0 (infinity: no early decision), got " +
+                  std::to_string(settings.early_margin));
+    if (!(settings.early_probability >= 0))
+      throw Error("TaskRecognizer: early_probability must be >= 0 (above 1: no early decision), got " +
+                  std::to_string(settings.early_probability));
+    if (!(settings.unknown_threshold > 0))
+      throw Error("TaskRecognizer: unknown_threshold must be > 0 (infinity: no task is unknown), got " +
+                  std::to_string(settings.unknown_threshold));
+    return settings;
+  }
+
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  TaskRecognizer(const Tasks&&, RecognitionSettings = {}) = delete;
   TaskRecognizer(const Tasks& tasks, RecognitionSettings settings = {})
       : tasks_(&tasks),
-        s_(settings),
-        scores_(tasks, std::size_t(tasks.tasks()) * std::size_t(std::max(1, settings.duration_steps))),
+        s_(checked(settings)),
+        scores_(tasks, std::size_t(tasks.tasks()) * std::size_t(s_.duration_steps)),
         best_loglik_(std::size_t(tasks.tasks())),
         excluded_(std::size_t(tasks.tasks()), false) {
-    if (settings.duration_steps < 1 || !(settings.min_duration_factor > 0) ||
-        !(settings.max_duration_factor >= settings.min_duration_factor))
-      throw Error("TaskRecognizer: need duration_steps >= 1 and 0 < min_duration_factor <= max_duration_factor");
-    if (!(settings.decision_time_s >= settings.min_time_s) || !(settings.min_time_s >= 0))
-      throw Error("TaskRecognizer: need 0 <= min_time_s <= decision_time_s");
-    if (!(settings.temperature > 0)) throw Error("TaskRecognizer: temperature must be > 0");
     std::size_t h = 0;
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
       for (int g = 0; g < settings.duration_steps; ++g) {

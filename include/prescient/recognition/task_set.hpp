@@ -205,6 +205,8 @@ class HypothesisScores {
   /// modulation's fit, about three times cheaper per hypothesis); the others are then NaN.
   enum class Sums { all, mean_variance_sq };
 
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  HypothesisScores(const Tasks&&, std::size_t, Sums = Sums::all) = delete;
   HypothesisScores(const Tasks& tasks, std::size_t capacity, Sums sums = Sums::all)
       : tasks_(&tasks), task_(capacity), duration_(capacity), l1_(capacity), wl1_(capacity), ll_(capacity), nsq_(capacity),
         msq_(capacity), sums_(sums) {

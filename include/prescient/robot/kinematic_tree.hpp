@@ -52,19 +52,27 @@ class KinematicTree {
       const auto& s = joints_[std::size_t(j)];
       if (s.parent < -1 || s.parent >= j)
         throw Error("KinematicTree: joint '" + s.name + "' must come after its parent (topological order)");
-      if (std::abs(s.axis.norm() - 1.0) > 1e-6) throw Error("KinematicTree: axis of joint '" + s.name + "' is not a unit vector");
+      if (!(std::abs(s.axis.norm() - 1.0) <= 1e-6)) throw Error("KinematicTree: axis of joint '" + s.name + "' is not a unit vector");
+      if (!s.point.allFinite()) throw Error("KinematicTree: the axis point of joint '" + s.name + "' is not finite");
       if (!(s.lower_rad <= s.upper_rad) || !(s.velocity_rad_s > 0))
         throw Error("KinematicTree: joint '" + s.name + "' needs lower <= upper and a positive velocity limit");
     }
     mass_ = 0;
     for (const auto& b : bodies_) {
       if (b.joint < -1 || b.joint >= n) throw Error("KinematicTree: body '" + b.name + "' names a missing joint");
-      if (!(b.mass_kg >= 0)) throw Error("KinematicTree: body '" + b.name + "' has a negative mass");
+      if (!(b.mass_kg >= 0) || !std::isfinite(b.mass_kg))
+        throw Error("KinematicTree: body '" + b.name + "' needs a finite mass >= 0");
+      if (!b.com.allFinite()) throw Error("KinematicTree: the centre of mass of body '" + b.name + "' is not finite");
       mass_ += b.mass_kg;
     }
     if (!(mass_ > 0)) throw Error("KinematicTree: the total mass must be positive");
-    for (const auto& f : frames_)
+    for (const auto& f : frames_) {
       if (f.joint < -1 || f.joint >= n) throw Error("KinematicTree: frame '" + f.name + "' names a missing joint");
+      if (!f.position.allFinite()) throw Error("KinematicTree: the position of frame '" + f.name + "' is not finite");
+      if (!f.rotation.allFinite() || !((f.rotation.transpose() * f.rotation - Eigen::Matrix3d::Identity()).norm() <= 1e-6) ||
+          !(f.rotation.determinant() > 0))
+        throw Error("KinematicTree: the rotation of frame '" + f.name + "' is not a rotation matrix");
+    }
     // ancestor[j][k]: joint k moves joint j's body.
     ancestor_.assign(std::size_t(n) * std::size_t(n), false);
     for (int j = 0; j < n; ++j)
@@ -108,6 +116,9 @@ class KinematicState {
   using Matrix6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
   using Matrix3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
 
+  /// Keeps a reference to `tree`, which must outlive the state (a temporary is refused at
+  /// compile time).
+  explicit KinematicState(const KinematicTree&&) = delete;
   explicit KinematicState(const KinematicTree& tree)
       : tree_(&tree),
         q_(Eigen::VectorXd::Zero(tree.joints())),

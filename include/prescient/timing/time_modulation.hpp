@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -37,6 +38,8 @@ class DiscreteAlphaEstimator {
   using Tasks = TaskSet<Scalar, Bases>;
   using Vector = typename Tasks::Vector;
 
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  explicit DiscreteAlphaEstimator(const Tasks&&) = delete;
   explicit DiscreteAlphaEstimator(const Tasks& tasks) : tasks_(&tasks), scores_(tasks, max_demos(tasks)) {
     static_cast<void>(set_task(0));
   }
@@ -84,6 +87,15 @@ class DiscreteAlphaEstimator {
 };
 
 namespace detail {
+
+/// Throws Error unless 3 <= grid <= max_grid and 0 < min_factor < max_factor < ∞: the candidate
+/// durations of a time modulation (`who` names it in the message).
+inline void check_duration_grid(const char* who, int grid, int max_grid, double min_factor, double max_factor) {
+  if (grid < 3 || grid > max_grid || !(min_factor > 0) || !(max_factor > min_factor) || !std::isfinite(max_factor))
+    throw Error(std::string(who) + ": need 3 <= grid <= " + std::to_string(max_grid) +
+                " and 0 < min_factor < max_factor, finite (got " + std::to_string(grid) + ", " +
+                std::to_string(min_factor) + ", " + std::to_string(max_factor) + ")");
+}
 /// σ of the log-normal prior on a task's duration: the spread of log(T_i / T̄) over its
 /// demonstrations and a floor, √(var + floor²).
 template <typename Scalar, typename Model>
@@ -139,15 +151,25 @@ class ContinuousAlphaEstimator {
   using Tasks = TaskSet<Scalar, Bases>;
   using Vector = typename Tasks::Vector;
 
+  /// The largest grid TimeModulationSettings may ask for.
+  static constexpr int max_grid = 10000;
+
+  /// Throws Error for settings out of range, before anything is allocated.
+  [[nodiscard]] static TimeModulationSettings checked(TimeModulationSettings settings) {
+    detail::check_duration_grid("ContinuousAlphaEstimator", settings.grid, max_grid, settings.min_factor, settings.max_factor);
+    if (!(settings.evidence >= 0) || !std::isfinite(settings.evidence) || !(settings.prior_floor > 0) ||
+        !std::isfinite(settings.prior_floor))
+      throw Error("ContinuousAlphaEstimator: need evidence >= 0 and prior_floor > 0, both finite");
+    return settings;
+  }
+
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  ContinuousAlphaEstimator(const Tasks&&, TimeModulationSettings = {}) = delete;
   ContinuousAlphaEstimator(const Tasks& tasks, TimeModulationSettings settings = {})
       : tasks_(&tasks),
-        s_(settings),
-        scores_(tasks, std::size_t(std::max(settings.grid, 3)), HypothesisScores<Scalar, Bases>::Sums::mean_variance_sq),
-        objective_(std::size_t(std::max(settings.grid, 3))) {
-    if (settings.grid < 3 || !(settings.min_factor > 0) || !(settings.max_factor > settings.min_factor))
-      throw Error("ContinuousAlphaEstimator: need grid >= 3 and 0 < min_factor < max_factor");
-    if (!(settings.evidence >= 0) || !(settings.prior_floor > 0))
-      throw Error("ContinuousAlphaEstimator: need evidence >= 0 and prior_floor > 0");
+        s_(checked(settings)),
+        scores_(tasks, std::size_t(s_.grid), HypothesisScores<Scalar, Bases>::Sums::mean_variance_sq),
+        objective_(std::size_t(s_.grid)) {
     static_cast<void>(set_task(0));
   }
 
@@ -292,14 +314,31 @@ class MarginalAlphaEstimator {
   using Vector = typename Tasks::Vector;
   using Estimate = DurationEstimate<Scalar>;
 
+  /// The largest grid MarginalTimingSettings may ask for (one conditioner per candidate and task)
+  /// and the most samples the predictive score may hold back (horizon / spacing).
+  static constexpr int max_grid = 1000;
+  static constexpr long max_pending = 1000000;
+
+  /// Throws Error for settings out of range, before anything is allocated.
+  [[nodiscard]] static MarginalTimingSettings checked(MarginalTimingSettings settings) {
+    detail::check_duration_grid("MarginalAlphaEstimator", settings.grid, max_grid, settings.min_factor, settings.max_factor);
+    if (!(settings.spacing >= 0) || !(settings.prior_floor > 0) || !(settings.tempering > 0) ||
+        !std::isfinite(settings.spacing) || !std::isfinite(settings.prior_floor) || !std::isfinite(settings.tempering))
+      throw Error("MarginalAlphaEstimator: need spacing >= 0, prior_floor > 0 and tempering > 0, all finite");
+    if (!(settings.horizon >= 0 && settings.horizon <= 1) || (settings.horizon > 0 && !(settings.spacing > 0)))
+      throw Error("MarginalAlphaEstimator: need a horizon in [0, 1] (a fraction of the mean duration), and spacing > 0 "
+                  "with a horizon (got " + std::to_string(settings.horizon) + ")");
+    if (settings.horizon > 0 && !(settings.horizon / settings.spacing <= double(max_pending)))
+      throw Error("MarginalAlphaEstimator: horizon / spacing would hold more than " + std::to_string(max_pending) +
+                  " samples back (horizon " + std::to_string(settings.horizon) + ", spacing " +
+                  std::to_string(settings.spacing) + ")");
+    return settings;
+  }
+
+  /// Keeps a pointer to its argument: a temporary, which would dangle, does not compile.
+  MarginalAlphaEstimator(const Tasks&&, MarginalTimingSettings = {}) = delete;
   MarginalAlphaEstimator(const Tasks& tasks, MarginalTimingSettings settings = {})
-      : tasks_(&tasks), s_(settings), objective_(std::size_t(std::max(settings.grid, 3))) {
-    if (settings.grid < 3 || !(settings.min_factor > 0) || !(settings.max_factor > settings.min_factor))
-      throw Error("MarginalAlphaEstimator: need grid >= 3 and 0 < min_factor < max_factor");
-    if (!(settings.spacing >= 0) || !(settings.prior_floor > 0) || !(settings.tempering > 0))
-      throw Error("MarginalAlphaEstimator: need spacing >= 0, prior_floor > 0 and tempering > 0");
-    if (!(settings.horizon >= 0) || !std::isfinite(settings.horizon) || (settings.horizon > 0 && !(settings.spacing > 0)))
-      throw Error("MarginalAlphaEstimator: need a finite horizon >= 0, and spacing > 0 with a horizon");
+      : tasks_(&tasks), s_(checked(settings)), objective_(std::size_t(s_.grid)) {
     conditioners_.reserve(std::size_t(tasks.tasks() * settings.grid));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k)
       for (int g = 0; g < settings.grid; ++g) conditioners_.emplace_back(tasks.model(k));
