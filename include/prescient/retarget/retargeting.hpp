@@ -254,7 +254,8 @@ class ComOffsetRetargeter {
   }
 
   /// The robot's ground point at the operator's offsets of c_h between l_h and r_h, placed
-  /// between the robot's feet l_r and r_r, clamped; `clamped` tells whether it was.
+  /// between the robot's feet l_r and r_r, clamped; `clamped` tells whether it was. The
+  /// placement alone: it does not check its input (a NaN gives a NaN), map() does.
   [[nodiscard]] Point place(const Point& c_h, const Point& l_h, const Point& r_h, const Point& l_r, const Point& r_r,
                             bool* clamped = nullptr) const noexcept {
     const auto [o, across] = offsets(c_h, l_h, r_h, operator_max_across_);
