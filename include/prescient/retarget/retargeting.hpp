@@ -193,9 +193,9 @@ class CartesianRetargeter {
     if (!started_) return Status::not_initialised;
     if (p_operator.size() != h0_.size() || p_robot.size() != r0_.size() || !p_operator.allFinite())
       return Status::invalid_input;
-    for (Eigen::Index i = 0; i < r0_.size(); ++i)
-      if (!std::isfinite(r0_(i) + scale_ * (p_operator(i) - h0_(i)))) return Status::invalid_input;
-    p_robot = r0_ + scale_ * (p_operator - h0_);
+    const auto mapped = r0_ + scale_ * (p_operator - h0_);  // an expression: evaluated, not stored
+    if (!mapped.allFinite()) return Status::invalid_input;
+    p_robot = mapped;
     return Status::ok;
   }
 
