@@ -128,6 +128,38 @@ TEST_CASE("task folders are read in natural order and checked for consistent sig
   CHECK_THROWS_WITH(read_task_set(dir.path / "set", {"w"}), Contains("unknown signal 'w'"));
 }
 
+TEST_CASE("hidden files and folders are skipped, and .csv is matched in any case", "[csv]") {
+  TempDir dir;
+  dir.write("set/reach/demo1.csv", "t,x\n0,1\n1,2\n");
+  dir.write("set/reach/DEMO2.CSV", "t,x\n0,3\n1,4\n");
+  dir.write("set/reach/demo3.Csv", "t,x\n0,5\n1,6\n");
+  // A macOS resource fork beside each file (what unzipping an archive made on a Mac leaves), not a CSV.
+  dir.write("set/reach/._demo1.csv", std::string("\0\x05\x16\x07\0\x02Mac OS X", 14));
+  dir.write("set/grasp/a.csv", "t,x\n0,7\n2,8\n");
+  // A notebook's checkpoint folder holds copies of the files: read, it would be a third task.
+  dir.write("set/.ipynb_checkpoints/a-checkpoint.csv", "t,x\n0,7\n2,8\n");
+  dir.write("set/reach/.ipynb_checkpoints/demo1-checkpoint.csv", "t,x\n0,1\n1,2\n");
+  const auto reach = read_task_folder(dir.path / "set/reach");
+  REQUIRE(reach.demonstrations.size() == 3);
+  // Natural order compares letters by their code, so upper case comes first.
+  CHECK(reach.demonstrations[0].values(0, 0) == 3.0);
+  CHECK(reach.demonstrations[0].source.find("DEMO2.CSV") != std::string::npos);
+  CHECK(reach.demonstrations[1].values(0, 0) == 1.0);
+  CHECK(reach.demonstrations[2].values(0, 0) == 5.0);
+  const auto tasks = read_task_set(dir.path / "set");
+  REQUIRE(tasks.size() == 2);
+  CHECK(tasks[0].name == "grasp");
+  CHECK(tasks[1].name == "reach");
+  CHECK(tasks[1].demonstrations.size() == 3);
+  // Only hidden files: the error says they were skipped.
+  dir.write("hidden/t1/.a.csv", "t,x\n0,1\n1,2\n");
+  CHECK_THROWS_WITH(read_task_set(dir.path / "hidden"),
+                    Catch::Contains("t1") && Catch::Contains("no .csv") && Catch::Contains("1 hidden .csv skipped"));
+  // Only hidden folders: no task.
+  dir.write("hidden2/.t1/a.csv", "t,x\n0,1\n1,2\n");
+  CHECK_THROWS_WITH(read_task_set(dir.path / "hidden2"), Catch::Contains("no task folder"));
+}
+
 TEST_CASE("a demonstration replays its samples by linear interpolation, held at both ends", "[csv]") {
   // Uneven times from t = 0.5 s, two signals: x = 2 t', y = t'^2 with t' the time since start.
   const Demonstration d = parse_demonstration_csv("t,x,y\n0.5,0,0\n0.6,0.2,0.01\n0.9,0.8,0.16\n1.5,2,1\n", "replay");

@@ -47,7 +47,8 @@ inline bool parse_double(std::string_view cell, double& out) noexcept {
   return ec == std::errc() && ptr == cell.data() + cell.size();
 }
 
-/// "demo2" < "demo10": digit runs compare by value.
+/// "demo2" < "demo10": digit runs compare by value, other characters by their code (so "Demo"
+/// sorts before "demo").
 inline bool natural_less(const std::string& a, const std::string& b) {
   std::size_t i = 0, j = 0;
   while (i < a.size() && j < b.size()) {
@@ -69,6 +70,20 @@ inline bool natural_less(const std::string& a, const std::string& b) {
     }
   }
   return a.size() - i < b.size() - j;
+}
+
+/// A folder entry the readers skip: its name starts with '.' (macOS `._demo1.csv` resource
+/// forks, `.ipynb_checkpoints`, `.git`), as directory listings hide such entries.
+inline bool hidden_entry(const std::filesystem::path& p) {
+  const std::string name = p.filename().string();
+  return !name.empty() && name.front() == '.';
+}
+
+/// `.csv` in any case (`DEMO1.CSV`, as some recorders and FAT volumes write it).
+inline bool csv_extension(const std::filesystem::path& p) {
+  std::string ext = p.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".csv";
 }
 
 inline std::string join_names(const std::vector<std::string>& names) {
@@ -190,16 +205,23 @@ inline bool order_like(Demonstration& d, const std::vector<std::string>& names) 
   return parse_demonstration_csv(text, path.string(), select);
 }
 
-/// Reads every `*.csv` of a folder (natural order: demo2 before demo10) as one task named after
-/// the folder. All files must have the same signals, in any order: columns are matched by name
-/// and put in the first file's order. Throws on a missing folder, no CSV, or other signals.
+/// Reads every `*.csv` of a folder (natural order: demo2 before demo10; the extension in any
+/// case) as one task named after the folder. Hidden files (a name starting with '.') are skipped.
+/// All files must have the same signals, in any order: columns are matched by name and put in the
+/// first file's order. Throws on a missing folder, no CSV, or other signals.
 [[nodiscard]] inline Task read_task_folder(const std::filesystem::path& dir, const std::vector<std::string>& select = {}) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(dir)) throw Error(dir.string() + ": not a folder");
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(dir))
-    if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path().filename().string());
-  if (files.empty()) throw Error(dir.string() + ": task folder has no .csv demonstration");
+  std::size_t hidden = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file() || !detail::csv_extension(e.path())) continue;
+    if (detail::hidden_entry(e.path())) ++hidden;
+    else files.push_back(e.path().filename().string());
+  }
+  if (files.empty())
+    throw Error(dir.string() + ": task folder has no .csv demonstration" +
+                (hidden ? " (" + std::to_string(hidden) + " hidden .csv skipped: names starting with '.')" : std::string()));
   std::sort(files.begin(), files.end(), detail::natural_less);
   Task task;
   task.name = dir.filename().string();
@@ -215,7 +237,8 @@ inline bool order_like(Demonstration& d, const std::vector<std::string>& names) 
 }
 
 /// Reads a data set laid out as `DIR/<task>/<demo>.csv`: every sub-folder is a task (natural
-/// order). All tasks must have the same signals, in any order (matched by name, put in the first
+/// order), except hidden ones (a name starting with '.', such as `.ipynb_checkpoints`, whose
+/// copies of the demonstrations would otherwise be read as one more task). All tasks must have the same signals, in any order (matched by name, put in the first
 /// task's order). Throws on a missing folder, no task, a task without demonstrations, or other
 /// signals.
 [[nodiscard]] inline std::vector<Task> read_task_set(const std::filesystem::path& dir,
@@ -224,7 +247,7 @@ inline bool order_like(Demonstration& d, const std::vector<std::string>& names) 
   if (!fs::is_directory(dir)) throw Error(dir.string() + ": data folder does not exist");
   std::vector<std::string> subdirs;
   for (const auto& e : fs::directory_iterator(dir))
-    if (e.is_directory()) subdirs.push_back(e.path().filename().string());
+    if (e.is_directory() && !detail::hidden_entry(e.path())) subdirs.push_back(e.path().filename().string());
   if (subdirs.empty()) throw Error(dir.string() + ": no task folder (expected DIR/<task>/<demo>.csv)");
   std::sort(subdirs.begin(), subdirs.end(), detail::natural_less);
   std::vector<Task> tasks;
