@@ -185,6 +185,12 @@ if(PRESCIENT_BUILD_TESTS)
     add_test(NAME ${name}
              COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:${tool}> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
   endforeach()
+  # --help and -h print the usage on stdout and exit 0, before any data is read.
+  set(help ${PROJECT_SOURCE_DIR}/tests/eval/expect_help.cmake)
+  foreach(tool prescient-eval icub_prescient predictor_loop promp_predict)
+    add_test(NAME ${tool}.help COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:${tool}> -DARGS=--help "-DEXPECT=usage:.*--" -P ${help})
+    add_test(NAME ${tool}.help_short COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:${tool}> -DARGS=-h "-DEXPECT=usage:.*--" -P ${help})
+  endforeach()
   # prescient-eval: a bad command line gets the usage and exit code 2, and is found before any
   # data is read (here the training folder does not exist); bad data gets its message alone and
   # exit code 1.

@@ -103,10 +103,18 @@ class OperatorClock {
 
 }  // namespace
 
+const char* const usage =
+    "usage: predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S]\n"
+    "                      [--seed N] [--clock-offset S] [--clock-drift PPM]\n";
+
 int main(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
     try {
       if (a != "--data" && a != "--signals" && a != "--test-demo" && a != "--delay" && a != "--seed" &&
           a != "--clock-offset" && a != "--clock-drift")
@@ -121,9 +129,7 @@ int main(int argc, char** argv) {
       else if (a == "--clock-drift") o.clock_drift_ppm = cli::parse_real(a, v, -1000, 1000);
       else o.seed = cli::parse_integer(a, v, 0, 1000000);
     } catch (const Error& e) {
-      std::fprintf(stderr, "predictor_loop: %s\nusage: predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S]\n"
-                   "                      [--seed N] [--clock-offset S] [--clock-drift PPM]\n",
-                   e.what());
+      std::fprintf(stderr, "predictor_loop: %s\n%s", e.what(), usage);
       return 2;
     }
   }

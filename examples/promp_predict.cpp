@@ -21,12 +21,18 @@
 
 using namespace prescient;
 
+const char* const usage = "usage: promp_predict [--data DIR] [--train N] [--model FILE]\n";
+
 int main(int argc, char** argv) {
   std::string data = std::string(PRESCIENT_DEFAULT_DATA_DIR) + "/promp-putasidebox/joint_angles";
   std::string model_path = "promp_model.txt";
   std::size_t train_count = 6;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
     try {
       const bool known = arg == "--data" || arg == "--train" || arg == "--model";
       if (!known) throw Error("unknown option " + arg);
@@ -35,7 +41,7 @@ int main(int argc, char** argv) {
       else if (arg == "--train") train_count = std::size_t(cli::parse_integer(arg, argv[++i], 1, 100000));
       else model_path = argv[++i];
     } catch (const Error& e) {
-      std::fprintf(stderr, "promp_predict: %s\nusage: promp_predict [--data DIR] [--train N] [--model FILE]\n", e.what());
+      std::fprintf(stderr, "promp_predict: %s\n%s", e.what(), usage);
       return 2;
     }
   }

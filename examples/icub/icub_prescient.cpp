@@ -298,10 +298,21 @@ void table_line(const char* name, const Summary& c, const Summary& p, int digits
 
 }  // namespace
 
+const char* const usage =
+    "usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
+    "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
+    "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
+    "                      [--continuation-weight B] [--velocity-horizon S]\n"
+    "                      [--method prescient|paper]\n";
+
 int main(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
     const auto value = [&]() -> std::string {
       if (i + 1 >= argc) throw Error(a + " needs a value");
       return argv[++i];
@@ -338,13 +349,7 @@ int main(int argc, char** argv) {
           throw Error("--method: expected prescient or paper, got '" + o.method + "'");
       } else throw Error("unknown option " + a);
     } catch (const std::exception& e) {
-      std::fprintf(stderr,
-                   "icub_prescient: %s\nusage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S]\n"
-                   "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
-                   "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
-                   "                      [--continuation-weight B] [--velocity-horizon S]\n"
-                   "                      [--method prescient|paper]\n",
-                   e.what());
+      std::fprintf(stderr, "icub_prescient: %s\n%s", e.what(), usage);
       return 2;
     }
   }
