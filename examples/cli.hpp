@@ -6,10 +6,14 @@
 /// finite and lie in the given closed range. Errors are prescient::Error with the flag, the
 /// expected range and the text given, e.g. "--trials: expected an integer from 1 to 10000,
 /// got 'abc'".
+///
+/// It also warns of demonstrations whose time column is likely not in seconds.
 #pragma once
 
+#include <prescient/promp/demonstration.hpp>
 #include <prescient/status.hpp>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -65,6 +69,33 @@ inline std::vector<std::string> parse_names(const std::string& flag, const std::
     if (comma == std::string::npos) return out;
     start = comma + 1;
   }
+}
+
+/// Durations outside which a teleoperated motion's time column is likely not in seconds.
+inline constexpr double plausible_min_duration_s = 0.1;
+inline constexpr double plausible_max_duration_s = 120.0;
+
+/// Warns on stderr, once per task, when the median duration of a task's demonstrations lies
+/// outside [0.1 s, 120 s]: a time column in milliseconds reads as motions of an hour, which the
+/// reader cannot tell from seconds (every file agrees), and the 100 Hz loop would then step
+/// through the motion a thousand times too slowly. Returns the number of tasks warned about.
+inline int warn_unusual_durations(const char* tool, const std::vector<Task>& tasks) {
+  int warned = 0;
+  for (const Task& task : tasks) {
+    std::vector<double> d;
+    for (const Demonstration& demo : task.demonstrations)
+      if (demo.time_s.size() >= 2) d.push_back(demo.time_s(demo.time_s.size() - 1) - demo.time_s(0));
+    if (d.empty()) continue;
+    std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() / 2), d.end());
+    const double median = d[d.size() / 2];
+    if (median >= plausible_min_duration_s && median <= plausible_max_duration_s) continue;
+    std::fprintf(stderr,
+                 "%s: warning: the demonstrations of task '%s' last %g s (median); the 't' column is read in seconds%s\n",
+                 tool, task.name.c_str(), median,
+                 median > plausible_max_duration_s ? ": is it in milliseconds?" : ": is it in another unit?");
+    ++warned;
+  }
+  return warned;
 }
 
 }  // namespace prescient::cli

@@ -136,6 +136,7 @@ int main(int argc, char** argv) {
   try {
     // Offline: one ProMP per task from all its demonstrations but the held-out one.
     std::vector<Task> training = read_task_set(o.data, o.signals);
+    cli::warn_unusual_durations("predictor_loop", training);
     std::vector<Demonstration> operators;  // the held-out demonstration of each task
     for (Task& task : training) {
       const long n = long(task.demonstrations.size());

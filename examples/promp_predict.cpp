@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
   }
   try {
     const Task task = read_task_folder(data);
+    cli::warn_unusual_durations("promp_predict", {task});
     if (task.demonstrations.size() <= train_count)
       throw Error(data + ": " + std::to_string(task.demonstrations.size()) + " demonstrations, need more than --train " +
                   std::to_string(train_count));

@@ -327,6 +327,7 @@ int main(int argc, char** argv) {
     if (args.count("--train-demos")) select_demos(train, args["--train-demos"], "--train-demos");
     if (args.count("--test-demos")) select_demos(test, args["--test-demos"], "--test-demos");
     warn_in_sample(train, test);
+    cli::warn_unusual_durations("prescient-eval", train);
     // The test demos are predicted, not learned from: check them as learning checks its demos
     // (a value of 1e200 would overflow every error it enters).
     for (const auto& t : test)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
 /// @brief prescient-eval's `--predictions` files hold exactly what the Table 1 / Table 2 figures are computed from.
+#include "cli.hpp"
 #include "eval/table2.hpp"
 
 #include <catch2/catch.hpp>
@@ -149,4 +150,19 @@ TEST_CASE("a test demo whose errors overflow is an error naming it, not a cut le
   d.values(d.samples() * 3 / 4, 0) = 1.0;  // a plain value: both run
   CHECK(eval::table1(split.train, split.test, eval::Settings{}).per_trial.size() == 2);
   CHECK(eval::table2(split.train, split.test, eval::Settings{}, o).trials == 2);
+}
+
+TEST_CASE("the tools warn of tasks whose demonstrations last implausibly long or short for seconds", "[eval]") {
+  Split s = two_shapes();  // 2 to 3 s
+  CHECK(cli::warn_unusual_durations("test", s.train) == 0);
+  // Task 0's time column in milliseconds: every file agrees, so only the duration tells.
+  for (auto& d : s.train[0].demonstrations) d.time_s *= 1000.0;
+  CHECK(cli::warn_unusual_durations("test", s.train) == 1);
+  // One demonstration in milliseconds among seconds leaves the median plausible (learning
+  // refuses that demonstration by its duration ratio instead).
+  s.train[1].demonstrations[0].time_s *= 1000.0;
+  CHECK(cli::warn_unusual_durations("test", {s.train[1]}) == 0);
+  for (auto& d : s.train[1].demonstrations) d.time_s /= 1000.0;  // now 2 to 3 ms, and one 2 to 3 s
+  CHECK(cli::warn_unusual_durations("test", {s.train[1]}) == 1);
+  CHECK(cli::warn_unusual_durations("test", {}) == 0);
 }
