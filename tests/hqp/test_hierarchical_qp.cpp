@@ -334,6 +334,95 @@ TEST_CASE("feasible hard constraints do not change an unconstrained solution", "
   CHECK(a.isApprox(b, 1e-12));
 }
 
+TEST_CASE("feasible stacks scaled by 10^3 to 10^150 are solved as at unit scale: the tolerance follows the point's size",
+          "[hqp]") {
+  // Stacks feasible by construction around x0: equalities and the upper levels' tasks hold at x0,
+  // inequalities (some of zero width, some one-sided, some duplicated) and bounds contain it; the
+  // last level's tasks are arbitrary. Scaling every right-hand side and bound by c scales the
+  // solution by c. With an absolute tolerance, rounding at 10^4 and above made some of them look
+  // infeasible (infeasible_relaxed) and failed others.
+  constexpr int n = 12;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(0, 1);
+  HierarchicalQP<16, 96, 6> qp(n);
+  int compared = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    struct Row {
+      Eigen::RowVectorXd a;
+      double lo, hi;
+      int kind, level;  // kind 0 task, 1 equality, 2 inequality
+    };
+    Vec x0(n);
+    for (int i = 0; i < n; ++i) x0(i) = g(rng);
+    const int levels = 1 + int(u(rng) * 4);
+    std::vector<Row> rows;
+    Vec blo(n), bhi(n);
+    int bound_level = -1;
+    const auto random_row = [&] {
+      Eigen::RowVectorXd a(n);
+      for (int j = 0; j < n; ++j) a(j) = g(rng);
+      return a;
+    };
+    for (int l = 0; l < levels; ++l) {
+      const int kinds = int(u(rng) * 16);
+      if (kinds & 1)
+        for (int r = 1 + int(u(rng) * 4); r > 0; --r) {
+          const auto a = random_row();
+          const double b = l == levels - 1 ? 3 * g(rng) : a.dot(x0);
+          rows.push_back({a, b, b, 0, l});
+        }
+      if (kinds & 2)
+        for (int r = 1 + int(u(rng) * 3); r > 0; --r) {
+          const auto a = random_row();
+          rows.push_back({a, a.dot(x0), a.dot(x0), 1, l});
+        }
+      if (kinds & 4)
+        for (int r = 1 + int(u(rng) * 6); r > 0; --r) {
+          const auto a = random_row();
+          const double v = a.dot(x0), s = u(rng);
+          const double lo = v - (s < 0.2 ? 0.0 : u(rng));
+          const double hi = s > 0.8 ? std::numeric_limits<double>::infinity() : v + (s < 0.3 ? 0.0 : u(rng));
+          rows.push_back({a, lo, hi, 2, l});
+          if (u(rng) < 0.1) rows.push_back({a, lo, hi, 2, l});
+        }
+      if ((kinds & 8) && bound_level < 0) {
+        bound_level = l;
+        for (int i = 0; i < n; ++i) blo(i) = x0(i) - u(rng), bhi(i) = x0(i) + u(rng);
+      }
+    }
+    const auto solve = [&](double c, Vec& x) {
+      qp.clear();
+      for (int l = 0; l < levels; ++l) REQUIRE(qp.add_level() == l);
+      for (const Row& r : rows) {
+        const Eigen::Matrix<double, 1, 1> lo(c * r.lo), hi(c * r.hi);
+        const Status st = r.kind == 0   ? qp.add_task(r.level, r.a, lo)
+                          : r.kind == 1 ? qp.add_equality(r.level, r.a, lo)
+                                        : qp.add_inequality(r.level, r.a, lo, hi);
+        REQUIRE(st == Status::ok);
+      }
+      if (bound_level >= 0) REQUIRE(qp.add_bounds(bound_level, (c * blo).eval(), (c * bhi).eval()) == Status::ok);
+      x.resize(n);
+      return qp.solve(x);
+    };
+    Vec x1, xc;
+    const Status unit = solve(1.0, x1);
+    if (unit != Status::ok) continue;  // a rare degenerate case at unit scale: not this test's subject
+    ++compared;
+    for (const double c : {1e3, 1e6, 1e9, 1e150}) {
+      INFO("trial " << trial << ", scale " << c);
+      REQUIRE(solve(c, xc) == Status::ok);
+      CHECK((xc / c - x1).norm() <= 1e-6 * (1 + x1.norm()));
+      double miss = 0;  // the constraints hold, relative to the scale
+      for (const Row& r : rows)
+        if (r.kind > 0) miss = std::max({miss, c * r.lo - r.a.dot(xc), r.a.dot(xc) - c * r.hi});
+      if (bound_level >= 0) miss = std::max({miss, (c * blo - xc).maxCoeff(), (xc - c * bhi).maxCoeff()});
+      CHECK(miss <= 1e-8 * c);
+    }
+  }
+  CHECK(compared >= 590);
+}
+
 TEST_CASE("warm starts give the cold result", "[hqp]") {
   std::mt19937 rng(11);
   std::vector<Ineq> ineqs;

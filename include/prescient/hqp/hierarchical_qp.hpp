@@ -21,9 +21,9 @@ namespace prescient {
 struct HierarchicalQPSettings {
   int max_iterations = 400;        ///< Active-set iterations per level.
   double regularisation = 1e-12;   ///< ε‖u‖² per level, relative to the level's Hessian scale.
-  /// Constraint satisfaction, absolute on row-normalised values. Scale rows near 1 (README): at
-  /// 10⁴ and more rounding can be reported as infeasible, and bounds far below the tolerance
-  /// are not told from 0.
+  /// Constraint satisfaction on row-normalised values, times max(1, ‖x‖∞): relative to the
+  /// solution's size above 1 (a problem in millimetres is solved as in metres), absolute below,
+  /// where bounds far below the tolerance are not told from 0 (README).
   double tolerance = 1e-9;
   double rank_tolerance = 1e-10;   ///< Relative pivot below which a task direction is rank-deficient.
   bool damping = true;             ///< A last level min ‖x‖² (Eq. (1)'s regularisation term Cq).
@@ -258,6 +258,11 @@ class HierarchicalQP {
     return Status::ok;
   }
 
+  /// `tolerance` relative to the current point's size above 1: tolerance · max(1, ‖x̄‖∞).
+  [[nodiscard]] Scalar point_tolerance(Scalar tolerance) const noexcept {
+    return tolerance * std::max(Scalar(1), ws_->xbar.template lpNorm<Eigen::Infinity>());
+  }
+
   /// Row i times x̄ (a variable bound reads its variable).
   [[nodiscard]] Scalar row_value(int i) const noexcept {
     const int b = ws_->bound_of[std::size_t(i)];
@@ -329,7 +334,8 @@ class HierarchicalQP {
     const int warm_count = s_.warm_start && level >= 0 ? ws_->warm_count[std::size_t(level)] : 0;
     ws_->y.resize(ws_->solver_size);
     const auto r = ws_->solver.solve(rr, ws_->y, warm_count ? ws_->warm[std::size_t(level)].data() : nullptr, warm_count,
-                                 s_.max_iterations, tolerance > 0 ? tolerance : Scalar(s_.tolerance));
+                                 s_.max_iterations, tolerance > 0 ? tolerance : Scalar(s_.tolerance),
+                                 ws_->xbar.template lpNorm<Eigen::Infinity>());
     if (rep) rep->iterations += r.iterations;
     if (r.status == Status::numerical_failure || !ws_->y.allFinite()) return Status::numerical_failure;
     if (level >= 0 && soft_count == 0) {  // remember the active set for the next solve
@@ -377,7 +383,7 @@ class HierarchicalQP {
       bool holds = true;
       for (int k = ineq_begin; k < inherited_count_ && holds; ++k) {
         const int r = ws_->inherited[std::size_t(k)];
-        const Scalar v = row_value(r), tol = Scalar(s_.tolerance) * ws_->norm(r);
+        const Scalar v = row_value(r), tol = point_tolerance(Scalar(s_.tolerance)) * ws_->norm(r);
         holds = v >= ws_->ilo(k) - tol && v <= ws_->ihi(k) + tol;
       }
       if (!holds) {
@@ -719,7 +725,7 @@ class HierarchicalQP {
     for (int k = 0; k < inherited_count_; ++k) {
       const int r = ws_->inherited[std::size_t(k)];
       const Scalar v = row_value(r);
-      const Scalar tol = Scalar(1e3 * s_.tolerance) * ws_->norm(r);
+      const Scalar tol = point_tolerance(Scalar(1e3 * s_.tolerance)) * ws_->norm(r);
       if (std::abs(v - ws_->lo(r)) <= tol || std::abs(v - ws_->hi(r)) <= tol) {
         result_.active_rows[std::size_t(c)] = r;
         result_.active_side[std::size_t(c)] = std::abs(v - ws_->lo(r)) <= tol ? 1 : -1;
