@@ -185,6 +185,15 @@ if(PRESCIENT_BUILD_TESTS)
     add_test(NAME ${name}
              COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:${tool}> "-DARGS=${args}" "-DEXPECT=${expect}" -P ${fail})
   endforeach()
+  # Out of memory: a clear message and exit code 1 (Linux's `ulimit -v`; not under the sanitizers,
+  # which do not build the examples).
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    set(oom ${PROJECT_SOURCE_DIR}/tests/eval/check_out_of_memory.cmake)
+    add_test(NAME prescient-eval.error.out_of_memory
+             COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:prescient-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/oom_eval
+             "-DARGS=table1!--train!@DATA@!--test!@DATA@!--train-demos!1-2!--test-demos!3!--bases!100"
+             "-DEXPECT=^prescient-eval: out of memory .*try fewer --bases" -P ${oom})
+  endif()
   # --help and -h print the usage on stdout and exit 0, before any data is read.
   set(help ${PROJECT_SOURCE_DIR}/tests/eval/expect_help.cmake)
   foreach(tool prescient-eval icub_prescient predictor_loop promp_predict)

@@ -18,6 +18,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -69,6 +71,15 @@ inline std::vector<std::string> parse_names(const std::string& flag, const std::
     if (comma == std::string::npos) return out;
     start = comma + 1;
   }
+}
+
+/// What a tool prints for an exception that ends its run: the Error's message, or for
+/// std::bad_alloc (which the library passes on: a model's and its conditioners' size grows with
+/// signals × basis functions) what ran out and what to try, not just "std::bad_alloc".
+inline std::string failure_message(const std::exception& e, const char* advice) {
+  if (dynamic_cast<const std::bad_alloc*>(&e))
+    return std::string("out of memory (") + e.what() + "): " + advice;
+  return e.what();
 }
 
 /// Durations outside which a teleoperated motion's time column is likely not in seconds.

@@ -241,7 +241,8 @@ int main(int argc, char** argv) {
                 tick_sum_us / double(std::max<long>(1, timed)), tick_max_us, timed, operators.size(), signals,
                 tasks.model(0).bases());
   } catch (const std::exception& e) {  // an Error, or what the library passes on (std::bad_alloc)
-    std::fprintf(stderr, "predictor_loop: %s\n", e.what());
+    std::fprintf(stderr, "predictor_loop: %s\n",
+                 cli::failure_message(e, "the ProMPs of these signals and their predictor do not fit; try --signals").c_str());
     return 1;
   }
   return 0;

@@ -94,7 +94,8 @@ int main(int argc, char** argv) {
     }
     std::printf("\nThe time modulation here is the true duration of each demo; prescient-eval estimates it.\n");
   } catch (const std::exception& e) {  // an Error, or what the library passes on (std::bad_alloc)
-    std::fprintf(stderr, "error: %s\n", e.what());
+    std::fprintf(stderr, "promp_predict: %s\n",
+                 cli::failure_message(e, "the coupled ProMP of these signals and its conditioner do not fit").c_str());
     return 1;
   }
   return 0;

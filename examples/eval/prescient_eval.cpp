@@ -412,7 +412,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "prescient-eval: %s\n%s", e.what(), usage);
       return 2;
     }
-    std::fprintf(stderr, "prescient-eval: %s\n", e.what());
+    std::fprintf(stderr, "prescient-eval: %s\n",
+                 cli::failure_message(e, "the ProMPs, their conditioners and recognition tables grow with signals x "
+                                         "basis functions; try fewer --bases or --signals")
+                     .c_str());
     return 1;
   }
 }

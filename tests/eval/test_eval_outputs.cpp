@@ -166,3 +166,10 @@ TEST_CASE("the tools warn of tasks whose demonstrations last implausibly long or
   CHECK(cli::warn_unusual_durations("test", {s.train[1]}) == 1);
   CHECK(cli::warn_unusual_durations("test", {}) == 0);
 }
+
+TEST_CASE("the tools' message for a run that ends in an exception names running out of memory", "[eval]") {
+  const std::string oom = cli::failure_message(std::bad_alloc(), "try fewer --bases");
+  CHECK(oom.rfind("out of memory (", 0) == 0);
+  CHECK(oom.find("try fewer --bases") != std::string::npos);
+  CHECK(cli::failure_message(Error("demo.csv:3: ragged row"), "try fewer --bases") == "demo.csv:3: ragged row");
+}
