@@ -151,6 +151,7 @@ if(PRESCIENT_BUILD_TESTS)
       "eval.error.stray_argument|prescient-eval|unexpected argument 'extra'|table1!--train!${tiny}!--test!${tiny}!extra"
       "eval.error.not_a_number|prescient-eval|--delay: expected a number, got '0.5x'|table2!--train!${tiny}!--test!${tiny}!--delay!0.5x!--jitter!0.1!--seed!1"
       "eval.error.table2_option|prescient-eval|--seed is an option of table2 only|table1!--train!${tiny}!--test!${tiny}!--seed!1"
+      "eval.error.ticks_per_unit|prescient-eval|--ticks-per-unit must be in .0, 1e6.|table2!--train!${tiny}!--test!${tiny}!--delay!0.5!--jitter!0.1!--seed!1!--ticks-per-unit!0"
       "eval.error.timing_paper|prescient-eval|--timing: --method paper uses Eq. .10.|table1!--train!${tiny}!--test!${tiny}!--method!paper!--timing!fit"
       "demo.error.unknown_coupling|icub_prescient|--coupling: expected per-signal or full, got 'banana'|--coupling!banana"
       "demo.error.train_demos|icub_prescient|--train-demos: expected an integer from 1 to 100, got '0'|--train-demos!0"

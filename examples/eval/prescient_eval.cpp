@@ -25,7 +25,11 @@ const char* usage =
     "usage:\n"
     "  prescient-eval table1 --train DIR --test DIR [--signals a,b,...]\n"
     "  prescient-eval table2 --train DIR --test DIR --delay S --jitter S --seed N [--signals a,b,...]\n"
-    "                        [--loss P] [--duplicates P]\n"
+    "                        [--loss P] [--duplicates P] [--ticks-per-unit K]\n"
+    "  --ticks-per-unit K                    table2's blending ramp (Eq. 20): K ticks per unit of the\n"
+    "                                        gap, every signal (PredictorSettings::ticks_per_unit;\n"
+    "                                        default 1: one per mm for data in mm; 1000 for metres,\n"
+    "                                        572.96 for radians, 10 for degrees)\n"
     "options for both:\n"
     "  --train-demos L, --test-demos L       use only the demos in L: A, A-B, or a comma list of\n"
     "                                        them, e.g. 1,3-5 (1-based, natural file order)\n"
@@ -205,7 +209,7 @@ int main(int argc, char** argv) {
       args[a] = argv[++i];
     }
     static const char* known[] = {"--train", "--test", "--signals", "--delay", "--jitter", "--seed",
-                                  "--loss", "--duplicates", "--train-demos", "--test-demos", "--method",
+                                  "--loss", "--duplicates", "--ticks-per-unit", "--train-demos", "--test-demos", "--method",
                                   "--phase-sigma", "--sample-spacing", "--coupling", "--coupling-shrinkage",
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
                                   "--max-duration-ratio",
@@ -305,7 +309,7 @@ int main(int argc, char** argv) {
     }
     eval::Table2Options table2_options;
     if (command == "table1")
-      for (const char* only : {"--delay", "--jitter", "--seed", "--loss", "--duplicates"})
+      for (const char* only : {"--delay", "--jitter", "--seed", "--loss", "--duplicates", "--ticks-per-unit"})
         if (args.count(only)) throw Error(std::string(only) + " is an option of table2 only");
     if (command == "table2") {
       table2_options.delay_s = number(args, "--delay");
@@ -313,6 +317,11 @@ int main(int argc, char** argv) {
       table2_options.seed = std::uint64_t(integer(args, "--seed", 0, std::numeric_limits<long>::max()));
       if (args.count("--loss")) table2_options.loss = number(args, "--loss");
       if (args.count("--duplicates")) table2_options.duplicates = number(args, "--duplicates");
+      if (args.count("--ticks-per-unit")) {
+        table2_options.ticks_per_unit = number(args, "--ticks-per-unit");
+        if (!(table2_options.ticks_per_unit > 0))
+          throw Error("--ticks-per-unit must be in (0, 1e6] (1000 for metres, 572.96 for radians, 10 for degrees)");
+      }
       eval::check(table2_options);
     }
     const std::vector<std::string> signals =

@@ -25,6 +25,9 @@ struct Table2Options {
   double loss = 0;
   double duplicates = 0;
   double rate_hz = 100;
+  /// Blending ramp of Eq. (20), ticks per signal unit for every signal (PredictorSettings::
+  /// ticks_per_unit); 0: the library default, 1 tick per unit (per mm in the paper's rule).
+  double ticks_per_unit = 0;
 };
 
 struct Table2Trial {
@@ -41,8 +44,9 @@ struct Table2 {
 
 /// The predictor's settings for the protocol: Settings::predictor (PredictorSettings::paper()
 /// with Settings::paper_method()), with forward compensation (Table 2) at the stream's period.
-inline PredictorSettings stream_settings(const Settings& s, const Table2Options& o) {
+inline PredictorSettings stream_settings(const Settings& s, const Table2Options& o, Eigen::Index signals) {
   PredictorSettings ps = s.predictor;
+  if (o.ticks_per_unit > 0) ps.ticks_per_unit = Eigen::VectorXd::Constant(signals, o.ticks_per_unit);
   ps.compensation = Compensation::forward;  // Table 2: forward delay only
   ps.period_s = 1.0 / o.rate_hz;
   // The receiver rejects packets later than max_delay_s (30 s by default); the channel's delays
@@ -62,7 +66,7 @@ Table2Trial stream_trial_with(const TaskSet<double>& tasks, const Settings& s, c
   const double duration = d.duration_s();
   const auto capacity = std::size_t(std::ceil((o.delay_s + 4 * o.jitter_s + 1.0) * o.rate_hz)) * 2 + 16;
   DelayedChannel<double> channel(model, seed, capacity, d.signals());
-  Predictor predictor(tasks, stream_settings(s, o));
+  Predictor predictor(tasks, stream_settings(s, o, tasks.signals()));
   Eigen::VectorXd y(d.signals()), truth(d.signals()), reference(d.signals());
   Eigen::ArrayXd comp = Eigen::ArrayXd::Zero(d.signals()), delayed = comp;
   long ticks = 0, compensated = 0;
@@ -138,6 +142,8 @@ inline void check(const Table2Options& o) {
   if (o.delay_s > 60 || o.jitter_s > 60) throw Error("--delay and --jitter above 60 s are not a teleoperation channel");
   if (!(o.loss >= 0 && o.loss < 1) || !(o.duplicates >= 0 && o.duplicates < 1))
     throw Error("--loss and --duplicates must be probabilities in [0, 1)");
+  if (!(o.ticks_per_unit >= 0 && o.ticks_per_unit <= 1e6))
+    throw Error("--ticks-per-unit must be in (0, 1e6] (1000 for metres, 572.96 for radians, 10 for degrees)");
 }
 
 /// The Table 2 protocol over every demonstration of `test`. A non-empty `predictions` folder

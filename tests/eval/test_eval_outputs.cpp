@@ -173,3 +173,19 @@ TEST_CASE("the tools' message for a run that ends in an exception names running 
   CHECK(oom.find("try fewer --bases") != std::string::npos);
   CHECK(cli::failure_message(Error("demo.csv:3: ragged row"), "try fewer --bases") == "demo.csv:3: ragged row");
 }
+
+TEST_CASE("table2 --ticks-per-unit: 1 is the default, and longer ramps leave more of the delay's error", "[eval]") {
+  const Split split = two_shapes();
+  eval::Table2Options o;
+  const eval::Table2 base = eval::table2(split.train, split.test, eval::Settings{}, o);
+  o.ticks_per_unit = 1;
+  const eval::Table2 one = eval::table2(split.train, split.test, eval::Settings{}, o);
+  CHECK(one.compensation == base.compensation);
+  CHECK(one.no_compensation == base.no_compensation);
+  o.ticks_per_unit = 1000;  // every ramp at its cap of 300 ticks (3 s)
+  const eval::Table2 slow = eval::table2(split.train, split.test, eval::Settings{}, o);
+  CHECK(slow.no_compensation == base.no_compensation);  // the channel is the same
+  CHECK(slow.compensation > base.compensation);  // the delayed command's error stays in longer
+  o.ticks_per_unit = -1;
+  CHECK_THROWS_WITH(eval::table2(split.train, split.test, eval::Settings{}, o), Catch::Contains("--ticks-per-unit"));
+}
