@@ -172,6 +172,7 @@ if(PRESCIENT_BUILD_TESTS)
       "predictor_loop.error.test_demo|predictor_loop|--test-demo 9: task 'task0' has 5|--test-demo!9"
       "predictor_loop.error.clock_drift|predictor_loop|--clock-drift: expected a number from -1000 to 1000, got '5000'|--clock-drift!5000"
       "predictor_loop.error.empty_signal|predictor_loop|--signals: empty name in 'x,'|--signals!x,"
+      "predictor_loop.error.ticks_per_unit|predictor_loop|--ticks-per-unit: expected a number above 0, got '0'|--ticks-per-unit!0"
       "eval.error.empty_signal|prescient-eval|--signals: empty name in .x,,y.*usage:|table1!--train!${tiny}!--test!${tiny}!--signals!x,,y"
       "predictor_loop.error.missing_folder|predictor_loop|does not exist|--data!${tiny}/nope"
       "promp_predict.error.train_text|promp_predict|--train: expected an integer from 1 to 100000, got 'abc'|--train!abc"

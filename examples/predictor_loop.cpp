@@ -10,7 +10,7 @@
 /// with the predictor and with the newest received sample alone, and what a tick costs.
 ///
 ///     predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S] [--seed N]
-///                    [--clock-offset S] [--clock-drift PPM]
+///                    [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K]
 ///
 /// DIR defaults to the repository's tiny synthetic set, the signals to all its columns, N
 /// (1-based) to each task's last demonstration, the delay to 0.75 s with the paper's jitter of
@@ -57,6 +57,7 @@ struct Options {
   long seed = 1;
   double clock_offset_s = 0;    // robot − operator clock at robot time 0
   double clock_drift_ppm = 0;   // how much slower the operator's clock runs
+  double ticks_per_unit = 0;    // blending ramp (Eq. 20) for every signal; 0: the library default
 };
 
 /// The operator's clock at robot time `r`, and the robot's side of its time exchanges with the
@@ -105,7 +106,7 @@ class OperatorClock {
 
 const char* const usage =
     "usage: predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S]\n"
-    "                      [--seed N] [--clock-offset S] [--clock-drift PPM]\n";
+    "                      [--seed N] [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K]\n";
 
 int main(int argc, char** argv) {
   Options o;
@@ -117,7 +118,7 @@ int main(int argc, char** argv) {
     }
     try {
       if (a != "--data" && a != "--signals" && a != "--test-demo" && a != "--delay" && a != "--seed" &&
-          a != "--clock-offset" && a != "--clock-drift")
+          a != "--clock-offset" && a != "--clock-drift" && a != "--ticks-per-unit")
         throw Error("unknown option " + a);
       if (i + 1 >= argc) throw Error(a + " needs a value");
       const std::string v = argv[++i];
@@ -127,6 +128,10 @@ int main(int argc, char** argv) {
       else if (a == "--delay") o.delay_s = cli::parse_real(a, v, 0, 10);
       else if (a == "--clock-offset") o.clock_offset_s = cli::parse_real(a, v, -1e6, 1e6);
       else if (a == "--clock-drift") o.clock_drift_ppm = cli::parse_real(a, v, -1000, 1000);
+      else if (a == "--ticks-per-unit") {
+        o.ticks_per_unit = cli::parse_real(a, v, 0, 1e6);
+        if (!(o.ticks_per_unit > 0)) throw Error("--ticks-per-unit: expected a number above 0, got '" + v + "'");
+      }
       else o.seed = cli::parse_integer(a, v, 0, 1000000);
     } catch (const Error& e) {
       std::fprintf(stderr, "predictor_loop: %s\n%s", e.what(), usage);
@@ -152,6 +157,7 @@ int main(int argc, char** argv) {
     // Setup: everything the loop uses is allocated here.
     PredictorSettings settings;
     settings.compensation = Compensation::forward;  // command what the operator does now (Eq. 17)
+    if (o.ticks_per_unit > 0) settings.ticks_per_unit = Eigen::VectorXd::Constant(signals, o.ticks_per_unit);
     PrescientPredictor<double> predictor(tasks, settings);
     const double period = settings.period_s;
     const DelayModel network = DelayModel::paper(o.delay_s);
