@@ -381,9 +381,10 @@ class HierarchicalQP {
     }
     if (eq == 0) {
       bool holds = true;
+      const Scalar point_tol = point_tolerance(Scalar(s_.tolerance));
       for (int k = ineq_begin; k < inherited_count_ && holds; ++k) {
         const int r = ws_->inherited[std::size_t(k)];
-        const Scalar v = row_value(r), tol = point_tolerance(Scalar(s_.tolerance)) * ws_->norm(r);
+        const Scalar v = row_value(r), tol = point_tol * ws_->norm(r);
         holds = v >= ws_->ilo(k) - tol && v <= ws_->ihi(k) + tol;
       }
       if (!holds) {
@@ -722,10 +723,11 @@ class HierarchicalQP {
 
   void collect_active() noexcept {
     int c = 0;
+    const Scalar point_tol = point_tolerance(Scalar(1e3 * s_.tolerance));
     for (int k = 0; k < inherited_count_; ++k) {
       const int r = ws_->inherited[std::size_t(k)];
       const Scalar v = row_value(r);
-      const Scalar tol = point_tolerance(Scalar(1e3 * s_.tolerance)) * ws_->norm(r);
+      const Scalar tol = point_tol * ws_->norm(r);
       if (std::abs(v - ws_->lo(r)) <= tol || std::abs(v - ws_->hi(r)) <= tol) {
         result_.active_rows[std::size_t(c)] = r;
         result_.active_side[std::size_t(c)] = std::abs(v - ws_->lo(r)) <= tol ? 1 : -1;
