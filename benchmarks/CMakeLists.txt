@@ -4,7 +4,8 @@ target_compile_definitions(bench_promp PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PRO
 target_link_libraries(bench_promp PRIVATE prescient::prescient prescient_dev_flags)
 
 add_executable(bench_predictor bench_predictor.cpp)
-target_link_libraries(bench_predictor PRIVATE prescient::prescient prescient_dev_flags)
+find_package(Threads REQUIRED)
+target_link_libraries(bench_predictor PRIVATE prescient::prescient prescient_dev_flags Threads::Threads)
 
 add_executable(bench_hqp bench_hqp.cpp)
 target_link_libraries(bench_hqp PRIVATE prescient::prescient prescient_dev_flags)

@@ -5,6 +5,7 @@
 /// basis functions, streamed through a 0.75 s ± 0.3 s channel at 100 Hz; and the same tick
 /// with other duration estimates, without the demonstrations' continuation, or without velocity
 /// matching; and one exchange into each clock-offset estimator.
+#include <prescient/channel/packet_queue.hpp>
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
@@ -12,9 +13,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <thread>
 #include <vector>
 
 using namespace prescient;
@@ -180,5 +184,39 @@ int main() {
   });
   bench::print_row("clock offset, one exchange: DriftingClockOffsetEstimator", line_timing);
   bench::print_row("clock offset, one exchange: ClockOffsetEstimator", best_timing);
+
+  // The packet queue between a network thread and the control thread, 20-signal packets: a
+  // push and the drain of that packet on one thread; then the time from a push on one thread
+  // to the drain's callback on another that spins on drain() (one packet in flight at a time).
+  PacketQueue<double> queue(256, 20);
+  Eigen::VectorXd values = Eigen::VectorXd::Random(20);
+  double sink = 0;
+  const auto take = [&](const Packet<double>& p) noexcept { sink += p.values(19); };
+  const auto one_thread = bench::time_each(20000, [&](std::size_t i) {
+    static_cast<void>(queue.push(i, 0.01 * double(i), 0.01 * double(i) + 0.5, values));
+    queue.drain(take);
+  });
+  using Clock = std::chrono::steady_clock;
+  constexpr std::size_t handoffs = 20000;
+  std::vector<Clock::time_point> pushed_at(handoffs);
+  std::vector<double> handoff_us(handoffs);
+  std::atomic<std::size_t> taken{0};
+  std::thread consumer([&] {
+    const auto time_it = [&](const Packet<double>& p) noexcept {
+      handoff_us[p.sequence] = std::chrono::duration<double, std::micro>(Clock::now() - pushed_at[p.sequence]).count();
+      taken.store(p.sequence + 1, std::memory_order_release);
+    };
+    while (taken.load(std::memory_order_relaxed) < handoffs) queue.drain(time_it);
+  });
+  for (std::size_t i = 0; i < handoffs; ++i) {
+    while (taken.load(std::memory_order_acquire) < i) {
+    }
+    pushed_at[i] = Clock::now();
+    static_cast<void>(queue.push(i, 0.01 * double(i), 0.01 * double(i) + 0.5, values));
+  }
+  consumer.join();
+  bench::keep(sink);
+  bench::print_row("packet queue: push + drain of one packet, one thread", one_thread);
+  bench::print_row("packet queue: push to the callback on another thread", bench::summarise(handoff_us));
   return 0;
 }

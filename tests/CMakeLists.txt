@@ -18,6 +18,7 @@ add_executable(prescient_tests
   io/test_csv.cpp
   io/test_model_file.cpp
   channel/test_delayed_channel.cpp
+  channel/test_packet_queue.cpp
   anticipation/test_blender.cpp
   anticipation/test_continuation.cpp
   recognition/test_recognition.cpp
@@ -32,7 +33,9 @@ add_executable(prescient_tests
   eval/test_eval_outputs.cpp)
 set_target_properties(prescient_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 target_compile_definitions(prescient_tests PRIVATE PRESCIENT_DEFAULT_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-target_link_libraries(prescient_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2)
+find_package(Threads REQUIRED)  # the packet queue's tests run two threads
+target_link_libraries(prescient_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2
+                                              Threads::Threads)
 # prescient-eval's protocols (examples/eval) are headers too; their tests include them.
 target_include_directories(prescient_tests PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 catch_discover_tests(prescient_tests PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP")
@@ -41,8 +44,34 @@ catch_discover_tests(prescient_tests PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIE
 # sees the same configuration (EIGEN_RUNTIME_NO_MALLOC) and the allocation counter.
 add_executable(prescient_realtime_tests realtime/test_no_allocation.cpp)
 target_compile_definitions(prescient_realtime_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
-target_link_libraries(prescient_realtime_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2)
+target_link_libraries(prescient_realtime_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2
+                                                       Threads::Threads)
 catch_discover_tests(prescient_realtime_tests)
+
+# The packet queue's tests again under ThreadSanitizer, which sees a data race between the two
+# threads even where the run happens to give the right answer. Not in a build that already
+# sanitizes (ASan and TSan do not combine), nor where the TSan runtime cannot start (some
+# kernels' address-space layouts): configure then says so.
+if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_FLAGS -fsanitize=thread)
+  set(CMAKE_REQUIRED_LINK_OPTIONS -fsanitize=thread)
+  check_cxx_source_runs([=[
+    #include <thread>
+    int main() { int x = 0; std::thread t([&] { x = 1; }); t.join(); return x == 1 ? 0 : 1; }
+  ]=] PRESCIENT_TSAN_RUNS)
+  unset(CMAKE_REQUIRED_FLAGS)
+  unset(CMAKE_REQUIRED_LINK_OPTIONS)
+  if(PRESCIENT_TSAN_RUNS)
+    add_executable(prescient_tsan_tests catch_main.cpp channel/test_packet_queue.cpp)
+    target_compile_options(prescient_tsan_tests PRIVATE -fsanitize=thread -O1 -g)
+    target_link_options(prescient_tsan_tests PRIVATE -fsanitize=thread)
+    target_link_libraries(prescient_tsan_tests PRIVATE prescient::prescient prescient_dev_flags Catch2::Catch2 Threads::Threads)
+    catch_discover_tests(prescient_tsan_tests TEST_PREFIX "tsan: " PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1")
+  else()
+    message(STATUS "prescient: ThreadSanitizer does not run here; the packet queue's tests run without it")
+  endif()
+endif()
 
 # A non-model passed where a concept is required must not compile.
 add_executable(prescient_compile_fail_non_model EXCLUDE_FROM_ALL compile_fail/non_model_predictor.cpp)

@@ -7,6 +7,7 @@
 #include <prescient/anticipation/blender.hpp>
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
+#include <prescient/channel/packet_queue.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/control/whole_body_controller.hpp>
 #include <prescient/hqp/hierarchical_qp.hpp>

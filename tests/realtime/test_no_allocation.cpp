@@ -289,6 +289,44 @@ TEST_CASE("estimating the clock offset allocates nothing", "[realtime]") {
   CHECK(count == 0);
 }
 
+#include <prescient/channel/packet_queue.hpp>
+
+#include <thread>
+
+TEST_CASE("handing packets from a network thread to the control thread allocates nothing on either", "[realtime]") {
+  // The threads start (which allocates) before the count and end after it; the counter is
+  // global, so it sees both threads' allocations.
+  PacketQueue<double> queue(8, 20);
+  std::atomic<int> phase{0};  // 1: the producer is ready; 2: go; 3: the producer is done
+  long received = 0, wrong = 0;
+  std::thread producer([&] {
+    Eigen::VectorXd y(20);
+    phase.store(1);
+    while (phase.load() == 1) std::this_thread::yield();
+    for (std::uint64_t s = 0; s < 20000; ++s) {
+      y.setConstant(double(s));
+      while (queue.push(s, 0.01 * double(s), 0.01 * double(s) + 0.5, y) == Status::capacity_exceeded)
+        std::this_thread::yield();
+    }
+    phase.store(3);
+  });
+  while (phase.load() == 0) std::this_thread::yield();
+  const long count = allocations_in([&] {
+    phase.store(2);
+    const auto take = [&](const Packet<double>& p) noexcept {
+      wrong += p.values(19) != double(p.sequence) || p.sequence != std::uint64_t(received);
+      ++received;
+    };
+    while (phase.load() != 3)
+      if (queue.drain(take) == 0) std::this_thread::yield();
+    queue.drain(take);
+  });
+  producer.join();
+  CHECK(received == 20000);
+  CHECK(wrong == 0);
+  CHECK(count == 0);
+}
+
 #include <prescient/hqp/hierarchical_qp.hpp>
 
 TEST_CASE("building and solving the hierarchical QP allocates nothing", "[realtime]") {
