@@ -325,6 +325,15 @@ class PacketReceiver {
   /// double), the bound learn_promp() puts on demonstrations.
   [[nodiscard]] static Scalar largest_value() noexcept { return prescient::largest_value<Scalar>(); }
 
+  /// The coarsest spacing of representable times accepted, in seconds.
+  static constexpr double max_time_step_s = 1e-3;
+  /// Whether Scalar resolves max_time_step_s around time `t_s`: |t| · ε ≤ 1 ms, so up to
+  /// 8 389 s in float and 4.5 · 10¹² s in double. Beyond that the stamps of successive packets
+  /// round together (float at a Unix time: to 128 s), and the receiver rejects them.
+  [[nodiscard]] static bool resolvable(Scalar t_s) noexcept {
+    return std::abs(double(t_s)) * double(std::numeric_limits<Scalar>::epsilon()) <= max_time_step_s;
+  }
+
   /// Packets with a value outside [lower, upper] (per signal) are rejected from now on; the
   /// bounds are clipped to ± largest_value(), so infinite ones mean no bound but that. Wrong
   /// sizes, NaN or lower > upper: invalid_input, bounds unchanged. reset() keeps them.
@@ -352,11 +361,14 @@ class PacketReceiver {
   /// Processes one packet that arrived at `now_s` (receiver clock). `clock_offset_s` is added to
   /// the send stamp when the clocks are not synchronised (receiver − sender). A packet with
   /// non-finite content or a value outside the bounds (set_bounds()), wrong size, an arrival
-  /// before its send time or a delay above `max_delay_s` is rejected (counted, never used).
+  /// before its send time, a delay above `max_delay_s` or a time that Scalar cannot resolve to
+  /// 1 ms (resolvable(): float stamps past 8 389 s; count time from the session's start) is
+  /// rejected (counted, never used).
   Verdict receive(const Packet<Scalar>& p, Scalar now_s, Scalar clock_offset_s = 0) noexcept {
     const Scalar sent = p.send_time_s + clock_offset_s;
     const Scalar delay = now_s - sent;
-    bool good = p.values.size() == newest_.size() && std::isfinite(sent) && std::isfinite(now_s);
+    bool good = p.values.size() == newest_.size() && std::isfinite(sent) && std::isfinite(now_s) &&
+                resolvable(p.send_time_s) && resolvable(sent) && resolvable(now_s);
     for (Eigen::Index i = 0; good && i < p.values.size(); ++i) good = p.values(i) >= lower_(i) && p.values(i) <= upper_(i);
     if (!good || delay < Scalar(-1e-9) || delay > Scalar(max_delay_s_)) {
       ++rejected_;

@@ -423,7 +423,8 @@ class PrescientPredictor {
 
   /// Feeds one packet that arrived at `now_s` (robot clock). `clock_offset_s` (robot − operator
   /// clock) is added to its stamp for unsynchronised clocks. Duplicates, stale (reordered)
-  /// packets and rejected ones (non-finite, wrong size, absurd delay) never become the newest
+  /// packets and rejected ones (non-finite, wrong size, absurd delay, a time Scalar does not
+  /// resolve to 1 ms: PacketReceiver::resolvable()) never become the newest
   /// sample; stale ones still inform the posterior (conditioning is order-independent).
   Status receive(const Packet<Scalar>& p, Scalar now_s, Scalar clock_offset_s = 0) noexcept {
     const auto verdict = receiver_.receive(p, now_s, clock_offset_s);
@@ -485,9 +486,11 @@ class PrescientPredictor {
   /// Returns warming_up before the first sample (`reference` is then left untouched: keep the
   /// robot where it is), fallback while the reference is the delayed
   /// command, ok when it is (partly) the prediction, unknown_task when recognition rejected the
-  /// motion; invalid_input if `reference` has the wrong size.
+  /// motion; invalid_input if `reference` has the wrong size or `now_s` is not finite or past
+  /// the times Scalar resolves to 1 ms (PacketReceiver::resolvable(): 8 389 s in float).
   [[nodiscard]] Status tick(Scalar now_s, Eigen::Ref<Vector> reference) noexcept {
-    if (reference.size() != n_ || !std::isfinite(now_s)) return Status::invalid_input;
+    if (reference.size() != n_ || !std::isfinite(now_s) || !PacketReceiver<Scalar>::resolvable(now_s))
+      return Status::invalid_input;
     received_since_tick_ = 0;
     state_.used_buffer = false;
     if (!receiver_.has_sample()) {  // nothing received yet: the caller's reference stays as it is
