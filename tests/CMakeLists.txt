@@ -38,7 +38,11 @@ target_link_libraries(prescient_tests PRIVATE prescient::prescient prescient_dev
                                               Threads::Threads)
 # prescient-eval's protocols (examples/eval) are headers too; their tests include them.
 target_include_directories(prescient_tests PRIVATE ${PROJECT_SOURCE_DIR}/examples)
-catch_discover_tests(prescient_tests PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP")
+# A test whose name CTest splits (a ';' in it) or mangles runs a filter that matches nothing,
+# which Catch2 v2 reports with exit code 0: "No tests ran" fails it instead.
+set(PRESCIENT_NO_TEST_RAN "No tests ran|No test cases matched")
+catch_discover_tests(prescient_tests PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP"
+                                                FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
 
 # The no-allocation proof: its own executable so that every translation unit that includes Eigen
 # sees the same configuration (EIGEN_RUNTIME_NO_MALLOC) and the allocation counter.
@@ -46,7 +50,7 @@ add_executable(prescient_realtime_tests realtime/test_no_allocation.cpp)
 target_compile_definitions(prescient_realtime_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 target_link_libraries(prescient_realtime_tests PRIVATE prescient::prescient prescient_dev_flags prescient_catch_main Catch2::Catch2
                                                        Threads::Threads)
-catch_discover_tests(prescient_realtime_tests)
+catch_discover_tests(prescient_realtime_tests PROPERTIES FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
 
 # The packet queue's tests again under ThreadSanitizer, which sees a data race between the two
 # threads even where the run happens to give the right answer. Not in a build that already
@@ -67,7 +71,8 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
     target_compile_options(prescient_tsan_tests PRIVATE -fsanitize=thread -O1 -g)
     target_link_options(prescient_tsan_tests PRIVATE -fsanitize=thread)
     target_link_libraries(prescient_tsan_tests PRIVATE prescient::prescient prescient_dev_flags Catch2::Catch2 Threads::Threads)
-    catch_discover_tests(prescient_tsan_tests TEST_PREFIX "tsan: " PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1")
+    catch_discover_tests(prescient_tsan_tests TEST_PREFIX "tsan: " PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1"
+                                                                      FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
   else()
     message(STATUS "prescient: ThreadSanitizer does not run here; the packet queue's tests run without it")
   endif()

@@ -456,7 +456,7 @@ TEST_CASE("packets that arrive together after an outage are folded over the foll
   }
 }
 
-TEST_CASE("the history holds the longest task's motion by default; samples past a full one are counted", "[pipeline]") {
+TEST_CASE("the history holds the longest task's motion by default, and samples past a full one are counted", "[pipeline]") {
   // A 60 s task: a fixed 4096-sample history fills after 41 s, and the posterior, the duration
   // estimates and the continuation then stop learning from the motion.
   auto demos = test::correlated_demos(7, 2, 5, 54.0, 66.0, 6000, false);
