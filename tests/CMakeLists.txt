@@ -71,8 +71,8 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
     target_compile_options(prescient_tsan_tests PRIVATE -fsanitize=thread -O1 -g)
     target_link_options(prescient_tsan_tests PRIVATE -fsanitize=thread)
     target_link_libraries(prescient_tsan_tests PRIVATE prescient::prescient prescient_dev_flags Catch2::Catch2 Threads::Threads)
-    catch_discover_tests(prescient_tsan_tests TEST_PREFIX "tsan: " PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1"
-                                                                      FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
+    catch_discover_tests(prescient_tsan_tests TEST_PREFIX "tsan." PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1"
+                                                                     FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
   else()
     message(STATUS "prescient: ThreadSanitizer does not run here; the packet queue's tests run without it")
   endif()
