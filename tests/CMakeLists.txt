@@ -25,6 +25,7 @@ add_executable(prescient_tests
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp
   pipeline/test_predictor_parts.cpp
+  pipeline/test_shared_models.cpp
   hqp/test_hierarchical_qp.cpp
   robot/test_icub_model.cpp
   control/test_whole_body_controller.cpp
@@ -52,8 +53,8 @@ target_link_libraries(prescient_realtime_tests PRIVATE prescient::prescient pres
                                                        Threads::Threads)
 catch_discover_tests(prescient_realtime_tests PROPERTIES FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
 
-# The packet queue's tests again under ThreadSanitizer, which sees a data race between the two
-# threads even where the run happens to give the right answer. Not in a build that already
+# The tests on several threads (the packet queue, a task set shared by predictors) again under
+# ThreadSanitizer, which sees a data race even where the run happens to give the right answer. Not in a build that already
 # sanitizes (ASan and TSan do not combine), nor where the TSan runtime cannot start (some
 # kernels' address-space layouts): configure then says so.
 if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
@@ -67,14 +68,14 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   unset(CMAKE_REQUIRED_FLAGS)
   unset(CMAKE_REQUIRED_LINK_OPTIONS)
   if(PRESCIENT_TSAN_RUNS)
-    add_executable(prescient_tsan_tests catch_main.cpp channel/test_packet_queue.cpp)
+    add_executable(prescient_tsan_tests catch_main.cpp channel/test_packet_queue.cpp pipeline/test_shared_models.cpp)
     target_compile_options(prescient_tsan_tests PRIVATE -fsanitize=thread -O1 -g)
     target_link_options(prescient_tsan_tests PRIVATE -fsanitize=thread)
     target_link_libraries(prescient_tsan_tests PRIVATE prescient::prescient prescient_dev_flags Catch2::Catch2 Threads::Threads)
     catch_discover_tests(prescient_tsan_tests TEST_PREFIX "tsan." PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1"
                                                                      FAIL_REGULAR_EXPRESSION "${PRESCIENT_NO_TEST_RAN}")
   else()
-    message(STATUS "prescient: ThreadSanitizer does not run here; the packet queue's tests run without it")
+    message(STATUS "prescient: ThreadSanitizer does not run here; the tests on several threads run without it")
   endif()
 endif()
 
