@@ -3,10 +3,8 @@
 /// @brief Tests of the single-producer single-consumer packet queue, on one thread against a
 /// model queue and on two threads (also built with ThreadSanitizer where it runs).
 #include <prescient/channel/packet_queue.hpp>
-#include <prescient/pipeline/prescient_predictor.hpp>
-#include <prescient/promp/learn.hpp>
 
-#include "../support/synthetic.hpp"
+#include "../support/streaming.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -167,35 +165,16 @@ TEST_CASE("two threads: every packet pushed is passed on once, in order, with it
 
 TEST_CASE("a predictor fed through the queue from a network thread gives the references of one fed directly",
           "[channel][queue][threads]") {
-  std::vector<ProMP<double>> models;
-  for (int k = 0; k < 3; ++k) models.push_back(learn_promp(test::shape_demos(k, 5, 40 + k, 2.0, 3.0, 4)));
-  const TaskSet<double> tasks(std::move(models), {"a", "b", "c"});
-  const auto demo = test::shape_demos(1, 1, 999, 2.5, 2.5, 4)[0];
-  const long ticks = 2 * demo.samples();
-  const auto n_ticks = std::size_t(ticks);
+  const TaskSet<double> tasks = test::three_shape_tasks();
   DelayModel m = DelayModel::paper(0.75);
   m.loss_probability = 0.05;
   m.duplicate_probability = 0.05;
-  const auto operator_at = [&](long k) -> Eigen::VectorXd {
-    return demo.values.row(std::min<Eigen::Index>(k, demo.samples() - 1)).transpose();
-  };
-
   // One thread: the channel delivers to the predictor directly.
-  std::vector<Eigen::VectorXd> direct(n_ticks);
-  long predicting = 0;
-  {
-    PrescientPredictor<double> predictor(tasks);
-    DelayedChannel<double> channel(m, 5, 1024, 4);
-    Eigen::VectorXd reference = Eigen::VectorXd::Zero(4);
-    for (long k = 0; k < ticks; ++k) {
-      const double now = 0.01 * double(k);
-      REQUIRE(channel.send(now, operator_at(k)) == Status::ok);
-      channel.receive(now, [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, p.arrival_time_s)); });
-      predicting += predictor.tick(now, reference) == Status::ok;
-      direct[std::size_t(k)] = reference;
-    }
-  }
-  REQUIRE(predicting > 50);  // the run really recognised and predicted
+  const auto direct = test::stream_motion(tasks, 1, m, 5);
+  REQUIRE(direct.predicting > 50);  // the run really recognised and predicted
+  const auto demo = test::performance(1);
+  const long ticks = 2 * demo.samples();
+  const auto n_ticks = std::size_t(ticks);
 
   // Two threads: the network thread runs the channel ahead and pushes what arrives; the control
   // thread takes, at tick k, exactly the packets that had arrived by then (the network thread
@@ -208,7 +187,7 @@ TEST_CASE("a predictor fed through the queue from a network thread gives the ref
     long pushed = 0;
     for (long k = 0; k < ticks; ++k) {
       const double now = 0.01 * double(k);
-      static_cast<void>(channel.send(now, operator_at(k)));
+      static_cast<void>(channel.send(now, test::operator_sample(demo, k)));
       channel.receive(now, [&](const Packet<double>& p) {
         while (queue.push(p) == Status::capacity_exceeded) std::this_thread::yield();
         ++pushed;
@@ -236,7 +215,5 @@ TEST_CASE("a predictor fed through the queue from a network thread gives the ref
     }
   }
   network.join();
-  long differing = 0;
-  for (long k = 0; k < ticks; ++k) differing += queued[std::size_t(k)] != direct[std::size_t(k)];
-  CHECK(differing == 0);
+  CHECK(test::differing_ticks(queued, direct.references) == 0);
 }

@@ -4,6 +4,7 @@
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
+#include "../support/streaming.hpp"
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
@@ -829,75 +830,27 @@ TEST_CASE("unsynchronised clocks: with the estimated offset the predictor predic
   CHECK(std::all_of(ignored.modes.begin(), ignored.modes.end(), [](PredictorMode m) { return m == PredictorMode::waiting; }));
 }
 
-namespace pipeline_test {
-/// Streams shape 1 (4 signals) through a 0.75 s channel, every time from `origin_s` on: the
-/// references of every tick, how many were predictions, how many ticks were invalid_input.
-template <typename Scalar>
-struct OriginRun {
-  std::vector<Eigen::Matrix<Scalar, Eigen::Dynamic, 1>> references;
-  long predicting = 0, invalid = 0, rejected = 0, sent = 0;
-};
-template <typename Scalar>
-OriginRun<Scalar> stream_from(const TaskSet<Scalar>& tasks, double origin_s) {
-  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
-  const auto demo = test::shape_demos(1, 1, 999, 2.5, 2.5, 4)[0];
-  PrescientPredictor<Scalar> predictor(tasks);
-  DelayedChannel<Scalar> channel(DelayModel::paper(0.75), 5, 1024, 4);
-  OriginRun<Scalar> r;
-  Vector reference = Vector::Zero(4);
-  for (long k = 0; k < 2 * demo.samples(); ++k) {
-    const Scalar now = Scalar(origin_s + 0.01 * double(k));
-    const Vector y = demo.values.row(std::min<Eigen::Index>(k, demo.samples() - 1)).transpose().template cast<Scalar>();
-    r.sent += channel.send(now, y) == Status::ok;
-    channel.receive(now, [&](const Packet<Scalar>& p) { static_cast<void>(predictor.receive(p, p.arrival_time_s)); });
-    const Status st = predictor.tick(now, reference);
-    r.predicting += st == Status::ok;
-    r.invalid += st == Status::invalid_input;
-    r.references.push_back(reference);
-  }
-  r.rejected = predictor.receiver().rejected();
-  return r;
-}
-template <typename V>
-double rms(const std::vector<V>& a) {
-  double s = 0;
-  for (const V& v : a) s += double(v.squaredNorm());
-  return std::sqrt(s / double(a.size()));
-}
-template <typename V>
-double rms_difference(const std::vector<V>& a, const std::vector<V>& b) {
-  std::vector<V> d;
-  for (std::size_t k = 0; k < a.size(); ++k) d.push_back(a[k] - b[k]);
-  return rms(d);
-}
-template <typename Scalar>
-TaskSet<Scalar> three_shapes() {
-  std::vector<ProMP<Scalar>> models;
-  for (int k = 0; k < 3; ++k) models.push_back(learn_promp<Scalar>(test::shape_demos(k, 5, 40 + k, 2.0, 3.0, 4)));
-  return TaskSet<Scalar>(std::move(models), {"a", "b", "c"});
-}
-}  // namespace pipeline_test
-
 TEST_CASE("times from any origin predict alike, and times the scalar cannot resolve are refused", "[pipeline][errors]") {
-  using namespace pipeline_test;
+  const DelayModel channel = DelayModel::paper(0.75);
   SECTION("double: a Unix time as the origin") {
-    const TaskSet<double> tasks = three_shapes<double>();
-    const auto zero = stream_from(tasks, 0.0), unix_time = stream_from(tasks, 1.7e9);
+    const TaskSet<double> tasks = test::three_shape_tasks<double>();
+    const auto zero = test::stream_motion(tasks, 1, channel, 5), unix_time = test::stream_motion(tasks, 1, channel, 5, 1.7e9);
     REQUIRE(zero.predicting > 50);
     CHECK(unix_time.invalid == 0);
     CHECK(unix_time.rejected == 0);
     CHECK(std::abs(unix_time.predicting - zero.predicting) <= 2);
     // Stamps round at 2.4e-7 s there, so a threshold on a time (an interval, an arrival) may be
     // crossed a tick apart: the references differ at a few ticks, not in the whole.
-    CHECK(rms_difference(zero.references, unix_time.references) < 0.01 * rms(zero.references));  // the shapes span about 10 units; stamps round at 2.4e-7 s there
+    CHECK(test::rms_difference(zero.references, unix_time.references) < 0.01 * test::rms(zero.references));
   }
   SECTION("float: from 1 000 s as from 0; a Unix time refused at every packet and tick") {
-    const TaskSet<float> tasks = three_shapes<float>();
-    const auto zero = stream_from(tasks, 0.0), late = stream_from(tasks, 1000.0), unix_time = stream_from(tasks, 1.7e9);
+    const TaskSet<float> tasks = test::three_shape_tasks<float>();
+    const auto zero = test::stream_motion(tasks, 1, channel, 5), late = test::stream_motion(tasks, 1, channel, 5, 1000.0),
+               unix_time = test::stream_motion(tasks, 1, channel, 5, 1.7e9);
     REQUIRE(zero.predicting > 50);
     CHECK(std::abs(late.predicting - zero.predicting) <= 2);
     CHECK(late.rejected == 0);
-    CHECK(rms_difference(zero.references, late.references) < 0.01 * rms(zero.references));
+    CHECK(test::rms_difference(zero.references, late.references) < 0.01 * test::rms(zero.references));
     CHECK(unix_time.predicting == 0);
     CHECK(unix_time.invalid == long(unix_time.references.size()));
     CHECK(unix_time.rejected == unix_time.sent);
