@@ -98,6 +98,13 @@ if(PRESCIENT_BUILD_TESTS)
   set_tests_properties(example.predictor_loop_clocks PROPERTIES
     PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-9]+ [^\n]*\noperator clock 100 s behind, 50 ppm slow: the offset's error [0-9]?[0-9]\\.[0-9] ms on average"
     FAIL_REGULAR_EXPRESSION "ratio [1-9]")
+  # On the wall clock, on two threads (a network thread and the control thread, through a
+  # PacketQueue): every task recognised, every trial's ratio below 0.5 (the simulated loop's are
+  # 0.25 to 0.35), no packet refused by the queue (a period missed on a loaded machine is no failure).
+  add_test(NAME example.predictor_loop_real_time COMMAND predictor_loop --real-time)
+  set_tests_properties(example.predictor_loop_real_time PROPERTIES
+    PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-4][0-9]* [^\n]*\nreceive [^\n]*\nreal time: [^\n]* [0-9]+ of [0-9]+ periods missed; the queue refused 0 packets\n$"
+    FAIL_REGULAR_EXPRESSION "ratio (0\\.[5-9]|[1-9])")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)

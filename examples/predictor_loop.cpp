@@ -10,7 +10,7 @@
 /// with the predictor and with the newest received sample alone, and what a tick costs.
 ///
 ///     predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S] [--seed N]
-///                    [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K]
+///                    [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K] [--real-time]
 ///
 /// DIR defaults to the repository's tiny synthetic set, the signals to all its columns, N
 /// (1-based) to each task's last demonstration, the delay to 0.75 s with the paper's jitter of
@@ -19,18 +19,28 @@
 /// with its own clock; the robot asks it for the time every 0.5 s through the same network
 /// (request/response exchanges, from 40 s before the first trial on) and adds the offset that
 /// a DriftingClockOffsetEstimator gives to every stamp.
+///
+/// With --real-time the loop runs on the wall clock, as it would on a robot: a network thread
+/// sends the operator's samples every 10 ms, polls the simulated network every millisecond and
+/// hands what has arrived, stamped with the robot clock (std::chrono::steady_clock), to the
+/// control thread through a PacketQueue; the control thread wakes every 10 ms, drains the
+/// queue into the predictor and ticks it. The program then also prints how late the control
+/// thread woke and what the queue refused. It takes as long as the motions do.
 #include "cli.hpp"
 
 #include <prescient/prescient.hpp>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <numeric>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace prescient;
@@ -58,6 +68,7 @@ struct Options {
   double clock_offset_s = 0;    // robot − operator clock at robot time 0
   double clock_drift_ppm = 0;   // how much slower the operator's clock runs
   double ticks_per_unit = 0;    // blending ramp (Eq. 20) for every signal; 0: the library default
+  bool real_time = false;       // a network thread and a control thread on the wall clock
 };
 
 /// The operator's clock at robot time `r`, and the robot's side of its time exchanges with the
@@ -102,11 +113,176 @@ class OperatorClock {
   DriftingClockOffsetEstimator<> estimator_;
 };
 
+/// One trial's score: the robot's command against what the operator does now, tick by tick, and
+/// the predictor's changes of mode as they happen.
+class TrialScore {
+ public:
+  TrialScore(const TaskSet<double>& tasks, const Demonstration& op)
+      : tasks_(tasks), op_(op), now_value_(tasks.signals()),
+        sq_predicted_(Eigen::ArrayXd::Zero(tasks.signals())), sq_delayed_(sq_predicted_) {}
+
+  /// One tick at robot time `now`, motion time `t`, that gave `reference`.
+  void add(const PrescientPredictor<double>& predictor, double t, double now, const Eigen::VectorXd& reference) {
+    const PredictorState& s = predictor.state();
+    if (s.mode != mode_ || s.soft != soft_) {
+      std::printf("  %6.2f s  %s", now, mode_name(s.mode));
+      if (s.soft) std::printf(", anticipating from the task posterior");
+      if (s.task >= 0) std::printf(": task '%s', duration %.2f s", tasks_.name(s.task).c_str(), s.duration_s);
+      std::printf("\n");
+      mode_ = s.mode;
+      soft_ = s.soft;
+      if (decided_ < 0 && s.task >= 0) decided_ = s.task;
+    }
+    op_.value_at(t, now_value_);  // what the operator does now
+    sq_predicted_ += (reference - now_value_).array().square();
+    sq_delayed_ += (predictor.receiver().newest() - now_value_).array().square();
+    ++ticks_;
+  }
+  [[nodiscard]] long ticks() const noexcept { return ticks_; }
+  [[nodiscard]] Eigen::Index decided() const noexcept { return decided_; }
+  /// RMS per signal, averaged over the signals: with the predictor, and of the newest sample.
+  [[nodiscard]] double with_predictor() const { return (sq_predicted_ / double(ticks_)).sqrt().mean(); }
+  [[nodiscard]] double delayed() const { return (sq_delayed_ / double(ticks_)).sqrt().mean(); }
+
+ private:
+  const TaskSet<double>& tasks_;
+  const Demonstration& op_;
+  Eigen::VectorXd now_value_;
+  Eigen::ArrayXd sq_predicted_, sq_delayed_;
+  long ticks_ = 0;
+  Eigen::Index decided_ = -1;
+  PredictorMode mode_ = PredictorMode::waiting;
+  bool soft_ = false;
+};
+
+/// What the loops measure besides the score.
+struct LoopFigures {
+  double tick_sum_us = 0, tick_max_us = 0;
+  long timed = 0;
+  double clock_error_sum_s = 0, clock_error_max_s = 0;
+  long clock_errors = 0;
+  std::vector<double> late_ms;  // --real-time: how late the control thread woke, per period
+  std::uint64_t refused = 0;    // --real-time: packets the queue refused (full)
+
+  void add_tick(double us) {
+    tick_sum_us += us, tick_max_us = std::max(tick_max_us, us);
+    ++timed;
+  }
+  void add_clock_error(double e) {
+    clock_error_sum_s += std::abs(e), clock_error_max_s = std::max(clock_error_max_s, std::abs(e));
+    ++clock_errors;
+  }
+};
+
+/// Everything a trial needs.
+struct Trial {
+  const TaskSet<double>& tasks;
+  const Demonstration& op;
+  PrescientPredictor<double>& predictor;
+  OperatorClock& clock;
+  DelayedChannel<double>& channel;
+  double session_s;  // robot time at the trial's start
+};
+
+/// The loop on simulated time: at each period the operator sends, then the robot takes in what
+/// has arrived and ticks. Returns the periods it ran.
+long run_simulated(Trial& trial, TrialScore& score, LoopFigures& figures) {
+  const double period = trial.predictor.settings().period_s;
+  const Eigen::Index signals = trial.tasks.signals();
+  Eigen::VectorXd command(signals), reference(signals);
+  const long sends = long(std::floor(trial.op.duration_s() / period)) + 1;
+  long i = 0;
+  for (; i < sends || trial.channel.in_flight() > 0; ++i) {
+    const double t = double(i) * period, now = trial.session_s + t;  // the motion's time; the robot's clock
+    // Operator side: send the current sample, stamped with its own clock.
+    if (i < sends) {
+      trial.op.value_at(t, command);
+      if (is_error(trial.channel.send(trial.clock.at(now), command))) throw Error("the simulated network is full");
+    }
+    // Robot side, once per control period: take in every packet that has arrived, then tick.
+    const auto start = std::chrono::steady_clock::now();
+    const double offset = trial.clock.unsynchronised() ? trial.clock.offset_estimate(now) : 0.0;
+    trial.channel.receive(trial.clock.at(now),
+                          [&](const Packet<double>& p) { static_cast<void>(trial.predictor.receive(p, now, offset)); });
+    const Status status = trial.predictor.tick(now, reference);
+    figures.add_tick(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+    if (status == Status::warming_up) continue;  // nothing has arrived yet: hold the robot still
+    // ... send `reference` to the whole-body controller here ...
+    if (trial.clock.unsynchronised()) figures.add_clock_error(offset - trial.clock.offset(now));
+    score.add(trial.predictor, t, now, reference);
+  }
+  return i;
+}
+
+/// The loop on the wall clock, on two threads. The network thread sends the operator's sample
+/// every period into the simulated network, polls it every millisecond and pushes each packet
+/// that has arrived, stamped with the robot clock, into the queue. The control thread wakes
+/// every period, drains the queue into the predictor (each packet at its arrival time) and
+/// ticks. Only the control thread touches the predictor. Returns the periods it ran.
+long run_real_time(Trial& trial, TrialScore& score, LoopFigures& figures, PacketQueue<double>& queue) {
+  using clock = std::chrono::steady_clock;
+  const double period = trial.predictor.settings().period_s;
+  const Eigen::Index signals = trial.tasks.signals();
+  const long sends = long(std::floor(trial.op.duration_s() / period)) + 1;
+  const auto seconds = [](clock::duration d) { return std::chrono::duration<double>(d).count(); };
+  const auto after = [](double s) { return std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(s)); };
+  const clock::time_point start = clock::now() + std::chrono::milliseconds(20);  // both threads start together
+  std::atomic<bool> done{false};
+  std::atomic<std::uint64_t> refused{0};
+
+  // The network thread: the operator's side and the network. It uses the channel and the
+  // clock's const at() alone; the control thread never touches the channel.
+  std::thread network([&] {
+    Eigen::VectorXd command(signals);
+    long sent = 0;
+    for (long poll = 0;; ++poll) {
+      std::this_thread::sleep_until(start + std::chrono::milliseconds(poll));
+      const double t = seconds(clock::now() - start), now = trial.session_s + t;
+      for (; sent < sends && double(sent) * period <= t; ++sent) {  // every sample due by now
+        const double sample_t = double(sent) * period;
+        trial.op.value_at(sample_t, command);
+        static_cast<void>(trial.channel.send(trial.clock.at(trial.session_s + sample_t), command));
+      }
+      trial.channel.receive(trial.clock.at(now), [&](const Packet<double>& p) {
+        if (queue.push(p.sequence, p.send_time_s, now, p.values) == Status::capacity_exceeded) ++refused;
+      });
+      if (sent == sends && trial.channel.in_flight() == 0) break;
+    }
+    done.store(true, std::memory_order_release);
+  });
+
+  Eigen::VectorXd reference(signals);
+  long k = 0;
+  for (;; ++k) {
+    std::this_thread::sleep_until(start + after(double(k) * period));
+    const clock::time_point woke = clock::now();
+    figures.late_ms.push_back(1e3 * (seconds(woke - start) - double(k) * period));
+    const double t = seconds(woke - start), now = trial.session_s + t;
+    const bool finished = done.load(std::memory_order_acquire);  // then the drain below sees every packet
+    const double offset = trial.clock.unsynchronised() ? trial.clock.offset_estimate(now) : 0.0;
+    queue.drain([&](const Packet<double>& p) noexcept {
+      static_cast<void>(trial.predictor.receive(p, p.arrival_time_s, offset));
+    });
+    const Status status = trial.predictor.tick(now, reference);
+    figures.add_tick(std::chrono::duration<double, std::micro>(clock::now() - woke).count());
+    if (status != Status::warming_up) {
+      // ... send `reference` to the whole-body controller here ...
+      if (trial.clock.unsynchronised()) figures.add_clock_error(offset - trial.clock.offset(now));
+      score.add(trial.predictor, t, now, reference);
+    }
+    if (finished) break;
+  }
+  network.join();
+  figures.refused += refused.load();
+  return k + 1;
+}
+
 }  // namespace
 
 const char* const usage =
     "usage: predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S]\n"
-    "                      [--seed N] [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K]\n";
+    "                      [--seed N] [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K]\n"
+    "                      [--real-time]\n";
 
 int main(int argc, char** argv) {
   Options o;
@@ -117,6 +293,10 @@ int main(int argc, char** argv) {
       return 0;
     }
     try {
+      if (a == "--real-time") {
+        o.real_time = true;
+        continue;
+      }
       if (a != "--data" && a != "--signals" && a != "--test-demo" && a != "--delay" && a != "--seed" &&
           a != "--clock-offset" && a != "--clock-drift" && a != "--ticks-per-unit")
         throw Error("unknown option " + a);
@@ -162,71 +342,31 @@ int main(int argc, char** argv) {
     const double period = settings.period_s;
     const DelayModel network = DelayModel::paper(o.delay_s);
     const auto capacity = std::size_t(std::ceil((o.delay_s + 1.0) * 2.0 / period)) + 64;
-    Eigen::VectorXd command(signals), reference(signals), now_value(signals);
     OperatorClock clock(o, network, std::uint64_t(o.seed) * 1000 + 999);
-    // Robot time at a trial's start (with one clock, every trial starts at 0); the offset's errors.
-    double session_s = 0, worst_clock_error_s = 0, sum_clock_error_s = 0;
+    PacketQueue<double> queue(256, signals);  // --real-time: 2.5 s of packets, should the control loop stall
+    LoopFigures figures;
+    if (o.real_time) {
+      double longest_s = 0;
+      for (const Demonstration& op : operators) longest_s = std::max(longest_s, op.duration_s());
+      figures.late_ms.reserve(operators.size() * std::size_t((longest_s + o.delay_s + 2.0) / period));
+    }
+    double session_s = 0;  // robot time at a trial's start (with one clock, every trial starts at 0)
 
     int recognised = 0;
-    double sum_ratio = 0, tick_sum_us = 0, tick_max_us = 0;
+    double sum_ratio = 0;
     int ratios = 0;
-    long timed = 0, scored = 0;
     for (std::size_t k = 0; k < operators.size(); ++k) {
       const Demonstration& op = operators[k];
       DelayedChannel<double> channel(network, std::uint64_t(o.seed) * 1000 + k, capacity, signals);
       predictor.reset();
       std::printf("%s (%.2f s, task '%s'):\n", op.source.c_str(), op.duration_s(), tasks.name(Eigen::Index(k)).c_str());
-      Eigen::ArrayXd sq_predicted = Eigen::ArrayXd::Zero(signals), sq_delayed = sq_predicted;
-      long ticks = 0;
-      Eigen::Index decided = -1;
-      PredictorMode mode = PredictorMode::waiting;
-      bool soft = false;
-      const long sends = long(std::floor(op.duration_s() / period)) + 1;
-      long i = 0;
-      for (; i < sends || channel.in_flight() > 0; ++i) {
-        const double t = double(i) * period, now = session_s + t;  // the motion's time; the robot's clock
-        // Operator side: send the current sample, stamped with its own clock.
-        if (i < sends) {
-          op.value_at(t, command);
-          if (is_error(channel.send(clock.at(now), command))) throw Error("the simulated network is full");
-        }
-        // Robot side, once per control period: take in every packet that has arrived, then tick.
-        const auto start = std::chrono::steady_clock::now();
-        const double offset = clock.unsynchronised() ? clock.offset_estimate(now) : 0.0;
-        channel.receive(clock.at(now), [&](const Packet<double>& p) { static_cast<void>(predictor.receive(p, now, offset)); });
-        const Status status = predictor.tick(now, reference);
-        const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
-        tick_sum_us += us;
-        tick_max_us = std::max(tick_max_us, us);
-        ++timed;
-        if (status == Status::warming_up) continue;  // nothing has arrived yet: hold the robot still
-        // ... send `reference` to the whole-body controller here ...
-
-        const PredictorState& s = predictor.state();
-        if (s.mode != mode || s.soft != soft) {
-          std::printf("  %6.2f s  %s", now, mode_name(s.mode));
-          if (s.soft) std::printf(", anticipating from the task posterior");
-          if (s.task >= 0) std::printf(": task '%s', duration %.2f s", tasks.name(s.task).c_str(), s.duration_s);
-          std::printf("\n");
-          mode = s.mode;
-          soft = s.soft;
-          if (decided < 0 && s.task >= 0) decided = s.task;
-        }
-        if (clock.unsynchronised()) {
-          worst_clock_error_s = std::max(worst_clock_error_s, std::abs(offset - clock.offset(now)));
-          sum_clock_error_s += std::abs(offset - clock.offset(now));
-        }
-        op.value_at(t, now_value);  // what the operator does now
-        sq_predicted += (reference - now_value).array().square();
-        sq_delayed += (predictor.receiver().newest() - now_value).array().square();
-        ++ticks;
-        ++scored;
-      }
-      if (clock.unsynchronised()) session_s += double(i) * period + 1.0;  // the clocks go on; 1 s between trials
-      if (ticks == 0) throw Error(op.source + ": no packet arrived");
-      const double with = (sq_predicted / double(ticks)).sqrt().mean();
-      const double without = (sq_delayed / double(ticks)).sqrt().mean();
-      recognised += decided == Eigen::Index(k);
+      TrialScore score(tasks, op);
+      Trial trial{tasks, op, predictor, clock, channel, session_s};
+      const long periods = o.real_time ? run_real_time(trial, score, figures, queue) : run_simulated(trial, score, figures);
+      if (clock.unsynchronised()) session_s += double(periods) * period + 1.0;  // the clocks go on; 1 s between trials
+      if (score.ticks() == 0) throw Error(op.source + ": no packet arrived");
+      const double with = score.with_predictor(), without = score.delayed();
+      recognised += score.decided() == Eigen::Index(k);
       std::printf("  RMS error to the operator now: %.4g with the predictor, %.4g delayed", with, without);
       if (without > 0) {  // with no delay there is nothing to compensate, and no ratio
         sum_ratio += with / without;
@@ -241,11 +381,22 @@ int main(int argc, char** argv) {
     std::printf(" (%.2f s mean forward delay, jitter %.2f s)\n", network.mean_s, 3 * network.sigma_s);
     if (clock.unsynchronised())
       std::printf("operator clock %g s behind, %g ppm slow: the offset's error %.1f ms on average, %.1f ms at worst\n",
-                  o.clock_offset_s, o.clock_drift_ppm, 1e3 * sum_clock_error_s / double(std::max<long>(1, scored)),
-                  1e3 * worst_clock_error_s);
+                  o.clock_offset_s, o.clock_drift_ppm,
+                  1e3 * figures.clock_error_sum_s / double(std::max<long>(1, figures.clock_errors)),
+                  1e3 * figures.clock_error_max_s);
     std::printf("receive + tick: mean %.1f us, worst %.1f us over %ld ticks (%zu tasks, %td signals, %td basis functions)\n",
-                tick_sum_us / double(std::max<long>(1, timed)), tick_max_us, timed, operators.size(), signals,
-                tasks.model(0).bases());
+                figures.tick_sum_us / double(std::max<long>(1, figures.timed)), figures.tick_max_us, figures.timed,
+                operators.size(), signals, tasks.model(0).bases());
+    if (o.real_time) {
+      std::vector<double>& late = figures.late_ms;
+      std::sort(late.begin(), late.end());
+      const auto missed = std::count_if(late.begin(), late.end(), [&](double ms) { return ms > 1e3 * period; });
+      std::printf("real time: the control thread woke %.2f ms late on average, %.2f ms at the 99th percentile, "
+                  "%.2f ms at worst; %td of %zu periods missed; the queue refused %llu packets\n",
+                  late.empty() ? 0.0 : std::accumulate(late.begin(), late.end(), 0.0) / double(late.size()),
+                  late.empty() ? 0.0 : late[std::min(late.size() - 1, std::size_t(0.99 * double(late.size())))],
+                  late.empty() ? 0.0 : late.back(), missed, late.size(), static_cast<unsigned long long>(figures.refused));
+    }
   } catch (const std::exception& e) {  // an Error, or what the library passes on (std::bad_alloc)
     std::fprintf(stderr, "predictor_loop: %s\n",
                  cli::failure_message(e, "the ProMPs of these signals and their predictor do not fit; try --signals").c_str());
