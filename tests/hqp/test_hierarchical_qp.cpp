@@ -334,13 +334,14 @@ TEST_CASE("feasible hard constraints do not change an unconstrained solution", "
   CHECK(a.isApprox(b, 1e-12));
 }
 
-TEST_CASE("feasible stacks scaled by 10^3 to 10^150 are solved as at unit scale: the tolerance follows the point's size",
+TEST_CASE("feasible stacks scaled by 10^-150 to 10^150 are solved as at unit scale: the tolerance follows the problem's size",
           "[hqp]") {
   // Stacks feasible by construction around x0: equalities and the upper levels' tasks hold at x0,
   // inequalities (some of zero width, some one-sided, some duplicated) and bounds contain it; the
   // last level's tasks are arbitrary. Scaling every right-hand side and bound by c scales the
   // solution by c. With an absolute tolerance, rounding at 10^4 and above made some of them look
-  // infeasible (infeasible_relaxed) and failed others.
+  // infeasible (infeasible_relaxed) and failed others; with one absolute below unit size only,
+  // solutions at 10^-8 and below were wrong under `ok`.
   constexpr int n = 12;
   std::mt19937 rng(7);
   std::normal_distribution<double> g;
@@ -409,7 +410,7 @@ TEST_CASE("feasible stacks scaled by 10^3 to 10^150 are solved as at unit scale:
     const Status unit = solve(1.0, x1);
     if (unit != Status::ok) continue;  // a rare degenerate case at unit scale: not this test's subject
     ++compared;
-    for (const double c : {1e3, 1e6, 1e9, 1e150}) {
+    for (const double c : {1e3, 1e6, 1e9, 1e150, 1e-4, 1e-8, 1e-150}) {
       INFO("trial " << trial << ", scale " << c);
       REQUIRE(solve(c, xc) == Status::ok);
       CHECK((xc / c - x1).norm() <= 1e-6 * (1 + x1.norm()));
@@ -421,6 +422,43 @@ TEST_CASE("feasible stacks scaled by 10^3 to 10^150 are solved as at unit scale:
     }
   }
   CHECK(compared >= 590);
+}
+
+TEST_CASE("a stack whose right-hand sides and bounds are all zero is solved at x = 0, and one at 10^-300 as at 1",
+          "[hqp]") {
+  // The tolerance's floor is the data's size (here 0, then 10^-300): nothing is taken for
+  // rounding, and nothing is lost to it.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd a(3, 6), c(2, 6), t(4, 6);
+  for (Eigen::MatrixXd* m : {&a, &c, &t})
+    for (Eigen::Index i = 0; i < m->size(); ++i) m->data()[i] = g(rng);
+  Eigen::VectorXd lo(6), hi(6), b(3), clo(2), chi(2), tb(4);
+  lo << -1, -2, -1, -3, -1, -2;
+  hi << 2, 1, 3, 1, 2, 1;
+  b << 0.5, -0.25, 0.125;
+  clo << -0.5, -1;
+  chi << 0.25, std::numeric_limits<double>::infinity();
+  tb << 1, -2, 3, -4;
+  HierarchicalQP<8, 32, 4> qp(6);
+  const auto solve = [&](double scale, Eigen::VectorXd& x) {
+    qp.clear();
+    const int hard = qp.add_level(), eq = qp.add_level(), task = qp.add_level();
+    REQUIRE(qp.add_bounds(hard, (scale * lo).eval(), (scale * hi).eval()) == Status::ok);
+    const Eigen::Vector2d upper(scale * chi(0), chi(1));  // the second row is one-sided (0 · ∞ is NaN)
+    REQUIRE(qp.add_inequality(hard, c, (scale * clo).eval(), upper) == Status::ok);
+    REQUIRE(qp.add_equality(eq, a, (scale * b).eval()) == Status::ok);
+    REQUIRE(qp.add_task(task, t, (scale * tb).eval()) == Status::ok);
+    x.setConstant(6, 1.0);
+    return qp.solve(x);
+  };
+  Eigen::VectorXd x0, x1, xs;
+  REQUIRE(solve(0.0, x0) == Status::ok);
+  CHECK(x0.isZero(0.0));
+  REQUIRE(solve(1.0, x1) == Status::ok);
+  CHECK((a * x1 - b).norm() < 1e-12);
+  REQUIRE(solve(1e-300, xs) == Status::ok);
+  CHECK((xs / 1e-300 - x1).norm() <= 1e-9 * x1.norm());
 }
 
 TEST_CASE("warm starts give the cold result", "[hqp]") {

@@ -21,9 +21,10 @@ namespace prescient {
 struct HierarchicalQPSettings {
   int max_iterations = 400;        ///< Active-set iterations per level.
   double regularisation = 1e-12;   ///< ε‖u‖² per level, relative to the level's Hessian scale.
-  /// Constraint satisfaction on row-normalised values, times max(1, ‖x‖∞): relative to the
-  /// solution's size above 1 (a problem in millimetres is solved as in metres), absolute below,
-  /// where bounds far below the tolerance are not told from 0 (README).
+  /// Constraint satisfaction on row-normalised values, times max(min(1, d), ‖x‖∞), d the
+  /// largest row-normalised right-hand side or finite bound: relative to the solution's size,
+  /// or to the data's where both are below 1 (a problem in millimetres or at 10⁻¹⁵⁰ is solved as
+  /// in metres; README).
   double tolerance = 1e-9;
   double rank_tolerance = 1e-10;   ///< Relative pivot below which a task direction is rank-deficient.
   bool damping = true;             ///< A last level min ‖x‖² (Eq. (1)'s regularisation term Cq).
@@ -165,6 +166,13 @@ class HierarchicalQP {
     inherited_count_ = 0;
     pending_level_ = -1;
     relaxed_ = false;
+    // The size below which the tolerance stops following the point: the data's, at most 1. The
+    // largest row-normalised right-hand side or finite bound measures it.
+    Scalar data = 0;
+    for (int i = 0; i < m_; ++i)
+      for (const Scalar v : {ws_->lo(i), ws_->hi(i)})
+        if (std::isfinite(v)) data = std::max(data, std::abs(v) / ws_->norm(i));
+    tolerance_floor_ = std::min(Scalar(1), data);
     Status overall = Status::ok;
     for (int level = 0; level < levels_; ++level) {
       LevelReport& rep = result_.level[std::size_t(level)];
@@ -258,9 +266,10 @@ class HierarchicalQP {
     return Status::ok;
   }
 
-  /// `tolerance` relative to the current point's size above 1: tolerance · max(1, ‖x̄‖∞).
+  /// `tolerance` relative to the current point's size, or to the data's where both are below 1:
+  /// tolerance · max(min(1, data), ‖x̄‖∞).
   [[nodiscard]] Scalar point_tolerance(Scalar tolerance) const noexcept {
-    return tolerance * std::max(Scalar(1), ws_->xbar.template lpNorm<Eigen::Infinity>());
+    return tolerance * std::max(tolerance_floor_, ws_->xbar.template lpNorm<Eigen::Infinity>());
   }
 
   /// Row i times x̄ (a variable bound reads its variable).
@@ -335,7 +344,7 @@ class HierarchicalQP {
     ws_->y.resize(ws_->solver_size);
     const auto r = ws_->solver.solve(rr, ws_->y, warm_count ? ws_->warm[std::size_t(level)].data() : nullptr, warm_count,
                                  s_.max_iterations, tolerance > 0 ? tolerance : Scalar(s_.tolerance),
-                                 ws_->xbar.template lpNorm<Eigen::Infinity>());
+                                 ws_->xbar.template lpNorm<Eigen::Infinity>(), tolerance_floor_);
     if (rep) rep->iterations += r.iterations;
     if (r.status == Status::numerical_failure || !ws_->y.allFinite()) return Status::numerical_failure;
     if (level >= 0 && soft_count == 0) {  // remember the active set for the next solve
@@ -773,6 +782,7 @@ class HierarchicalQP {
   std::unique_ptr<Workspace> ws_;
   Result result_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> saved_xbar_;
+  Scalar tolerance_floor_ = 1;  // min(1, the data's size): see solve()
 };
 
 }  // namespace prescient

@@ -89,13 +89,14 @@ class DualActiveSet {
   ///   void normal(int i, Eigen::Ref<Vector> out); n_i
   ///   Scalar lower(int i) const, upper(int i) const, norm(int i) const;
   /// `warm` lists constraints (row, side) to try first, e.g. the previous solve's active set.
-  /// A constraint counts as met within tolerance · max(1, offset_norm + ‖u‖∞) of its bound, scaled
-  /// by its norm: the rounding of the row-normalised values grows with the point's size, which
-  /// offset_norm (the caller's ‖x̄‖∞, with x = x̄ + Z u) plus ‖u‖∞ measures (‖·‖∞: no squares to
-  /// overflow at 10¹⁵⁴ and above).
+  /// A constraint counts as met within tolerance · max(floor, offset_norm + ‖u‖∞) of its bound,
+  /// scaled by its norm: the rounding of the row-normalised values grows with the point's size,
+  /// which offset_norm (the caller's ‖x̄‖∞, with x = x̄ + Z u) plus ‖u‖∞ measures (‖·‖∞: no squares
+  /// to overflow at 10¹⁵⁴ and above); `floor` is the caller's size of the data below 1.
   template <typename Rows>
   [[nodiscard]] Result solve(Rows& rows, Eigen::Ref<Vector> u_out, const Active* warm, int warm_count,
-                             int max_iterations, Scalar tolerance, Scalar offset_norm = Scalar(0)) noexcept {
+                             int max_iterations, Scalar tolerance, Scalar offset_norm = Scalar(0),
+                             Scalar floor = Scalar(1)) noexcept {
     Result res;
     // Unconstrained minimum u = −H⁻¹ g = −J Jᵀ g.
     u_.resize(p_);
@@ -113,7 +114,7 @@ class DualActiveSet {
       // Choose the constraint to add: first the warm-start candidates that are violated or
       // tight, then the most violated one (violation scaled by the row norm).
       int pick = none, pick_side = 0;
-      const Scalar tol = tolerance * std::max(Scalar(1), offset_norm + u_.template lpNorm<Eigen::Infinity>());
+      const Scalar tol = tolerance * std::max(floor, offset_norm + u_.template lpNorm<Eigen::Infinity>());
       Scalar worst = -tol;
       rows.prepare(u_);
       while (warm_next < warm_count && pick == none) {
