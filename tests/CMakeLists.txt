@@ -17,6 +17,7 @@ add_executable(prescient_tests
   promp/test_amplitude_variability.cpp
   io/test_csv.cpp
   io/test_model_file.cpp
+  io/test_task_set_file.cpp
   channel/test_delayed_channel.cpp
   channel/test_packet_queue.cpp
   anticipation/test_blender.cpp

@@ -1,15 +1,18 @@
 // SPDX-License-Identifier: BSD-3-Clause
 /// @file
-/// @brief Versioned text file for learned ProMPs; saving then loading reproduces the model exactly.
+/// @brief Versioned text files for learned ProMPs and task sets; saving then loading reproduces
+/// the model exactly.
 #pragma once
 
 #include <prescient/promp/promp.hpp>
+#include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
 
 #include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <new>
+#include <set>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -20,6 +23,8 @@ namespace prescient {
 /// Current model file format version (2 adds the phase variability, 3 the coupling shrinkage,
 /// 4 the amplitude variability; older files still load, without what they lack).
 inline constexpr int model_file_version = 4;
+/// Current task set file format version.
+inline constexpr int task_set_file_version = 1;
 
 namespace detail {
 
@@ -133,11 +138,12 @@ void save_promp(const std::filesystem::path& path, const ProMP<Scalar, Bases>& m
   if (!out) throw Error(path.string() + ": write failed");
 }
 
-/// Parses a model file's text. Throws Error "source:line: problem" on any malformed content,
-/// an unsupported version, or values that do not make a valid model.
-template <typename Scalar = double, int Bases = Eigen::Dynamic>
-[[nodiscard]] ProMP<Scalar, Bases> parse_promp(std::string text, const std::string& source) {
-  detail::LineReader r(std::move(text), source);
+namespace detail {
+
+/// Reads one model from `r`, from its 'prescient-promp <version>' line to its 'end' (errors as
+/// parse_promp's; `source` names the file).
+template <typename Scalar, int Bases>
+[[nodiscard]] ProMP<Scalar, Bases> read_promp(LineReader& r, const std::string& source) {
   auto tok = r.next("'prescient-promp <version>'");
   if (tok.size() != 2 || tok[0] != "prescient-promp") throw r.error("not a prescient model file (expected 'prescient-promp <version>')");
   const long version = r.integer(tok[1]);
@@ -230,6 +236,16 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   }
 }
 
+}  // namespace detail
+
+/// Parses a model file's text. Throws Error "source:line: problem" on any malformed content,
+/// an unsupported version, or values that do not make a valid model.
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] ProMP<Scalar, Bases> parse_promp(std::string text, const std::string& source) {
+  detail::LineReader r(std::move(text), source);
+  return detail::read_promp<Scalar, Bases>(r, source);
+}
+
 /// Loads a model saved by save_promp().
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 [[nodiscard]] ProMP<Scalar, Bases> load_promp(const std::filesystem::path& path) {
@@ -237,6 +253,84 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
   if (!in) throw Error(path.string() + ": cannot open model file");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   return parse_promp<Scalar, Bases>(std::move(text), path.string());
+}
+
+/// Writes a task set as one versioned text file: its table size, then each task's name and
+/// model (format_promp()) in the set's order. Loading it (load_task_set()) gives the same task
+/// set, so a predictor built on it predicts to the bit as one built on the original: learn
+/// offline, save, and load on the robot at start-up.
+template <typename Scalar, int Bases>
+std::string format_task_set(const TaskSet<Scalar, Bases>& tasks) {
+  std::string s = "prescient-task-set " + std::to_string(task_set_file_version) + "\n";
+  s += "table_size " + std::to_string(tasks.table_size()) + "\n";
+  s += "tasks " + std::to_string(tasks.tasks()) + "\n";
+  for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
+    const std::string& name = tasks.name(k);
+    if (name.empty() || name.find_first_of("\n\r") != std::string::npos || name.front() == ' ' || name.front() == '\t' ||
+        name.back() == ' ' || name.back() == '\t')
+      throw Error("format_task_set: task names must be non-empty single lines without surrounding blanks (task " +
+                  std::to_string(k) + ")");
+    s += "task " + name + "\n";
+    s += format_promp(tasks.model(k));
+  }
+  return s;
+}
+
+/// Saves a task set to a file (see format_task_set()).
+template <typename Scalar, int Bases>
+void save_task_set(const std::filesystem::path& path, const TaskSet<Scalar, Bases>& tasks) {
+  const std::string text = format_task_set(tasks);  // before the file is touched: a bad name leaves it as it was
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw Error(path.string() + ": cannot open for writing");
+  out << text;
+  if (!out) throw Error(path.string() + ": write failed");
+}
+
+/// Parses a task set file's text. Throws Error "source:line: problem" on malformed content, an
+/// unsupported version, a task named twice, a model file's errors (with their line in this
+/// file), or models that do not make a task set (other signals than the first task's).
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] TaskSet<Scalar, Bases> parse_task_set(std::string text, const std::string& source) {
+  detail::LineReader r(std::move(text), source);
+  auto tok = r.next("'prescient-task-set <version>'");
+  if (tok.size() != 2 || tok[0] != "prescient-task-set")
+    throw r.error("not a prescient task set file (expected 'prescient-task-set <version>')");
+  const long version = r.integer(tok[1]);
+  if (version < 1 || version > task_set_file_version)
+    throw r.error("unsupported task set file version " + tok[1] + " (this build reads 1 to " +
+                  std::to_string(task_set_file_version) + ")");
+  tok = r.expect("table_size", 2, "table_size <points>");
+  const long table_size = r.integer(tok[1]);
+  if (table_size < 2 || table_size > 1000000) throw r.error("table_size must be from 2 to 1000000");
+  tok = r.expect("tasks", 2, "tasks <K>");
+  const long k = r.integer(tok[1]);
+  if (k < 1) throw r.error("need at least one task");
+  if (double(k) > double(r.remaining()) / 20)  // every task holds its name and a model
+    throw r.error(tok[1] + " tasks cannot fit in the rest of the file; cut short or corrupted?");
+  std::vector<ProMP<Scalar, Bases>> models;
+  std::vector<std::string> names;
+  std::set<std::string> seen;
+  for (long i = 0; i < k; ++i) {
+    tok = r.next("'task <name>'");
+    if (tok[0] != "task" || tok.size() < 2) throw r.error("expected 'task <name>' (task " + std::to_string(i + 1) + " of " + std::to_string(k) + ")");
+    names.push_back(r.rest_of_last_line());
+    if (!seen.insert(names.back()).second) throw r.error("task '" + names.back() + "' is named twice");
+    models.push_back(detail::read_promp<Scalar, Bases>(r, source + " (task '" + names.back() + "')"));
+  }
+  try {
+    return TaskSet<Scalar, Bases>(std::move(models), std::move(names), Eigen::Index(table_size));
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+/// Loads a task set saved by save_task_set().
+template <typename Scalar = double, int Bases = Eigen::Dynamic>
+[[nodiscard]] TaskSet<Scalar, Bases> load_task_set(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot open task set file");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_task_set<Scalar, Bases>(std::move(text), path.string());
 }
 
 }  // namespace prescient

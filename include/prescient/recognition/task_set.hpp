@@ -75,6 +75,8 @@ class TaskSet {
   [[nodiscard]] const Model& model(Eigen::Index k) const noexcept { return models_[std::size_t(k)]; }
   [[nodiscard]] const std::string& name(Eigen::Index k) const noexcept { return names_[std::size_t(k)]; }
   [[nodiscard]] const std::vector<std::string>& names() const noexcept { return names_; }
+  /// Phase grid points per task (the constructor's table_size).
+  [[nodiscard]] Eigen::Index table_size() const noexcept { return grid_; }
   /// How many of task k's signals vary independently, in [1, N]: the participation ratio
   /// N² / ‖R‖²_F of the correlation matrix R of the signals' covariance (demonstrated
   /// variability plus observation noise) averaged over the phase. 1 when every signal moves
