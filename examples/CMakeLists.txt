@@ -105,6 +105,20 @@ if(PRESCIENT_BUILD_TESTS)
   set_tests_properties(example.predictor_loop_real_time PROPERTIES
     PASS_REGULAR_EXPRESSION "\n3 of 3 recognised, mean ratio 0\\.[0-4][0-9]* [^\n]*\nreceive [^\n]*\nreal time: [^\n]* [0-9]+ of [0-9]+ periods missed; the queue refused 0 packets\n$"
     FAIL_REGULAR_EXPRESSION "ratio (0\\.[5-9]|[1-9])")
+  # A task set saved (--save-models) and loaded (--models), as a robot loads it at start-up: the
+  # same output as learning it in the same run, timings aside; a file of other signals is refused.
+  set(saved_tasks ${CMAKE_CURRENT_BINARY_DIR}/predictor_loop_tasks.txt)
+  add_test(NAME example.predictor_loop_save_models COMMAND predictor_loop --save-models ${saved_tasks})
+  set_tests_properties(example.predictor_loop_save_models PROPERTIES FIXTURES_SETUP saved_tasks
+    PASS_REGULAR_EXPRESSION "^task set saved to [^\n]*\n.*\n3 of 3 recognised")
+  add_test(NAME example.predictor_loop_models
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:predictor_loop> "-DARGS_A=--delay!0.5" "-DARGS_B=--delay!0.5!--models!${saved_tasks}"
+           "-DIGNORE=^receive [+] tick: " -P ${PROJECT_SOURCE_DIR}/tests/eval/compare_outputs.cmake)
+  set_tests_properties(example.predictor_loop_models PROPERTIES FIXTURES_REQUIRED saved_tasks)
+  add_test(NAME predictor_loop.error.models_signals
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:predictor_loop> "-DARGS=--models!${saved_tasks}!--signals!y"
+           "-DEXPECT=--models [^:]*: its signals are 'x', 'y', the data's 'y'" -P ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
+  set_tests_properties(predictor_loop.error.models_signals PROPERTIES FIXTURES_REQUIRED saved_tasks)
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
@@ -182,6 +196,8 @@ if(PRESCIENT_BUILD_TESTS)
       "predictor_loop.error.ticks_per_unit|predictor_loop|--ticks-per-unit: expected a number above 0, got '0'|--ticks-per-unit!0"
       "eval.error.empty_signal|prescient-eval|--signals: empty name in .x,,y.*usage:|table1!--train!${tiny}!--test!${tiny}!--signals!x,,y"
       "predictor_loop.error.missing_folder|predictor_loop|does not exist|--data!${tiny}/nope"
+      "predictor_loop.error.missing_models|predictor_loop|nope.txt: cannot open task set file|--models!${tiny}/nope.txt"
+      "predictor_loop.error.not_a_task_set|predictor_loop|demo1.csv:1: not a prescient task set file|--models!${tiny}/task0/demo1.csv"
       "promp_predict.error.train_text|promp_predict|--train: expected an integer from 1 to 100000, got 'abc'|--train!abc"
       "promp_predict.error.train_zero|promp_predict|--train: expected an integer from 1 to 100000, got '0'|--train!0"
       "promp_predict.error.missing_value|promp_predict|--data needs a value|--data"

@@ -11,6 +11,7 @@
 ///
 ///     predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S] [--seed N]
 ///                    [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K] [--real-time]
+///                    [--save-models FILE] [--models FILE]
 ///
 /// DIR defaults to the repository's tiny synthetic set, the signals to all its columns, N
 /// (1-based) to each task's last demonstration, the delay to 0.75 s with the paper's jitter of
@@ -26,6 +27,10 @@
 /// control thread through a PacketQueue; the control thread wakes every 10 ms, drains the
 /// queue into the predictor and ticks it. The program then also prints how late the control
 /// thread woke and what the queue refused. It takes as long as the motions do.
+///
+/// --save-models FILE saves the learned task set (save_task_set()); --models FILE loads one
+/// instead of learning (load_task_set(), what a robot does at start-up). It must hold the data's
+/// tasks in their order, over the same signals; the held-out demonstrations are still streamed.
 #include "cli.hpp"
 
 #include <prescient/prescient.hpp>
@@ -69,6 +74,8 @@ struct Options {
   double clock_drift_ppm = 0;   // how much slower the operator's clock runs
   double ticks_per_unit = 0;    // blending ramp (Eq. 20) for every signal; 0: the library default
   bool real_time = false;       // a network thread and a control thread on the wall clock
+  std::string models;           // a saved task set to load instead of learning
+  std::string save_models;      // where to save the task set
 };
 
 /// The operator's clock at robot time `r`, and the robot's side of its time exchanges with the
@@ -282,7 +289,7 @@ long run_real_time(Trial& trial, TrialScore& score, LoopFigures& figures, Packet
 const char* const usage =
     "usage: predictor_loop [--data DIR] [--signals a,b,...] [--test-demo N] [--delay S]\n"
     "                      [--seed N] [--clock-offset S] [--clock-drift PPM] [--ticks-per-unit K]\n"
-    "                      [--real-time]\n";
+    "                      [--real-time] [--save-models FILE] [--models FILE]\n";
 
 int main(int argc, char** argv) {
   Options o;
@@ -298,11 +305,14 @@ int main(int argc, char** argv) {
         continue;
       }
       if (a != "--data" && a != "--signals" && a != "--test-demo" && a != "--delay" && a != "--seed" &&
-          a != "--clock-offset" && a != "--clock-drift" && a != "--ticks-per-unit")
+          a != "--clock-offset" && a != "--clock-drift" && a != "--ticks-per-unit" && a != "--models" &&
+          a != "--save-models")
         throw Error("unknown option " + a);
       if (i + 1 >= argc) throw Error(a + " needs a value");
       const std::string v = argv[++i];
       if (a == "--data") o.data = v;
+      else if (a == "--models") o.models = v;
+      else if (a == "--save-models") o.save_models = v;
       else if (a == "--signals") o.signals = cli::parse_names(a, v);
       else if (a == "--test-demo") o.test_demo = cli::parse_integer(a, v, 1, 100000);
       else if (a == "--delay") o.delay_s = cli::parse_real(a, v, 0, 10);
@@ -331,7 +341,27 @@ int main(int argc, char** argv) {
       operators.push_back(task.demonstrations[std::size_t(held - 1)]);
       task.demonstrations.erase(task.demonstrations.begin() + (held - 1));
     }
-    const TaskSet<double> tasks = learn_task_set(training);
+    // --models: the task set learned and saved before (--save-models), as a robot loads it at
+    // start-up; it must hold the data's tasks, in their order, over the same signals.
+    const TaskSet<double> tasks = o.models.empty() ? learn_task_set(training) : load_task_set(o.models);
+    if (!o.models.empty()) {
+      std::vector<std::string> names;
+      for (const Task& task : training) names.push_back(task.name);
+      const auto listed = [](const std::vector<std::string>& v) {
+        std::string s;
+        for (const auto& n : v) s += (s.empty() ? "'" : ", '") + n + "'";
+        return s;
+      };
+      if (tasks.names() != names)
+        throw Error("--models " + o.models + ": its tasks are " + listed(tasks.names()) + ", the data's " + listed(names));
+      if (tasks.model(0).names() != operators.front().names)
+        throw Error("--models " + o.models + ": its signals are " + listed(tasks.model(0).names()) + ", the data's " +
+                    listed(operators.front().names));
+    }
+    if (!o.save_models.empty()) {
+      save_task_set(o.save_models, tasks);
+      std::printf("task set saved to %s\n", o.save_models.c_str());
+    }
     const Eigen::Index signals = tasks.signals();
 
     // Setup: everything the loop uses is allocated here.
