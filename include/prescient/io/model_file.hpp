@@ -34,6 +34,21 @@ inline std::string format_double(double v) {
   return std::string(buf, ptr);
 }
 
+/// The whole of the file at `path`; Error "<path>: cannot open <what>" if it cannot be read.
+inline std::string read_text(const std::filesystem::path& path, const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot open " + what);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// Writes `text` to the file at `path`, replacing it; Error if it cannot be opened or written.
+inline void write_text(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw Error(path.string() + ": cannot open for writing");
+  out << text;
+  if (!out) throw Error(path.string() + ": write failed");
+}
+
 class LineReader {
  public:
   LineReader(std::string text, std::string source) : text_(std::move(text)), source_(std::move(source)) {}
@@ -132,10 +147,7 @@ std::string format_promp(const ProMP<Scalar, Bases>& model) {
 /// Saves a model to a file (see format_promp()).
 template <typename Scalar, int Bases>
 void save_promp(const std::filesystem::path& path, const ProMP<Scalar, Bases>& model) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
-  out << format_promp(model);
-  if (!out) throw Error(path.string() + ": write failed");
+  detail::write_text(path, format_promp(model));
 }
 
 namespace detail {
@@ -249,10 +261,7 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
 /// Loads a model saved by save_promp().
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 [[nodiscard]] ProMP<Scalar, Bases> load_promp(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path.string() + ": cannot open model file");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return parse_promp<Scalar, Bases>(std::move(text), path.string());
+  return parse_promp<Scalar, Bases>(detail::read_text(path, "model file"), path.string());
 }
 
 /// Writes a task set as one versioned text file: its table size, then each task's name and
@@ -279,11 +288,7 @@ std::string format_task_set(const TaskSet<Scalar, Bases>& tasks) {
 /// Saves a task set to a file (see format_task_set()).
 template <typename Scalar, int Bases>
 void save_task_set(const std::filesystem::path& path, const TaskSet<Scalar, Bases>& tasks) {
-  const std::string text = format_task_set(tasks);  // before the file is touched: a bad name leaves it as it was
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
-  out << text;
-  if (!out) throw Error(path.string() + ": write failed");
+  detail::write_text(path, format_task_set(tasks));  // formatted first: a bad name leaves the file as it was
 }
 
 /// Parses a task set file's text. Throws Error "source:line: problem" on malformed content, an
@@ -327,10 +332,7 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
 /// Loads a task set saved by save_task_set().
 template <typename Scalar = double, int Bases = Eigen::Dynamic>
 [[nodiscard]] TaskSet<Scalar, Bases> load_task_set(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path.string() + ": cannot open task set file");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return parse_task_set<Scalar, Bases>(std::move(text), path.string());
+  return parse_task_set<Scalar, Bases>(detail::read_text(path, "task set file"), path.string());
 }
 
 }  // namespace prescient
