@@ -5,10 +5,12 @@
 #include <prescient/io/model_file.hpp>
 #include <prescient/pipeline/prescient_predictor.hpp>
 
+#include "../support/mutation.hpp"
 #include "../support/streaming.hpp"
 
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 using namespace prescient;
@@ -91,4 +93,47 @@ TEST_CASE("bad task set files give an error naming the line and the problem", "[
   std::vector<ProMP<double>> models{tasks.model(0)};
   CHECK_THROWS_WITH(format_task_set(TaskSet<double>(models, {"two\nlines"})), Contains("task names must be"));
   CHECK_THROWS_WITH(format_task_set(TaskSet<double>(models, {" padded"})), Contains("task names must be"));
+}
+
+TEST_CASE("mutated task set files are loaded or refused with an Error, and a predictor on what is loaded gives finite references",
+          "[model_file][task_set_file][errors]") {
+  LearningSettings s;
+  s.bases = 6;
+  std::vector<ProMP<double>> models;
+  for (int k = 0; k < 2; ++k) models.push_back(learn_promp(test::shape_demos(k, 3, 60 + k, 1.0, 1.5, 2), s));
+  const std::string good = format_task_set(TaskSet<double>(std::move(models), {"a", "b"}, 51));
+  test::TextMutator mutate(29, "0123456789.-+e \n");
+  int loaded = 0, refused = 0, ticked = 0;
+  for (int trial = 0; trial < 800; ++trial) {
+    const std::string text = mutate(good);
+    std::optional<TaskSet<double>> tasks;
+    try {
+      tasks.emplace(parse_task_set(text, "mutant.tasks"));
+    } catch (const Error& e) {
+      ++refused;
+      CHECK_THAT(std::string(e.what()), Catch::StartsWith("mutant.tasks"));
+      continue;
+    }
+    ++loaded;
+    CAPTURE(trial, text);
+    const Eigen::Index n = tasks->signals();
+    std::optional<PrescientPredictor<double>> predictor;
+    try {
+      predictor.emplace(*tasks);
+    } catch (const Error&) {
+      continue;  // a model the predictor's settings cannot use is refused with an Error
+    }
+    // A short motion along the first task's mean: the references are finite whatever was loaded.
+    Eigen::VectorXd reference = Eigen::VectorXd::Zero(n);
+    for (int k = 0; k < 150; ++k) {
+      const double t = 0.01 * k;
+      Packet<double> p{std::uint64_t(k), t, t + 0.2, tasks->model(0).mean_at(std::min(1.0, t / 1.25))};
+      if (k >= 20) static_cast<void>(predictor->receive(p, t + 0.2));
+      if (!is_error(predictor->tick(t + 0.2, reference))) REQUIRE(reference.allFinite());
+    }
+    ++ticked;
+  }
+  CHECK(loaded > 50);  // the mutants reach both outcomes
+  CHECK(refused > 300);
+  CHECK(ticked > 30);
 }
