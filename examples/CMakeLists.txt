@@ -119,6 +119,16 @@ if(PRESCIENT_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:predictor_loop> "-DARGS=--models!${saved_tasks}!--signals!y"
            "-DEXPECT=--models [^:]*: its signals are 'x', 'y', the data's 'y'" -P ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
   set_tests_properties(predictor_loop.error.models_signals PROPERTIES FIXTURES_REQUIRED saved_tasks)
+  # The task set prescient-eval learns from demos 1-4 (--save-models) is the one predictor_loop
+  # learns when it holds demo 5 out: loaded, the same output, timings aside.
+  set(eval_tasks ${CMAKE_CURRENT_BINARY_DIR}/eval_tasks.txt)
+  add_test(NAME eval.save_models COMMAND prescient-eval table1 --train ${tiny} --test ${tiny} --train-demos 1-4 --test-demos 5
+           --save-models ${eval_tasks})
+  set_tests_properties(eval.save_models PROPERTIES FIXTURES_SETUP eval_tasks PASS_REGULAR_EXPRESSION "${table1_json}")
+  add_test(NAME example.predictor_loop_eval_models
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:predictor_loop> "-DARGS_A=" "-DARGS_B=--models!${eval_tasks}"
+           "-DIGNORE=^receive [+] tick: " -P ${PROJECT_SOURCE_DIR}/tests/eval/compare_outputs.cmake)
+  set_tests_properties(example.predictor_loop_eval_models PROPERTIES FIXTURES_REQUIRED eval_tasks)
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
@@ -187,6 +197,7 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.jitter_negative|icub_prescient|--jitter: expected a number from 0 to 10, got '-1'|--jitter!-1"
       "demo.error.delay_nan|icub_prescient|--delay: expected a number from 0 to 10, got 'nan'|--delay!nan"
       "demo.error.missing_value|icub_prescient|--trials needs a value|--trials"
+      "eval.error.save_models_folder|prescient-eval|CMakeLists.txt/tasks.txt: cannot open for writing|table1!--train!${tiny}!--test!${tiny}!--save-models!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/tasks.txt"
       "eval.error.predictions_file|prescient-eval|--predictions: cannot create the folder|table1!--train!${tiny}!--test!${tiny}!--predictions!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "predictor_loop.error.unknown_option|predictor_loop|unknown option --speed|--speed!2"

@@ -74,6 +74,10 @@ const char* usage =
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
+    "  --save-models FILE                    save the task set learned from the --train demos (after any\n"
+    "                                        auto choice of the width) as one file, for load_task_set()\n"
+    "                                        or predictor_loop --models; the predictor's settings are not\n"
+    "                                        in it\n"
     "  --predictions DIR                     write what each trial's figures are computed from into\n"
     "                                        DIR/<task>/: table1 <demo>.<cut>.csv (each signal and its\n"
     "                                        prediction after the cut), table2 <demo>.csv (operator,\n"
@@ -214,7 +218,7 @@ int main(int argc, char** argv) {
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
                                   "--max-duration-ratio",
                                   "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon",
-                                  "--offset-fade", "--predictions"};
+                                  "--offset-fade", "--predictions", "--save-models"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -327,6 +331,7 @@ int main(int argc, char** argv) {
     const std::vector<std::string> signals =
         args.count("--signals") ? cli::parse_names("--signals", args["--signals"]) : std::vector<std::string>{};
     if (args.count("--predictions") && args["--predictions"].empty()) throw Error("--predictions: expected a folder");
+    if (args.count("--save-models") && args["--save-models"].empty()) throw Error("--save-models: expected a file");
     // Every option is read and checked: from here on, errors are about the data.
     reading_arguments = false;
     const std::filesystem::path predictions = args.count("--predictions") ? args["--predictions"] : "";
@@ -369,6 +374,7 @@ int main(int argc, char** argv) {
       settings.predictor.continuation_weight = choice.value;
       chosen_json += ", \"continuation_weight\": " + json_number(choice.value) + selection("continuation", choice);
     }
+    if (args.count("--save-models")) save_task_set(args["--save-models"], learn_task_set(train, settings.learning));
     std::string json;
     if (command == "table1") {
       const auto r = eval::table1(train, test, settings, predictions);
