@@ -234,7 +234,7 @@ long run_real_time(Trial& trial, TrialScore& score, LoopFigures& figures, Packet
   const auto seconds = [](clock::duration d) { return std::chrono::duration<double>(d).count(); };
   const auto after = [](double s) { return std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(s)); };
   const clock::time_point start = clock::now() + std::chrono::milliseconds(20);  // both threads start together
-  std::atomic<bool> done{false};
+  std::atomic<bool> done{false}, full{false};
   std::atomic<std::uint64_t> refused{0};
 
   // The network thread: the operator's side and the network. It uses the channel and the
@@ -248,7 +248,7 @@ long run_real_time(Trial& trial, TrialScore& score, LoopFigures& figures, Packet
       for (; sent < sends && double(sent) * period <= t; ++sent) {  // every sample due by now
         const double sample_t = double(sent) * period;
         trial.op.value_at(sample_t, command);
-        static_cast<void>(trial.channel.send(trial.clock.at(trial.session_s + sample_t), command));
+        if (is_error(trial.channel.send(trial.clock.at(trial.session_s + sample_t), command))) full = true;
       }
       trial.channel.receive(trial.clock.at(now), [&](const Packet<double>& p) {
         if (queue.push(p.sequence, p.send_time_s, now, p.values) == Status::capacity_exceeded) ++refused;
@@ -280,6 +280,7 @@ long run_real_time(Trial& trial, TrialScore& score, LoopFigures& figures, Packet
     if (finished) break;
   }
   network.join();
+  if (full) throw Error("the simulated network is full");  // as on simulated time (not thrown on the thread)
   figures.refused += refused.load();
   return k + 1;
 }
