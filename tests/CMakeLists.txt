@@ -103,6 +103,25 @@ if(PRESCIENT_BUILD_EXAMPLES)
   add_test(NAME readme.snippets COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target prescient_readme_snippets)
 endif()
 
+# Every public header compiles on its own (it includes what it uses): one translation unit per
+# header, generated at configure time. With the examples, as the README's snippets (the
+# sanitizer build has neither).
+if(PRESCIENT_BUILD_EXAMPLES)
+  file(GLOB_RECURSE prescient_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
+       ${PROJECT_SOURCE_DIR}/include/prescient/*.hpp)
+  set(header_units)
+  foreach(header ${prescient_headers})
+    string(REGEX REPLACE "[/.]" "_" unit ${header})
+    set(unit ${CMAKE_CURRENT_BINARY_DIR}/headers/${unit}.cpp)
+    file(CONFIGURE OUTPUT ${unit} CONTENT "#include <${header}>\n")
+    list(APPEND header_units ${unit})
+  endforeach()
+  add_library(prescient_header_check OBJECT EXCLUDE_FROM_ALL ${header_units})
+  target_link_libraries(prescient_header_check PRIVATE prescient::prescient prescient_dev_flags)
+  target_compile_options(prescient_header_check PRIVATE -O0)  # compiled, never run
+  add_test(NAME headers.self_contained COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target prescient_header_check)
+endif()
+
 # The package is consumable by find_package (after install), add_subdirectory and FetchContent.
 if(PRESCIENT_INSTALL)
   foreach(mode find_package add_subdirectory fetchcontent)
