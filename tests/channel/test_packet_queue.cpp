@@ -182,6 +182,7 @@ TEST_CASE("a predictor fed through the queue from a network thread gives the ref
   PacketQueue<double> queue(16, 4);  // smaller than a burst: the network thread must wait for room
   std::vector<std::atomic<long>> arrived_by(n_ticks);
   for (auto& a : arrived_by) a.store(-1);
+  std::atomic<long> pushed_so_far{0};  // published after every push
   std::thread network([&] {
     DelayedChannel<double> channel(m, 5, 1024, 4);
     long pushed = 0;
@@ -190,7 +191,7 @@ TEST_CASE("a predictor fed through the queue from a network thread gives the ref
       static_cast<void>(channel.send(now, test::operator_sample(demo, k)));
       channel.receive(now, [&](const Packet<double>& p) {
         while (queue.push(p) == Status::capacity_exceeded) std::this_thread::yield();
-        ++pushed;
+        pushed_so_far.store(++pushed, std::memory_order_release);
       });
       arrived_by[std::size_t(k)].store(pushed, std::memory_order_release);
     }
@@ -201,13 +202,19 @@ TEST_CASE("a predictor fed through the queue from a network thread gives the ref
     Eigen::VectorXd reference = Eigen::VectorXd::Zero(4);
     long taken = 0;
     for (long k = 0; k < ticks; ++k) {
-      long due;
       while (true) {
-        due = arrived_by[std::size_t(k)].load(std::memory_order_acquire);
+        // Read in this order: if tick k is still unfinished after `so_far` was read, every packet
+        // it counts was pushed in tick k or before (a push of tick k + 1 comes after arrived_by[k]
+        // is published), so it may be taken now, which frees the room the network thread may be
+        // waiting for. Taking up to a bound read the other way round could take a packet of
+        // tick k + 1 (the test hung so once, under ThreadSanitizer on a loaded machine).
+        const long so_far = pushed_so_far.load(std::memory_order_acquire);
+        const long due = arrived_by[std::size_t(k)].load(std::memory_order_acquire);
         if (due >= 0 && taken == due) break;
+        REQUIRE(taken <= (due >= 0 ? due : so_far));
         taken += long(queue.drain(
             [&](const Packet<double>& p) noexcept { static_cast<void>(predictor.receive(p, p.arrival_time_s)); },
-            std::size_t(std::max(0L, (due >= 0 ? due : taken + 16) - taken))));
+            std::size_t((due >= 0 ? due : so_far) - taken)));
         if (due < 0) std::this_thread::yield();
       }
       static_cast<void>(predictor.tick(0.01 * double(k), reference));
