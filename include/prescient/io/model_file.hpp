@@ -8,11 +8,11 @@
 #include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
 
+#include <algorithm>
 #include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <new>
-#include <set>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -314,13 +314,13 @@ template <typename Scalar = double, int Bases = Eigen::Dynamic>
     throw r.error(tok[1] + " tasks cannot fit in the rest of the file; cut short or corrupted?");
   std::vector<ProMP<Scalar, Bases>> models;
   std::vector<std::string> names;
-  std::set<std::string> seen;
   for (long i = 0; i < k; ++i) {
     tok = r.next("'task <name>'");
     if (tok[0] != "task" || tok.size() < 2) throw r.error("expected 'task <name>' (task " + std::to_string(i + 1) + " of " + std::to_string(k) + ")");
-    names.push_back(r.rest_of_last_line());
-    if (!seen.insert(names.back()).second) throw r.error("task '" + names.back() + "' is named twice");
-    models.push_back(detail::read_promp<Scalar, Bases>(r, source + " (task '" + names.back() + "')"));
+    std::string name = r.rest_of_last_line();
+    if (std::find(names.begin(), names.end(), name) != names.end()) throw r.error("task '" + name + "' is named twice");
+    models.push_back(detail::read_promp<Scalar, Bases>(r, source + " (task '" + name + "')"));
+    names.push_back(std::move(name));
   }
   try {
     return TaskSet<Scalar, Bases>(std::move(models), std::move(names), Eigen::Index(table_size));
