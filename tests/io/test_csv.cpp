@@ -197,14 +197,10 @@ TEST_CASE("mutated CSV texts are read or refused with an Error, and what is read
   int read = 0, refused = 0, learned = 0;
   for (int trial = 0; trial < 2000; ++trial) {
     const std::string text = mutate(base);
-    Demonstration d;
-    try {
-      d = parse_demonstration_csv(text, "mutant.csv");
-    } catch (const Error& e) {
-      ++refused;
-      CHECK_THAT(std::string(e.what()), Catch::StartsWith("mutant.csv"));
-      continue;
-    }
+    const auto parsed = test::read_or_refused(
+        [](const std::string& t, const std::string& source) { return parse_demonstration_csv(t, source); }, text, "mutant.csv", refused);
+    if (!parsed) continue;
+    const Demonstration& d = *parsed;
     ++read;
     CAPTURE(trial, text);
     REQUIRE(d.samples() >= 2);

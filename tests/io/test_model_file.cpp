@@ -180,14 +180,9 @@ TEST_CASE("mutated model files are loaded or refused with an Error, and what is 
   int loaded = 0, refused = 0, conditioned = 0;
   for (int trial = 0; trial < 1500; ++trial) {
     const std::string text = mutate(good);
-    std::optional<ProMP<double>> model;
-    try {
-      model.emplace(parse_promp(text, "mutant.promp"));
-    } catch (const Error& e) {
-      ++refused;
-      CHECK_THAT(std::string(e.what()), Catch::StartsWith("mutant.promp"));
-      continue;
-    }
+    const auto model = test::read_or_refused(
+        [](const std::string& t, const std::string& source) { return parse_promp(t, source); }, text, "mutant.promp", refused);
+    if (!model) continue;
     ++loaded;
     CAPTURE(trial, text);
     REQUIRE(model->weight_covariance().allFinite());

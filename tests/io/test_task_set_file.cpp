@@ -106,14 +106,9 @@ TEST_CASE("mutated task set files are loaded or refused with an Error, and a pre
   int loaded = 0, refused = 0, ticked = 0;
   for (int trial = 0; trial < 800; ++trial) {
     const std::string text = mutate(good);
-    std::optional<TaskSet<double>> tasks;
-    try {
-      tasks.emplace(parse_task_set(text, "mutant.tasks"));
-    } catch (const Error& e) {
-      ++refused;
-      CHECK_THAT(std::string(e.what()), Catch::StartsWith("mutant.tasks"));
-      continue;
-    }
+    const auto tasks = test::read_or_refused(
+        [](const std::string& t, const std::string& source) { return parse_task_set(t, source); }, text, "mutant.tasks", refused);
+    if (!tasks) continue;
     ++loaded;
     CAPTURE(trial, text);
     const Eigen::Index n = tasks->signals();

@@ -3,9 +3,14 @@
 /// @brief Deterministic mutations of a text, as a fuzzer makes them, for the readers' tests.
 #pragma once
 
+#include <prescient/status.hpp>
+
+#include <catch2/catch.hpp>
+
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <random>
 #include <string>
 #include <utility>
@@ -47,5 +52,20 @@ class TextMutator {
   std::mt19937 rng_;
   std::string alphabet_;
 };
+
+/// What `read(text, source)` returns, or nothing if it throws an Error, which must then name
+/// `source` first (checked); each refusal is counted in `refused`. The readers' fuzz tests call
+/// it on every mutant.
+template <typename Read>
+auto read_or_refused(Read&& read, const std::string& text, const std::string& source, int& refused)
+    -> std::optional<decltype(read(text, source))> {
+  try {
+    return read(text, source);
+  } catch (const Error& e) {
+    ++refused;
+    CHECK_THAT(std::string(e.what()), Catch::StartsWith(source));
+    return std::nullopt;
+  }
+}
 
 }  // namespace prescient::test
