@@ -129,6 +129,8 @@ if(PRESCIENT_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:predictor_loop> "-DARGS_A=" "-DARGS_B=--models!${eval_tasks}"
            "-DIGNORE=^receive [+] tick: " -P ${PROJECT_SOURCE_DIR}/tests/eval/compare_outputs.cmake)
   set_tests_properties(example.predictor_loop_eval_models PROPERTIES FIXTURES_REQUIRED eval_tasks)
+  add_test(NAME eval.save_models_same_file COMMAND ${CMAKE_COMMAND} -E compare_files ${eval_tasks} ${saved_tasks})
+  set_tests_properties(eval.save_models_same_file PROPERTIES FIXTURES_REQUIRED "eval_tasks;saved_tasks")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
