@@ -31,6 +31,7 @@ add_executable(prescient_tests
   robot/test_icub_model.cpp
   control/test_whole_body_controller.cpp
   retarget/test_retargeting.cpp
+  retarget/test_mvn_body.cpp
   data/test_recorded_data.cpp
   eval/test_eval_outputs.cpp)
 set_target_properties(prescient_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)

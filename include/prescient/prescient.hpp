@@ -21,6 +21,7 @@
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/recognition/task_set.hpp>
+#include <prescient/retarget/mvn_body.hpp>
 #include <prescient/retarget/retargeting.hpp>
 #include <prescient/robot/icub.hpp>
 #include <prescient/robot/kinematic_tree.hpp>
