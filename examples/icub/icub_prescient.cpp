@@ -26,6 +26,14 @@
 ///   anything else is an error. `--method paper` runs the paper's method in the same pipeline
 ///   (PaperPredictorParts, PredictorSettings::paper(); ProMPs without phase or amplitude
 ///   variability) and takes none of --timing, --continuation-weight, --velocity-horizon.
+///   `--xsens DIR` replaces the synthetic operator by recordings of one task, a folder of CSVs of
+///   Xsens MVN segment poses (`t,<Segment>_px,...`, such as
+///   ../shared/data/promp-putasidebox/segment_poses): the first --train-demos recordings (in natural
+///   order) are learned from, the others are the unseen trials (so --trials does not go with it).
+///   Their hands, centre of mass, feet and pelvis are retargeted (MvnSegmentPoses, demo::
+///   RecordedOperator); the recordings have no joint angles, so the postures keep the robot's
+///   initial posture. `--ramp-scale F` multiplies the blending ramp's length (Eq. (20); default 1,
+///   the paper's: one tick per mm of the initial gap, one per 0.1 degree), 0 < F <= 100.
 #include "../cli.hpp"
 #include "operator.hpp"
 
@@ -33,6 +41,7 @@
 
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/control/whole_body_controller.hpp>
+#include <prescient/io/csv.hpp>
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/promp/learn.hpp>
 
@@ -74,6 +83,13 @@ struct Options {
   /// PredictorSettings::paper(), ProMPs without phase or amplitude variability).
   std::string method = "prescient";
   bool prediction_options = false;  ///< --timing, --continuation-weight or --velocity-horizon given
+  /// A folder of Xsens MVN segment-pose recordings of one task (--xsens): the first
+  /// --train-demos are learned from, the others teleoperated. Empty: the synthetic operator.
+  std::string xsens;
+  bool trials_given = false;
+  /// The blending ramp's length (Eq. (20)) × this: 1, the paper's, is one tick per mm of the
+  /// initial gap for the Cartesian signals and one per 0.1 degree for the postural ones.
+  double ramp_scale = 1;
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -110,20 +126,20 @@ struct TaskTracking {
 /// Executes a demonstration without delay through the controller and records the references it
 /// executed (the retargeted commands: the same signals teleoperation streams later) and the
 /// controller's tracking error per task.
-Demonstration record_training(const KinematicTree& model, int task, std::uint32_t seed, long& qp_failures,
-                              TaskTracking& tracking) {
-  demo::SyntheticOperator op(task, seed);
+template <typename Operator>
+Demonstration record_training(const KinematicTree& model, const Operator& op, const std::string& task,
+                              const std::string& label, long& qp_failures, TaskTracking& tracking) {
   WholeBodyController robot(model);
   robot.reset(icub::standing_posture());
   demo::IcubRetargeting rt(model);
   rt.start(op.at(0), robot);
   Demonstration d;
-  d.source = demo::task_names()[std::size_t(task)] + " demo " + std::to_string(seed);
+  d.source = label;
   for (const char* n : names()) d.names.push_back(n);
   const int ticks = int(op.duration_s() * 100) + 1;
   d.time_s.resize(ticks);
   d.values.resize(ticks, count);
-  tracking.task = demo::task_names()[std::size_t(task)];
+  tracking.task = task;
   double sq[7] = {0, 0, 0, 0, 0, 0, 0};
   for (int k = 0; k < ticks; ++k) {
     const double t = 0.01 * k;
@@ -164,8 +180,8 @@ Spread spread(std::vector<double> v) {
 
 /// teleoperate() with the predictor's parts: PredictorParts (this library's method) or
 /// PaperPredictorParts (--method paper).
-template <typename Parts>
-TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
+template <typename Parts, typename Operator>
+TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 20>& tasks, const Operator& op,
                              const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing,
                              long& allocations, std::ofstream* trace, const Options& o) {
   WholeBodyController robot(model);
@@ -183,7 +199,8 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
     ps.velocity_horizon_s = o.velocity_horizon;
   }
   ps.ticks_per_unit.resize(count);
-  for (int s = 0; s < count; ++s) ps.ticks_per_unit(s) = cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad;
+  for (int s = 0; s < count; ++s)
+    ps.ticks_per_unit(s) = o.ramp_scale * (cartesian(s) ? PolicyBlender<double>::cartesian_m : PolicyBlender<double>::postural_rad);
   PrescientPredictor<double, 20, Parts> predictor(tasks, ps);
   DelayedChannel<double> forward(delay, seed, 1024, count), backward(delay, seed + 7777, 1024, count);
   PacketReceiver<double> view(count);  // the operator's side of the backward channel (video)
@@ -261,7 +278,8 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
 /// Teleoperates one trial through the delayed network. With `mode` round_trip (Eq. (18)) or
 /// forward (Eq. (17), the paper's Table 2 protocol) the prescient predictor drives the robot
 /// (the paper's method with --method paper); with none the newest received command does.
-TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const demo::SyntheticOperator& op,
+template <typename Operator>
+TrialResult teleoperate(const KinematicTree& model, const TaskSet<double, 20>& tasks, const Operator& op,
                         const DelayModel& delay, std::uint64_t seed, Compensation mode, Timing& timing, long& allocations,
                         std::ofstream* trace, const Options& o) {
   if (o.method == "paper")
@@ -303,7 +321,7 @@ const char* const usage =
     "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
     "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
     "                      [--continuation-weight B] [--velocity-horizon S]\n"
-    "                      [--method prescient|paper]\n";
+    "                      [--method prescient|paper] [--xsens DIR] [--ramp-scale F]\n";
 
 int main(int argc, char** argv) {
   Options o;
@@ -320,7 +338,14 @@ int main(int argc, char** argv) {
     try {
       if (a == "--json") o.json = true;
       else if (a == "--out") o.out = value();
-      else if (a == "--trials") o.trials = int(cli::parse_integer(a, value(), 1, 10000));
+      else if (a == "--trials") {
+        o.trials = int(cli::parse_integer(a, value(), 1, 10000));
+        o.trials_given = true;
+      } else if (a == "--xsens") o.xsens = value();
+      else if (a == "--ramp-scale") {
+        o.ramp_scale = cli::parse_real(a, value(), 0, 100);
+        if (!(o.ramp_scale > 0)) throw Error("--ramp-scale: expected a value > 0, got 0");
+      }
       else if (a == "--delay") o.delay = cli::parse_real(a, value(), 0, 10);
       else if (a == "--jitter") o.jitter = cli::parse_real(a, value(), 0, 10);
       else if (a == "--seed") o.seed = unsigned(cli::parse_integer(a, value(), 0, 1000000));
@@ -358,6 +383,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "icub_prescient: --coupling-shrinkage needs --coupling full\n");
     return 2;
   }
+  if (!o.xsens.empty() && o.trials_given) {
+    std::fprintf(stderr, "icub_prescient: --trials does not go with --xsens, whose trials are the recordings after the first --train-demos\n");
+    return 2;
+  }
   if (o.method == "paper" && o.prediction_options) {
     std::fprintf(stderr, "icub_prescient: --method paper takes none of --timing, --continuation-weight, --velocity-horizon\n");
     return 2;
@@ -374,8 +403,34 @@ int main(int argc, char** argv) {
   }
   const auto wall0 = std::chrono::steady_clock::now();
   const KinematicTree model = icub::model();
-  const auto& tasks_list = demo::task_names();
+  // The operators: the synthetic one performing the paper's 11 tasks, or recordings of one task.
+  std::vector<std::string> tasks_list = demo::task_names();
+  std::vector<demo::RecordedOperator> recorded;
+  if (!o.xsens.empty()) {
+    try {
+      const Task task = read_task_folder(o.xsens);
+      if (int(task.demonstrations.size()) <= o.train_demos)
+        throw Error(o.xsens + ": " + std::to_string(task.demonstrations.size()) + " recordings; --xsens needs more than --train-demos (" +
+                    std::to_string(o.train_demos) + "): those to learn from, and at least one to teleoperate");
+      for (const Demonstration& d : task.demonstrations) recorded.emplace_back(d);
+      tasks_list = {task.name};
+      o.trials = int(recorded.size()) - o.train_demos;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "icub_prescient: %s\n", e.what());
+      return 1;
+    }
+  }
   const int task_count = int(tasks_list.size());
+  // Calls f with the operator of training demonstration d of task k, or of unseen trial `trial`.
+  const auto with_training_operator = [&](int k, int d, auto&& f) {
+    if (!recorded.empty()) return f(recorded[std::size_t(d)], recorded[std::size_t(d)].source());
+    return f(demo::SyntheticOperator(k, 1000u * unsigned(k) + unsigned(d)),
+             demo::task_names()[std::size_t(k)] + " demo " + std::to_string(1000u * unsigned(k) + unsigned(d)));
+  };
+  const auto with_trial_operator = [&](int trial, auto&& f) {
+    if (!recorded.empty()) return f(recorded[std::size_t(o.train_demos + trial)]);
+    return f(demo::SyntheticOperator(trial % task_count, 777000u + o.seed * 100u + unsigned(trial)));
+  };
   // 1. Training: 6 demonstrations of each task (the paper's training set has 6 repetitions of
   // each motion) without delay, executed by the controller. The operator varies each degree of
   // freedom on its own (target shifts per axis, motor noise per joint), so the cross-signal
@@ -396,7 +451,9 @@ int main(int argc, char** argv) {
     for (int d = 0; d < o.train_demos; ++d) {
       TaskTracking& tt = training_tracking.emplace_back();
       tt.demo = d + 1;
-      demos.push_back(record_training(model, k, 1000u * unsigned(k) + unsigned(d), training_failures, tt));
+      demos.push_back(with_training_operator(k, d, [&](const auto& op, const std::string& label) {
+        return record_training(model, op, tasks_list[std::size_t(k)], label, training_failures, tt);
+      }));
     }
     promps.push_back(learn_promp<double, 20>(demos, learning));
   }
@@ -427,15 +484,14 @@ int main(int argc, char** argv) {
   // The controller's own tracking error: the same trials without delay. It is in every error
   // of the operator's view, with compensation or without.
   // Unseen trial `trial`: its operator and the seed of its channels.
-  const auto trial_operator = [&](int trial) {
-    return demo::SyntheticOperator(trial % task_count, 777000u + o.seed * 100u + unsigned(trial));
-  };
   const auto channel_seed = [&](int trial) { return std::uint64_t(o.seed * 31u + unsigned(trial)); };
   std::vector<TrialResult> tracking;
   for (int trial = 0; trial < o.trials; ++trial) {
     Timing untimed;
-    tracking.push_back(teleoperate(model, tasks, trial_operator(trial), DelayModel::with_jitter(0, 0), channel_seed(trial),
-                                   Compensation::none, untimed, allocations, nullptr, o));
+    tracking.push_back(with_trial_operator(trial, [&](const auto& op) {
+      return teleoperate(model, tasks, op, DelayModel::with_jitter(0, 0), channel_seed(trial), Compensation::none, untimed,
+                         allocations, nullptr, o);
+    }));
     qp_failures += tracking.back().qp_failures;
   }
   for (double mean : delays) {
@@ -443,7 +499,6 @@ int main(int argc, char** argv) {
     DelayModel dm = DelayModel::with_jitter(mean, jitter);
     Row row{mean, {}, {}, {}};
     for (int trial = 0; trial < o.trials; ++trial) {
-      const demo::SyntheticOperator op = trial_operator(trial);
       for (const Compensation mode : {Compensation::round_trip, Compensation::forward, Compensation::none}) {
         std::ofstream trace;
         if (mean == o.delay) {
@@ -459,8 +514,10 @@ int main(int argc, char** argv) {
             for (const char* n : names()) trace << ',' << what << '_' << n;
           trace << '\n';
         }
-        const auto r = teleoperate(model, tasks, op, dm, channel_seed(trial), mode, timing, allocations,
-                                   trace.is_open() ? &trace : nullptr, o);
+        const auto r = with_trial_operator(trial, [&](const auto& op) {
+          return teleoperate(model, tasks, op, dm, channel_seed(trial), mode, timing, allocations,
+                             trace.is_open() ? &trace : nullptr, o);
+        });
         qp_failures += r.qp_failures;
         (mode == Compensation::round_trip ? row.comp : mode == Compensation::forward ? row.forward : row.plain).push_back(r);
       }
@@ -506,6 +563,10 @@ int main(int argc, char** argv) {
               o.coupling == Coupling::per_signal ? "one per signal (--coupling full: coupled)"
               : o.shrinkage > 0 ? "coupled across signals, cross-signal covariances x (1 - --coupling-shrinkage)"
                                 : "coupled across signals (--coupling full; per-signal is the default)");
+  if (!recorded.empty())
+    std::printf("operator: %zu recordings of Xsens MVN segment poses in %s (hands, centre of mass, feet, pelvis;\n"
+                "no joint angles: the postures are not teleoperated), the first %d learned from, the other %d teleoperated\n",
+                recorded.size(), o.xsens.c_str(), o.train_demos, o.trials);
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
               "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);
   std::printf("the controller's own tracking error (the same trials without delay), part of every such error:\n"

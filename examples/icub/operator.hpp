@@ -5,6 +5,8 @@
 #pragma once
 
 #include <prescient/control/whole_body_controller.hpp>
+#include <prescient/promp/demonstration.hpp>
+#include <prescient/retarget/mvn_body.hpp>
 #include <prescient/retarget/retargeting.hpp>
 
 #include <array>
@@ -148,6 +150,68 @@ class SyntheticOperator {
   double duration_ = 6;
   std::vector<Key> keys_;
   std::array<double, dof_count> phase_{};
+};
+
+/// An operator replayed from a recording of Xsens MVN segment poses (one CSV of
+/// `t,<Segment>_px,...`, as `../shared/data/promp-putasidebox/segment_poses` holds them): the
+/// hands (wrists), the centre of mass (MvnSegmentPoses' estimate), the feet and the pelvis height
+/// of every recorded sample, in the operator's heading frame at the first sample turned to the
+/// robot's world axes (x backward, y right, z up), replayed by linear interpolation and held
+/// after the end. The recording has no joint angles, so the postures are not teleoperated: the
+/// Xsens joint angles stay 0, and Eq. (2) keeps the robot's initial posture.
+class RecordedOperator {
+ public:
+  /// Throws Error for a recording without the segment columns MvnSegmentPoses needs, without a
+  /// sample, or with a sample it refuses (non-finite, a pelvis quaternion that is not a unit one).
+  explicit RecordedOperator(const Demonstration& poses) {
+    const MvnSegmentPoses<double> mvn = [&] {
+      try {
+        return MvnSegmentPoses<double>(poses.names);
+      } catch (const Error& e) {
+        throw Error(poses.source + ": " + e.what());
+      }
+    }();
+    if (poses.samples() == 0) throw Error(poses.source + ": no sample");
+    points_.source = poses.source;
+    points_.names = {"right_hand_x", "right_hand_y", "right_hand_z", "left_hand_x", "left_hand_y", "left_hand_z",
+                     "com_x",        "com_y",        "left_foot_x",  "left_foot_y", "right_foot_x", "right_foot_y",
+                     "pelvis_z"};
+    points_.time_s = poses.time_s;
+    points_.values.resize(poses.samples(), Eigen::Index(points_.names.size()));
+    HeadingFrame<double> frame;
+    for (Eigen::Index k = 0; k < poses.samples(); ++k) {
+      OperatorPoints<double> p;
+      if (mvn.points(poses.values.row(k).transpose(), p) != Status::ok)
+        throw Error(poses.source + ": sample " + std::to_string(k + 1) +
+                    " is not a body pose (a value that is not finite, or a pelvis quaternion that is not a unit one)");
+      if (k == 0) frame = HeadingFrame<double>::of(p);
+      const OperatorPoints<double> l = frame.to_local(p);
+      // Forward, left, up → the robot's backward, right, up.
+      const Eigen::Vector3d flip(-1, -1, 1);
+      points_.values.row(k) << (flip.cwiseProduct(l.right_hand)).transpose(), (flip.cwiseProduct(l.left_hand)).transpose(),
+          -l.com.x(), -l.com.y(), -l.left_foot.x(), -l.left_foot.y(), -l.right_foot.x(), -l.right_foot.y(), l.pelvis_z;
+    }
+  }
+
+  [[nodiscard]] double duration_s() const noexcept { return points_.duration_s(); }
+  [[nodiscard]] const std::string& source() const noexcept { return points_.source; }
+
+  /// The operator t seconds after the recording's first sample.
+  [[nodiscard]] HumanSample at(double t) const {
+    Eigen::VectorXd v(points_.signals());
+    points_.value_at(t, v);
+    HumanSample h;
+    h.right_hand = v.segment<3>(0);
+    h.left_hand = v.segment<3>(3);
+    h.com = v.segment<2>(6);
+    h.left_foot = v.segment<2>(8);
+    h.right_foot = v.segment<2>(10);
+    h.pelvis_z = v(12);
+    return h;
+  }
+
+ private:
+  Demonstration points_;  ///< The points of every recorded sample, in the robot's world axes.
 };
 
 /// Retargets the operator to the iCub's 23 reference signals: hands by Cartesian scaling (the
