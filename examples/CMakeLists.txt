@@ -146,6 +146,11 @@ if(PRESCIENT_BUILD_TESTS)
            -DROWS=33 -P ${PROJECT_SOURCE_DIR}/tests/eval/check_tracking_csv.cmake)
   set_tests_properties(demo.icub_json PROPERTIES FIXTURES_SETUP demo_out)
   set_tests_properties(demo.tracking_csv PROPERTIES FIXTURES_REQUIRED demo_out)
+  # The demo teleoperated from the recorded Xsens segment poses (skipped where they are absent).
+  add_test(NAME demo.xsens_json COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient>
+           -DDATA=${PROJECT_SOURCE_DIR}/../shared/data/promp-putasidebox/segment_poses
+           -DOUT=${CMAKE_CURRENT_BINARY_DIR}/demo_xsens_out -P ${PROJECT_SOURCE_DIR}/tests/eval/check_xsens_demo.cmake)
+  set_tests_properties(demo.xsens_json PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP")
   set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
   # Bad options of the three tools: a clear error on stderr, nothing on stdout, a non-zero exit,
   # before any work. Each case: test name, tool, expected stderr, the arguments separated by '!'.
@@ -199,6 +204,11 @@ if(PRESCIENT_BUILD_TESTS)
       "demo.error.jitter_negative|icub_prescient|--jitter: expected a number from 0 to 10, got '-1'|--jitter!-1"
       "demo.error.delay_nan|icub_prescient|--delay: expected a number from 0 to 10, got 'nan'|--delay!nan"
       "demo.error.missing_value|icub_prescient|--trials needs a value|--trials"
+      "demo.error.ramp_scale_zero|icub_prescient|--ramp-scale: expected a value > 0, got 0|--ramp-scale!0"
+      "demo.error.xsens_trials|icub_prescient|--trials does not go with --xsens|--xsens!${tiny}/task0!--trials!3"
+      "demo.error.xsens_missing|icub_prescient|nope: not a folder|--xsens!${tiny}/nope!--out!${CMAKE_CURRENT_BINARY_DIR}/demo_error_out"
+      "demo.error.xsens_too_few|icub_prescient|task0: 5 recordings. --xsens needs more than --train-demos .6.|--xsens!${tiny}/task0!--out!${CMAKE_CURRENT_BINARY_DIR}/demo_error_out"
+      "demo.error.xsens_not_poses|icub_prescient|demo1.csv: MvnSegmentPoses: 52 of the columns it needs are missing .Pelvis_px|--xsens!${tiny}/task0!--train-demos!2!--out!${CMAKE_CURRENT_BINARY_DIR}/demo_error_out"
       "eval.error.save_models_folder|prescient-eval|CMakeLists.txt/tasks.txt: cannot open for writing|table1!--train!${tiny}!--test!${tiny}!--save-models!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/tasks.txt"
       "eval.error.predictions_file|prescient-eval|--predictions: cannot create the folder|table1!--train!${tiny}!--test!${tiny}!--predictions!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
       "demo.error.out_folder|icub_prescient|cannot create the output folder|--out!${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/out"
