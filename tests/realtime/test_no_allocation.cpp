@@ -388,3 +388,35 @@ TEST_CASE("retargeting the operator's joints, hands and CoM allocates nothing", 
   CHECK(q.allFinite());
   CHECK(count == 0);
 }
+
+#include <prescient/retarget/mvn_body.hpp>
+
+#include <string>
+#include <vector>
+
+TEST_CASE("reading the operator's points from MVN segment poses allocates nothing", "[realtime]") {
+  std::vector<std::string> names;
+  for (const char* s : MvnSegmentPoses<double>::segment_names())
+    for (const char* v : {"_px", "_py", "_pz", "_qw", "_qx", "_qy", "_qz"}) names.push_back(std::string(s) + v);
+  const MvnSegmentPoses<double> poses(names);
+  Eigen::VectorXd sample = Eigen::VectorXd::Zero(Eigen::Index(names.size()));
+  for (Eigen::Index i = 0; i < sample.size(); ++i) sample(i) = 0.01 * double(i % 7) + 0.1 * double(i / 7);
+  for (std::size_t s = 0; s < MvnSegmentPoses<double>::segment_count; ++s) {
+    sample(Eigen::Index(7 * s + 3)) = 1;  // w = 1, x = y = z = 0: the identity
+    sample.segment(Eigen::Index(7 * s + 4), 3).setZero();
+  }
+  OperatorPoints<double> p, local;
+  int ok = 0;
+  const long count = allocations_in([&] {
+    for (int tick = 0; tick < 500; ++tick) {
+      const double yaw = 0.002 * tick;
+      sample(3) = std::cos(yaw / 2);  // the pelvis turns
+      sample(6) = std::sin(yaw / 2);
+      ok += poses.points(sample, p) == Status::ok;
+      local = HeadingFrame<double>::of(p).to_local(p);
+    }
+  });
+  CHECK(ok == 500);
+  CHECK(local.com.allFinite());
+  CHECK(count == 0);
+}
