@@ -1,7 +1,8 @@
 # Runs icub_prescient --xsens on the recorded Xsens segment poses DATA (put-aside-box) and checks
 # its JSON: the 4 recordings after the first 6 teleoperated, no QP failure, no allocation in the
 # control loops, and with the prediction the reference closer to the operator's command than the
-# delayed command is (Table 2 protocol), and the operator's view closer too. Prints PRESCIENT_SKIP
+# delayed command is (Table 2 protocol: hands, CoM, waist, postures), and the operator's view of
+# the hands closer too. Prints PRESCIENT_SKIP
 # (the test is then reported as skipped) when DATA is absent.
 if(NOT IS_DIRECTORY "${DATA}")
   message("PRESCIENT_SKIP: recorded data not found at ${DATA}")
@@ -24,7 +25,7 @@ string(JSON train GET "${out}" train_demos)
 if(NOT trials EQUAL 4 OR NOT train EQUAL 6)
   message(FATAL_ERROR "expected 4 trials after 6 training recordings, got ${trials} and ${train}")
 endif()
-foreach(path "table2_protocol;hands_cm" "table2_protocol;com_cm" "table2_protocol;waist_cm" "hands_cm")
+foreach(path "table2_protocol;hands_cm" "table2_protocol;com_cm" "table2_protocol;waist_cm" "table2_protocol;joints_rad" "hands_cm")
   string(JSON c GET "${out}" ${path} compensation)
   string(JSON n GET "${out}" ${path} no_compensation)
   if(NOT c LESS n)
