@@ -30,8 +30,8 @@
 ///   Xsens MVN segment poses (`t,<Segment>_px,...`, such as
 ///   ../shared/data/promp-putasidebox/segment_poses): the first --train-demos recordings (in natural
 ///   order) are learned from, the others are the unseen trials (so --trials does not go with it).
-///   Their hands, centre of mass, feet, pelvis, spine and neck are retargeted (MvnSegmentPoses,
-///   demo::RecordedOperator); the elbows and wrists keep the robot's initial posture. `--ramp-scale F` multiplies the blending ramp's length (Eq. (20); default 1,
+///   Their hands, centre of mass, feet, pelvis and upper-body joint angles are retargeted
+///   (MvnSegmentPoses, demo::RecordedOperator). `--ramp-scale F` multiplies the blending ramp's length (Eq. (20); default 1,
 ///   the paper's: one tick per mm of the initial gap, one per 0.1 degree), 0 < F <= 100.
 #include "../cli.hpp"
 #include "operator.hpp"
@@ -564,7 +564,7 @@ int main(int argc, char** argv) {
                                 : "coupled across signals (--coupling full; per-signal is the default)");
   if (!recorded.empty())
     std::printf("operator: %zu recordings of Xsens MVN segment poses in %s (hands, centre of mass, feet,\n"
-                "pelvis, spine and neck; the elbows and wrists are held), the first %d learned from, the other %d teleoperated\n",
+                "pelvis; torso, neck, elbows and wrists), the first %d learned from, the other %d teleoperated\n",
                 recorded.size(), o.xsens.c_str(), o.train_demos, o.trials);
   std::printf("error between what the operator sees (robot state, sent back with the backward delay) and what they\n"
               "command now, RMS over each trial, mean +- std over %d unseen trials\n", o.trials);

@@ -157,12 +157,10 @@ class SyntheticOperator {
 /// hands (wrists), the centre of mass (MvnSegmentPoses' estimate), the feet and the pelvis height
 /// of every recorded sample, in the operator's heading frame at the first sample turned to the
 /// robot's world axes (x backward, y right, z up), replayed by linear interpolation and held
-/// after the end. Of the Xsens joint angles, those of the spine and the neck come from the
-/// segments' orientations (MvnSegmentPoses::spine_angles()), so the robot's torso and neck follow
-/// the operator's (Eq. (2)). The others stay 0, so Eq. (2) keeps the robot's initial elbows and
-/// wrists: MVN's arm joint angles are not those of the arm segments' relative orientations (they
-/// differ by tens of degrees from the recorded ones), so they are not computed here. Without
-/// the spine's orientations in the recording, the torso and neck are held too.
+/// after the end. The Xsens joint angles of the spine, the neck and the arms come from the
+/// segments' orientations (MvnSegmentPoses::upper_body_angles()), so the robot's torso, neck,
+/// elbows and wrists follow the operator's (Eq. (2)); the legs' stay 0 (the controller places the
+/// legs). Without those orientations in the recording, the postures are held.
 class RecordedOperator {
  public:
   /// Throws Error for a recording without the segment columns MvnSegmentPoses needs, without a
@@ -180,26 +178,26 @@ class RecordedOperator {
     points_.names = {"right_hand_x", "right_hand_y", "right_hand_z", "left_hand_x", "left_hand_y", "left_hand_z",
                      "com_x",        "com_y",        "left_foot_x",  "left_foot_y", "right_foot_x", "right_foot_y",
                      "pelvis_z"};
-    for (int j = 0; j < 18; ++j) points_.names.push_back("spine_angle_" + std::to_string(j));
+    for (int j = 0; j < 42; ++j) points_.names.push_back("mvn_angle_" + std::to_string(j));
     points_.time_s = poses.time_s;
     points_.values.resize(poses.samples(), Eigen::Index(points_.names.size()));
     HeadingFrame<double> frame;
-    Eigen::VectorXd spine = Eigen::VectorXd::Zero(18);
+    Eigen::VectorXd angles = Eigen::VectorXd::Zero(42);
     for (Eigen::Index k = 0; k < poses.samples(); ++k) {
       OperatorPoints<double> p;
       if (mvn.points(poses.values.row(k).transpose(), p) != Status::ok)
         throw Error(poses.source + ": sample " + std::to_string(k + 1) +
                     " is not a body pose (a value that is not finite, or a pelvis quaternion that is not a unit one)");
-      if (mvn.has_spine() && mvn.spine_angles(poses.values.row(k).transpose(), spine) != Status::ok)
+      if (mvn.has_upper_body() && mvn.upper_body_angles(poses.values.row(k).transpose(), angles) != Status::ok)
         throw Error(poses.source + ": sample " + std::to_string(k + 1) +
-                    " has a spine orientation that is not finite or not a unit quaternion");
+                    " has a segment orientation that is not finite or not a unit quaternion");
       if (k == 0) frame = HeadingFrame<double>::of(p);
       const OperatorPoints<double> l = frame.to_local(p);
       // Forward, left, up → the robot's backward, right, up.
       const Eigen::Vector3d flip(-1, -1, 1);
       points_.values.row(k) << (flip.cwiseProduct(l.right_hand)).transpose(), (flip.cwiseProduct(l.left_hand)).transpose(),
           -l.com.x(), -l.com.y(), -l.left_foot.x(), -l.left_foot.y(), -l.right_foot.x(), -l.right_foot.y(), l.pelvis_z,
-          spine.transpose();
+          angles.transpose();
     }
   }
 
@@ -217,7 +215,7 @@ class RecordedOperator {
     h.left_foot = v.segment<2>(8);
     h.right_foot = v.segment<2>(10);
     h.pelvis_z = v(12);
-    h.joints.head<18>() = v.segment<18>(13);  // MVN's first six joints: the spine and the neck
+    h.joints.head<42>() = v.segment<42>(13);  // MVN's first 14 joints: spine, neck, arms
     return h;
   }
 

@@ -47,10 +47,11 @@ struct OperatorPoints {
 /// the ear canal), so the estimate is an approximation of a few centimetres; the retargeting
 /// uses its change over the motion (ComOffsetRetargeter is relative to the start).
 ///
-/// spine_angles() gives MVN's joint angles of the spine and the neck from the orientations of
-/// their segments, when the poses have them (`Pelvis, L5, L3, T12, T8, Neck, Head` `_qw.._qz`).
+/// upper_body_angles() gives MVN's joint angles of the spine, the neck and the arms from the
+/// orientations of their segments, when the poses have them (upper_body_segment_names(),
+/// `_qw.._qz`).
 ///
-/// Setup throws Error; points() and spine_angles() are noexcept and allocation-free.
+/// Setup throws Error; points() and upper_body_angles() are noexcept and allocation-free.
 template <typename S = double>
 class MvnSegmentPoses {
  public:
@@ -96,18 +97,18 @@ class MvnSegmentPoses {
       for (int c = 0; c < 3; ++c)
         position_[std::size_t(3 * s + c)] = find(std::string(segment_names()[std::size_t(s)]) + "_p" + "xyz"[c]);
     for (int c = 0; c < 4; ++c) quaternion_[std::size_t(c)] = find(std::string("Pelvis_q") + "wxyz"[c]);
-    if (missing_count == 0) {  // the spine's orientations are optional
-      for (std::size_t g = 0; g < spine_segment_count; ++g)
+    if (missing_count == 0) {  // the upper body's orientations are optional
+      for (std::size_t g = 0; g < upper_body_segment_count; ++g)
         for (int c = 0; c < 4; ++c) {
-          const std::string name = std::string(spine_segment_names()[g]) + "_q" + "wxyz"[c];
+          const std::string name = std::string(upper_body_segment_names()[g]) + "_q" + "wxyz"[c];
           Eigen::Index at = -1;
           for (std::size_t i = 0; i < columns.size(); ++i)
             if (columns[i] == name) {
               if (at >= 0) throw Error("MvnSegmentPoses: the column " + name + " appears twice");
               at = Eigen::Index(i);
             }
-          spine_[g * 4 + std::size_t(c)] = at;
-          has_spine_ = has_spine_ && at >= 0;
+          orientation_[g * 4 + std::size_t(c)] = at;
+          has_upper_body_ = has_upper_body_ && at >= 0;
         }
     }
     if (missing_count > 0)
@@ -118,48 +119,102 @@ class MvnSegmentPoses {
 
   /// The number of columns a sample has.
   [[nodiscard]] Eigen::Index columns() const noexcept { return columns_; }
-  /// Whether the poses have the orientations spine_angles() needs.
-  [[nodiscard]] bool has_spine() const noexcept { return has_spine_; }
+  /// Whether the poses have the orientations upper_body_angles() needs.
+  [[nodiscard]] bool has_upper_body() const noexcept { return has_upper_body_; }
 
-  /// The segments of the spine and the neck, from the pelvis up; joint j of spine_angles() is
-  /// between segments j and j + 1.
-  static constexpr std::size_t spine_segment_count = 7;
-  [[nodiscard]] static const std::array<const char*, spine_segment_count>& spine_segment_names() noexcept {
-    static const std::array<const char*, spine_segment_count> n = {"Pelvis", "L5", "L3", "T12", "T8", "Neck", "Head"};
+  /// The segments whose orientations upper_body_angles() reads.
+  static constexpr std::size_t upper_body_segment_count = 15;
+  [[nodiscard]] static const std::array<const char*, upper_body_segment_count>& upper_body_segment_names() noexcept {
+    static const std::array<const char*, upper_body_segment_count> n = {
+        "Pelvis",       "L5",           "L3",          "T12",          "T8",           "Neck",        "Head", "RightShoulder",
+        "RightUpperArm", "RightForeArm", "RightHand",  "LeftShoulder", "LeftUpperArm", "LeftForeArm", "LeftHand"};
     return n;
   }
+  /// The number of joints upper_body_angles() gives: MVN's first 14 (jL5S1 to jLeftWrist).
+  static constexpr std::size_t upper_body_joint_count = 14;
 
-  /// MVN's joint angles (degrees) of jL5S1, jL4L3, jL1T12, jT9T8, jT1C7 and jC1Head, each as
-  /// (x, y, z): the first 18 of MVN's 66 joint angles, which xsens_to_icub_map() maps to the
-  /// iCub's torso and neck. With R = R_parentᵀ R_child the joint's rotation in MVN's axes
-  /// (x forward, y left, z up), the angles are those of R = R_y(z) R_x(x) R_z(y): MVN's ZXY
-  /// sequence about its ISB axes, first about the lateral axis (z), then the forward (x), then the
-  /// spine's (y). On the ten put-aside-
-  /// box recordings, whose `joint_angles` files hold MVN's own values for the same trials sampled
-  /// at other instants, they agree within a median of 0.03 degrees (a test aligns the two by
-  /// normalised time). ok; not_initialised, `out` unchanged, if the poses lack a spine
-  /// orientation (has_spine()); invalid_input, `out` unchanged, for wrong sizes, non-finite
-  /// values or a quaternion whose squared norm is not 1 within 2 %.
-  [[nodiscard]] Status spine_angles(const Eigen::Ref<const Vector>& sample, Eigen::Ref<Vector> out) const noexcept {
-    if (!has_spine_) return Status::not_initialised;
-    if (sample.size() != columns_ || out.size() != 3 * Eigen::Index(spine_segment_count - 1)) return Status::invalid_input;
-    std::array<Eigen::Matrix<Scalar, 3, 3>, spine_segment_count> r;
-    for (std::size_t g = 0; g < spine_segment_count; ++g) {
-      const Eigen::Quaternion<Scalar> q(sample(spine_[4 * g]), sample(spine_[4 * g + 1]), sample(spine_[4 * g + 2]),
-                                        sample(spine_[4 * g + 3]));
+  /// MVN's joint angles (degrees) of its first 14 joints, each as (x, y, z), in MVN's order:
+  /// jL5S1, jL4L3, jL1T12, jT9T8, jT1C7, jC1Head, then jRightC7Shoulder, jRightShoulder,
+  /// jRightElbow, jRightWrist and the same on the left: the first 42 of MVN's 66 joint angles,
+  /// all that xsens_to_icub_map() maps to the iCub's torso, neck and arms.
+  ///
+  /// A joint's rotation from its parent segment to its child is R = (R_p F_p)ᵀ (R_c F_c), R_p
+  /// and R_c the segments' orientations and F_p, F_c each segment's joint-angle axes; the angles
+  /// are those of R = R_y(z) R_x(x) R_z(y) in MVN's axes (x forward, y left, z up): MVN's ZXY
+  /// sequence about its ISB axes, first about the lateral axis (z), then the forward one (x),
+  /// then the long one (y). The spine and the neck use the segments' own axes (F = I). The arms'
+  /// F are axis permutations (upper_body_frames()), found by matching the recorded joint angles
+  /// of three put-aside-box trials (demos 1, 5 and 9) among all 24 × 24 pairs of the 24 proper
+  /// axis permutations per joint; each segment then has the same F as a parent and as a child.
+  /// On all ten trials, whose `joint_angles` files hold MVN's own values of the same trials
+  /// sampled at other instants, the angles agree within a median of a tenth of a degree (a test
+  /// aligns the two by normalised time). ok; not_initialised, `out` unchanged, if the poses lack
+  /// an orientation (has_upper_body()); invalid_input, `out` unchanged, for wrong sizes,
+  /// non-finite values or a quaternion whose squared norm is not 1 within 2 %.
+  [[nodiscard]] Status upper_body_angles(const Eigen::Ref<const Vector>& sample, Eigen::Ref<Vector> out) const noexcept {
+    if (!has_upper_body_) return Status::not_initialised;
+    if (sample.size() != columns_ || out.size() != 3 * Eigen::Index(upper_body_joint_count)) return Status::invalid_input;
+    std::array<Eigen::Matrix<Scalar, 3, 3>, upper_body_segment_count> r;
+    for (std::size_t g = 0; g < upper_body_segment_count; ++g) {
+      const Eigen::Quaternion<Scalar> q(sample(orientation_[4 * g]), sample(orientation_[4 * g + 1]),
+                                        sample(orientation_[4 * g + 2]), sample(orientation_[4 * g + 3]));
       const Scalar norm2 = q.squaredNorm();
       if (!std::isfinite(norm2) || !(std::abs(norm2 - 1) <= Scalar(0.02))) return Status::invalid_input;
       r[g] = q.normalized().toRotationMatrix();
     }
     const Scalar deg = Scalar(180) / std::numbers::pi_v<Scalar>;
-    for (std::size_t j = 0; j + 1 < spine_segment_count; ++j) {
-      const Eigen::Matrix<Scalar, 3, 3> rel = r[j].transpose() * r[j + 1];
+    for (std::size_t j = 0; j < upper_body_joint_count; ++j) {
+      const UpperBodyJoint& joint = upper_body_joints()[j];
+      const Eigen::Matrix<Scalar, 3, 3> rel = (r[joint.parent] * frame(joint.parent_frame)).transpose() *
+                                              (r[joint.child] * frame(joint.child_frame));
       const Eigen::Index o = 3 * Eigen::Index(j);
       out(o) = deg * std::asin(std::clamp(-rel(1, 2), Scalar(-1), Scalar(1)));
       out(o + 1) = deg * std::atan2(rel(1, 0), rel(1, 1));
       out(o + 2) = deg * std::atan2(rel(0, 2), rel(2, 2));
     }
     return Status::ok;
+  }
+
+  /// The joints of upper_body_angles(): MVN's name, parent and child (indices into
+  /// upper_body_segment_names()) and the parent's and child's joint-angle axes (indices into
+  /// upper_body_frames()).
+  struct UpperBodyJoint {
+    const char* name;
+    std::size_t parent, child, parent_frame, child_frame;
+  };
+  [[nodiscard]] static const std::array<UpperBodyJoint, upper_body_joint_count>& upper_body_joints() noexcept {
+    static const std::array<UpperBodyJoint, upper_body_joint_count> j = {{{"jL5S1", 0, 1, 0, 0},
+                                                                        {"jL4L3", 1, 2, 0, 0},
+                                                                        {"jL1T12", 2, 3, 0, 0},
+                                                                        {"jT9T8", 3, 4, 0, 0},
+                                                                        {"jT1C7", 4, 5, 0, 0},
+                                                                        {"jC1Head", 5, 6, 0, 0},
+                                                                        {"jRightC7Shoulder", 4, 7, 1, 1},
+                                                                        {"jRightShoulder", 7, 8, 1, 2},
+                                                                        {"jRightElbow", 8, 9, 2, 3},
+                                                                        {"jRightWrist", 9, 10, 3, 3},
+                                                                        {"jLeftC7Shoulder", 4, 11, 4, 4},
+                                                                        {"jLeftShoulder", 11, 12, 4, 5},
+                                                                        {"jLeftElbow", 12, 13, 5, 6},
+                                                                        {"jLeftWrist", 13, 14, 6, 6}}};
+    return j;
+  }
+  /// The joint-angle axes F, signed permutation matrices written row by row: 0 the
+  /// segment's own; 1 a shoulder girdle's on the right (and T8's towards it), 2 the right upper
+  /// arm's, 3 the right forearm's and hand's; 4, 5, 6 the same on the left.
+  [[nodiscard]] static const std::array<Eigen::Matrix3i, 7>& upper_body_frames() noexcept {
+    static const std::array<Eigen::Matrix3i, 7> f = [] {
+      std::array<Eigen::Matrix3i, 7> m;
+      m[0] << 1, 0, 0, 0, 1, 0, 0, 0, 1;
+      m[1] << -1, 0, 0, 0, -1, 0, 0, 0, 1;
+      m[2] << -1, 0, 0, 0, 0, 1, 0, 1, 0;
+      m[3] << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+      m[4] << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+      m[5] << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+      m[6] << 0, -1, 0, 0, 0, 1, -1, 0, 0;
+      return m;
+    }();
+    return f;
   }
 
   /// The operator's points in the frame of the poses (MVN's global frame, z up). ok; or, with
@@ -233,8 +288,11 @@ class MvnSegmentPoses {
   Eigen::Index columns_;
   std::array<Eigen::Index, 3 * segment_count> position_{};
   std::array<Eigen::Index, 4> quaternion_{};
-  std::array<Eigen::Index, 4 * spine_segment_count> spine_{};
-  bool has_spine_ = true;
+  [[nodiscard]] static Eigen::Matrix<Scalar, 3, 3> frame(std::size_t f) noexcept {
+    return upper_body_frames()[f].template cast<Scalar>();
+  }
+  std::array<Eigen::Index, 4 * upper_body_segment_count> orientation_{};
+  bool has_upper_body_ = true;
 };
 
 /// A frame on the ground along a heading: x forward, y to the left, z up, its origin on the
