@@ -60,7 +60,7 @@ class MvnSegmentPoses {
   using Point3 = Eigen::Matrix<Scalar, 3, 1>;
   using Point2 = Eigen::Matrix<Scalar, 2, 1>;
 
-  /// The segments whose origins are read, in this order (segment()).
+  /// The segments whose origins are read, in this order (segment_names()).
   enum Segment : int {
     pelvis, head, right_upper_arm, right_fore_arm, right_hand, left_upper_arm, left_fore_arm, left_hand,
     right_upper_leg, right_lower_leg, right_foot, right_toe, left_upper_leg, left_lower_leg, left_foot, left_toe,
@@ -81,12 +81,7 @@ class MvnSegmentPoses {
     std::string missing;
     int missing_count = 0;
     const auto find = [&](const std::string& name) -> Eigen::Index {
-      Eigen::Index at = -1;
-      for (std::size_t i = 0; i < columns.size(); ++i) {
-        if (columns[i] != name) continue;
-        if (at >= 0) throw Error("MvnSegmentPoses: the column " + name + " appears twice");
-        at = Eigen::Index(i);
-      }
+      const Eigen::Index at = index_of(columns, name);
       if (at < 0) {
         if (missing_count < 8) missing += (missing.empty() ? "" : ", ") + name;
         ++missing_count;
@@ -100,13 +95,7 @@ class MvnSegmentPoses {
     if (missing_count == 0) {  // the upper body's orientations are optional
       for (std::size_t g = 0; g < upper_body_segment_count; ++g)
         for (int c = 0; c < 4; ++c) {
-          const std::string name = std::string(upper_body_segment_names()[g]) + "_q" + "wxyz"[c];
-          Eigen::Index at = -1;
-          for (std::size_t i = 0; i < columns.size(); ++i)
-            if (columns[i] == name) {
-              if (at >= 0) throw Error("MvnSegmentPoses: the column " + name + " appears twice");
-              at = Eigen::Index(i);
-            }
+          const Eigen::Index at = index_of(columns, std::string(upper_body_segment_names()[g]) + "_q" + "wxyz"[c]);
           orientation_[g * 4 + std::size_t(c)] = at;
           has_upper_body_ = has_upper_body_ && at >= 0;
         }
@@ -279,6 +268,16 @@ class MvnSegmentPoses {
       c += Scalar(m.mass_fraction) * (a + Scalar(m.com_fraction) * (p[std::size_t(m.to)] - a));
     }
     return c;
+  }
+  /// The column called `name`, or −1; throws Error if it appears twice.
+  [[nodiscard]] static Eigen::Index index_of(const std::vector<std::string>& columns, const std::string& name) {
+    Eigen::Index at = -1;
+    for (std::size_t i = 0; i < columns.size(); ++i) {
+      if (columns[i] != name) continue;
+      if (at >= 0) throw Error("MvnSegmentPoses: the column " + name + " appears twice");
+      at = Eigen::Index(i);
+    }
+    return at;
   }
   [[nodiscard]] static std::string segment_list() {
     std::string s;
