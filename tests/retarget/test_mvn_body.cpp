@@ -350,3 +350,62 @@ TEST_CASE("recorded Xsens segment poses give a standing operator's points in eve
     CHECK(lowest_hand < start.right_hand.z() - 0.5);
   }
 }
+
+#include "icub/operator.hpp"
+
+TEST_CASE("the iCub demo's recorded operator replays segment poses in the robot's axes", "[retarget][mvn]") {
+  // A synthetic recording, 1 s at 100 Hz, of an operator facing 0.5 rad left of the room's x axis:
+  // the right wrist moves 0.3 m forward (along their heading) and the trunk bends by 0.2 rad.
+  const double yaw = 0.5;
+  Demonstration poses;
+  poses.source = "synthetic poses";
+  poses.names = columns();
+  poses.time_s = Eigen::VectorXd::LinSpaced(101, 2.0, 3.0);  // does not start at 0
+  poses.values.resize(101, Eigen::Index(poses.names.size()));
+  const Eigen::Vector2d forward(std::cos(yaw), std::sin(yaw));
+  for (Eigen::Index k = 0; k < 101; ++k) {
+    Eigen::VectorXd s = body(4, yaw);
+    const double f = double(k) / 100;
+    Eigen::Vector3d hand = position(s, "RightHand");
+    hand.head<2>() += 0.3 * f * forward;
+    set_position(s, "RightHand", hand);
+    // L5 bent about the operator's lateral (left) axis, world frame: q = q_yaw · q_bend.
+    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) *
+                                 Eigen::Quaterniond(Eigen::AngleAxisd(0.2 * f, Eigen::Vector3d::UnitY()));
+    s(col("L5_qw")) = q.w(), s(col("L5_qx")) = q.x(), s(col("L5_qy")) = q.y(), s(col("L5_qz")) = q.z();
+    poses.values.row(k) = s.transpose();
+  }
+  const demo::RecordedOperator op(poses);
+  CHECK(op.duration_s() == Approx(1.0));
+  CHECK(op.source() == "synthetic poses");
+  const demo::HumanSample h0 = op.at(0), h1 = op.at(1), half = op.at(0.505), late = op.at(7);
+  // Forward is the robot's −x: the wrist's 0.3 m forward is −0.3 m in x, nothing sideways or up.
+  CHECK((h1.right_hand - h0.right_hand - Eigen::Vector3d(-0.3, 0, 0)).norm() < 1e-12);
+  CHECK((h1.left_hand - h0.left_hand).norm() < 1e-12);
+  // The right foot is on the robot's right (+y), the left on its left; the origin between them.
+  CHECK(h0.right_foot.y() > h0.left_foot.y() + 0.1);
+  CHECK((h0.right_foot + h0.left_foot).norm() < 1e-12);
+  // Replayed by linear interpolation and held after the end.
+  CHECK((half.right_hand - (h0.right_hand + 0.505 * (h1.right_hand - h0.right_hand))).norm() < 1e-12);
+  CHECK((late.right_hand - h1.right_hand).norm() == 0);
+  // The bend is jL5S1's lateral angle (z) and, undone above, jL4L3's; the rest stays 0.
+  CHECK(h1.joints(2) == Approx(0.2 * 180 / M_PI).epsilon(1e-9));
+  CHECK(h1.joints(5) == Approx(-0.2 * 180 / M_PI).epsilon(1e-9));
+  CHECK(std::abs(h0.joints(2)) < 1e-9);
+  CHECK(h1.joints.tail(24).cwiseAbs().maxCoeff() == 0);  // the legs are not computed
+
+  // A recording it refuses names itself and the sample.
+  Demonstration bad = poses;
+  bad.values(50, col("LeftHand_qx")) = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_WITH(demo::RecordedOperator(bad), Catch::Contains("synthetic poses: sample 51"));
+  bad = poses;
+  bad.values(7, col("Pelvis_qw")) *= 60;
+  CHECK_THROWS_WITH(demo::RecordedOperator(bad), Catch::Contains("synthetic poses: sample 8"));
+  bad = poses;
+  bad.names[std::size_t(col("Head_pz"))] = "Head_height";
+  CHECK_THROWS_WITH(demo::RecordedOperator(bad), Catch::Contains("synthetic poses: MvnSegmentPoses: 1 of the columns"));
+  bad = poses;
+  bad.time_s.resize(0);
+  bad.values.resize(0, bad.values.cols());
+  CHECK_THROWS_WITH(demo::RecordedOperator(bad), Catch::Contains("synthetic poses: no sample"));
+}
