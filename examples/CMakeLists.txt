@@ -151,6 +151,26 @@ if(PRESCIENT_BUILD_TESTS)
            -DDATA=${PROJECT_SOURCE_DIR}/../shared/data/promp-putasidebox/segment_poses
            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/demo_xsens_out -P ${PROJECT_SOURCE_DIR}/tests/eval/check_xsens_demo.cmake)
   set_tests_properties(demo.xsens_json PROPERTIES SKIP_REGULAR_EXPRESSION "PRESCIENT_SKIP")
+  # And on small synthetic recordings written by a test program, so that --xsens runs everywhere:
+  # the demo's JSON with no QP failure and no allocation, and recordings whose feet coincide
+  # refused with an error naming the file.
+  add_executable(write_xsens_poses ${PROJECT_SOURCE_DIR}/tests/eval/write_xsens_poses.cpp)
+  target_link_libraries(write_xsens_poses PRIVATE prescient_dev_flags)
+  set(xsens_poses ${CMAKE_CURRENT_BINARY_DIR}/xsens_poses)
+  add_test(NAME demo.xsens_write COMMAND write_xsens_poses ${xsens_poses})
+  add_test(NAME demo.xsens_write_coincident_feet COMMAND write_xsens_poses ${xsens_poses} --coincident-feet)
+  set_tests_properties(demo.xsens_write demo.xsens_write_coincident_feet PROPERTIES FIXTURES_SETUP xsens_poses)
+  add_test(NAME demo.xsens_synthetic_json COMMAND icub_prescient --xsens ${xsens_poses}/reach --train-demos 3 --json
+           --delay 0.25 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_xsens_synthetic_out)
+  string(REPLACE "\"delay_s\": 0.5, \"jitter_s\": 0.2" "\"delay_s\": 0.25, \"jitter_s\": 0.1" xsens_json "${demo_json}")
+  string(REPLACE "\"trials\": 2" "\"trials\": 1" xsens_json "${xsens_json}")
+  set_tests_properties(demo.xsens_synthetic_json PROPERTIES FIXTURES_REQUIRED xsens_poses PASS_REGULAR_EXPRESSION "${xsens_json}")
+  add_test(NAME demo.error.xsens_coincident_feet
+           COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient>
+           "-DARGS=--xsens!${xsens_poses}/put!--train-demos!3!--out!${CMAKE_CURRENT_BINARY_DIR}/demo_error_out" -DEXIT=1
+           "-DEXPECT=put/demo1.csv: IcubRetargeting: the operator's first sample cannot be retargeted .a value that is not finite, or feet that coincide."
+           -P ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
+  set_tests_properties(demo.error.xsens_coincident_feet PROPERTIES FIXTURES_REQUIRED xsens_poses)
   set(fail ${PROJECT_SOURCE_DIR}/tests/eval/expect_failure.cmake)
   # Bad options of the three tools: a clear error on stderr, nothing on stdout, a non-zero exit,
   # before any work. Each case: test name, tool, expected stderr, the arguments separated by '!'.

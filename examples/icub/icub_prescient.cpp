@@ -322,7 +322,7 @@ const char* const usage =
     "                      [--continuation-weight B] [--velocity-horizon S]\n"
     "                      [--method prescient|paper] [--xsens DIR] [--ramp-scale F]\n";
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
   Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -421,13 +421,27 @@ int main(int argc, char** argv) {
   }
   const int task_count = int(tasks_list.size());
   // Calls f with the operator of training demonstration d of task k, or of unseen trial `trial`.
+  // A recording the retargeting refuses (feet that coincide) is named in the error.
+  const auto naming = [](const demo::RecordedOperator& op, auto&& f) {
+    try {
+      return f();
+    } catch (const Error& e) {
+      throw Error(op.source() + ": " + e.what());
+    }
+  };
   const auto with_training_operator = [&](int k, int d, auto&& f) {
-    if (!recorded.empty()) return f(recorded[std::size_t(d)], recorded[std::size_t(d)].source());
+    if (!recorded.empty()) {
+      const demo::RecordedOperator& op = recorded[std::size_t(d)];
+      return naming(op, [&] { return f(op, op.source()); });
+    }
     return f(demo::SyntheticOperator(k, 1000u * unsigned(k) + unsigned(d)),
              demo::task_names()[std::size_t(k)] + " demo " + std::to_string(1000u * unsigned(k) + unsigned(d)));
   };
   const auto with_trial_operator = [&](int trial, auto&& f) {
-    if (!recorded.empty()) return f(recorded[std::size_t(o.train_demos + trial)]);
+    if (!recorded.empty()) {
+      const demo::RecordedOperator& op = recorded[std::size_t(o.train_demos + trial)];
+      return naming(op, [&] { return f(op); });
+    }
     return f(demo::SyntheticOperator(trial % task_count, 777000u + o.seed * 100u + unsigned(trial)));
   };
   // 1. Training: 6 demonstrations of each task (the paper's training set has 6 repetitions of
@@ -647,4 +661,8 @@ int main(int argc, char** argv) {
   std::printf("CSV traces of the %.2f s trials in %s/ (plot: scripts/plot_icub.py %s)\n", o.delay, o.out.c_str(), o.out.c_str());
   std::printf("wall time %.1f s\n", wall);
   return 0;
+} catch (const std::exception& e) {  // a recording the retargeting refuses, a file that cannot be written
+  std::fflush(stdout);
+  std::fprintf(stderr, "icub_prescient: %s\n", e.what());
+  return 1;
 }

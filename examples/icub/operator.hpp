@@ -243,7 +243,8 @@ class IcubRetargeting {
         is_error(com_.set_robot_feet(robot.state().frame_position(icub::left_sole).head<2>(),
                                      robot.state().frame_position(icub::right_sole).head<2>())) ||
         is_error(com_.start(y0.segment<2>(com_x), com_sample(h0))) || is_error(joints_.start(q0_, h0.joints)))
-      throw Error("IcubRetargeting: bad initial posture");
+      throw Error("IcubRetargeting: the operator's first sample cannot be retargeted (a value that is not finite, or feet "
+                  "that coincide)");
     q_ = q0_;
   }
 
@@ -255,7 +256,8 @@ class IcubRetargeting {
     if (is_error(right_.map(h.right_hand, y.segment<3>(r_hand_x))) ||
         is_error(left_.map(h.left_hand, y.segment<3>(l_hand_x))) || is_error(com_.map(com_sample(h), y.segment<2>(com_x))) ||
         is_error(joints_.map(h.joints, q_)))
-      throw Error("IcubRetargeting: the operator's sample cannot be retargeted");
+      throw Error("IcubRetargeting: the operator's sample cannot be retargeted (a value that is not finite, or feet that "
+                  "coincide)");
     y(waist_z) = waist0_r_ + waist_ratio * (h.pelvis_z - waist0_h_);
     for (int s = neck_pitch; s < count; ++s) y(s) = q_(joint_of(s));
     return y;
