@@ -394,10 +394,12 @@ TEST_CASE("retargeting the operator's joints, hands and CoM allocates nothing", 
 #include <string>
 #include <vector>
 
-TEST_CASE("reading the operator's points from MVN segment poses allocates nothing", "[realtime]") {
+TEST_CASE("reading the operator's points and joint angles from MVN segment poses allocates nothing", "[realtime]") {
   std::vector<std::string> names;
   for (const char* s : MvnSegmentPoses<double>::segment_names())
     for (const char* v : {"_px", "_py", "_pz", "_qw", "_qx", "_qy", "_qz"}) names.push_back(std::string(s) + v);
+  for (const char* s : {"L5", "L3", "T12", "T8", "Neck", "RightShoulder", "LeftShoulder"})  // the others are above
+    for (const char* v : {"_qw", "_qx", "_qy", "_qz"}) names.push_back(std::string(s) + v);
   const MvnSegmentPoses<double> poses(names);
   Eigen::VectorXd sample = Eigen::VectorXd::Zero(Eigen::Index(names.size()));
   for (Eigen::Index i = 0; i < sample.size(); ++i) sample(i) = 0.01 * double(i % 7) + 0.1 * double(i / 7);
@@ -405,7 +407,11 @@ TEST_CASE("reading the operator's points from MVN segment poses allocates nothin
     sample(Eigen::Index(7 * s + 3)) = 1;  // w = 1, x = y = z = 0: the identity
     sample.segment(Eigen::Index(7 * s + 4), 3).setZero();
   }
+  const Eigen::Index extra = Eigen::Index(7 * MvnSegmentPoses<double>::segment_count);
+  for (Eigen::Index g = 0; g < 7; ++g) sample.segment(extra + 4 * g, 4) << 1, 0, 0, 0;
   OperatorPoints<double> p, local;
+  REQUIRE(poses.has_upper_body());
+  Eigen::VectorXd angles(42);
   int ok = 0;
   const long count = allocations_in([&] {
     for (int tick = 0; tick < 500; ++tick) {
@@ -414,9 +420,12 @@ TEST_CASE("reading the operator's points from MVN segment poses allocates nothin
       sample(6) = std::sin(yaw / 2);
       ok += poses.points(sample, p) == Status::ok;
       local = HeadingFrame<double>::of(p).to_local(p);
+      ok += poses.upper_body_angles(sample, angles) == Status::ok;
     }
   });
-  CHECK(ok == 500);
+  CHECK(ok == 1000);
+  CHECK(angles.allFinite());
+  CHECK(std::abs(angles(1)) > 0);  // the pelvis's turn is jL5S1's twist
   CHECK(local.com.allFinite());
   CHECK(count == 0);
 }
