@@ -420,7 +420,6 @@ int main(int argc, char** argv) try {
     }
   }
   const int task_count = int(tasks_list.size());
-  // Calls f with the operator of training demonstration d of task k, or of unseen trial `trial`.
   // A recording the retargeting refuses (feet that coincide) is named in the error.
   const auto naming = [](const demo::RecordedOperator& op, auto&& f) {
     try {
@@ -429,6 +428,7 @@ int main(int argc, char** argv) try {
       throw Error(op.source() + ": " + e.what());
     }
   };
+  // Calls f with the operator of training demonstration d of task k, or of unseen trial `trial`.
   const auto with_training_operator = [&](int k, int d, auto&& f) {
     if (!recorded.empty()) {
       const demo::RecordedOperator& op = recorded[std::size_t(d)];
