@@ -133,9 +133,10 @@ if(PRESCIENT_BUILD_TESTS)
   set_tests_properties(eval.save_models_same_file PROPERTIES FIXTURES_REQUIRED "eval_tasks;saved_tasks")
   # The main demo, shortened: its JSON, no QP failure and no allocation in the control loops.
   set(pair "{\"compensation\": ${num}, \"no_compensation\": ${num}}")
+  set(peaks "{\"robot\": ${pair}, \"reference\": ${pair}, \"operator\": ${num}}")
   add_test(NAME demo.icub_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --out ${CMAKE_CURRENT_BINARY_DIR}/demo_test_out)
   set_tests_properties(demo.icub_json PROPERTIES PASS_REGULAR_EXPRESSION
-    "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2, \"train_demos\": 3}\n$")
+    "^{\"delay_s\": 0.5, \"jitter_s\": 0.2, \"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}, \"hands_first_round_trip_cm\": ${num}, \"tracking_without_delay\": {[^}]*}, \"table2_protocol\": {\"hands_cm\": ${pair}, \"com_cm\": ${pair}, \"waist_cm\": ${pair}, \"joints_rad\": ${pair}}, \"smoothness\": {\"hands_peak_speed_m_s\": ${peaks}, \"hands_peak_accel_m_s2\": ${peaks}, \"joints_peak_accel_rad_s2\": ${pair}, \"velocity_bound_share\": ${pair}}, \"tick_mean_us\": ${num}, \"tick_p99_us\": ${num}, \"qp_failures\": 0, \"allocations\": 0, \"trials\": 2, \"train_demos\": 3}\n$")
   # The paper's method in the same demo (PaperPredictorParts): the same JSON, no QP failure, no allocation.
   add_test(NAME demo.paper_json COMMAND icub_prescient --json --trials 2 --delay 0.5 --train-demos 3 --method paper
            --out ${CMAKE_CURRENT_BINARY_DIR}/demo_paper_out)

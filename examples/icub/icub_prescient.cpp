@@ -104,8 +104,31 @@ struct TrialResult {
   /// Its hands error counted only until the first command reaches the robot (the floor of that
   /// protocol).
   double ref_hands_first_delay_cm = 0;
+  /// How smoothly the robot moves (finite differences at 100 Hz of what it executed): the larger
+  /// hand's peak speed and acceleration, the largest joint acceleration, and the share of ticks
+  /// with a joint at its velocity bound. The same peaks of the reference its controller got,
+  /// and of the operator's retargeted commands.
+  double hands_peak_speed = 0, hands_peak_accel = 0, joints_peak_accel = 0, velocity_bound_share = 0;
+  double ref_hands_peak_speed = 0, ref_hands_peak_accel = 0;
+  double command_hands_peak_speed = 0, command_hands_peak_accel = 0;
   long qp_failures = 0, ticks = 0;
 };
+
+/// Peak speed [m/s] and acceleration [m/s^2] of the faster hand along a trace sampled every
+/// `dt` seconds (first and second finite differences).
+struct HandPeaks {
+  double speed = 0, accel = 0;
+};
+HandPeaks hand_peaks(const std::vector<Signals>& v, double dt) {
+  HandPeaks p;
+  for (std::size_t k = 1; k < v.size(); ++k)
+    for (const int h : {int(r_hand_x), int(l_hand_x)}) {
+      p.speed = std::max(p.speed, (v[k].segment<3>(h) - v[k - 1].segment<3>(h)).norm() / dt);
+      if (k + 1 < v.size())
+        p.accel = std::max(p.accel, (v[k + 1].segment<3>(h) - 2 * v[k].segment<3>(h) + v[k - 1].segment<3>(h)).norm() / (dt * dt));
+    }
+  return p;
+}
 
 struct Timing {
   std::vector<double> us;  // per control tick: predictor + controller
@@ -207,6 +230,8 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
   std::vector<Signals> commands(static_cast<std::size_t>(ticks)), seen(static_cast<std::size_t>(ticks)),
       sent(static_cast<std::size_t>(ticks));
   std::vector<char> received(static_cast<std::size_t>(ticks), 0);  // a command has reached the robot
+  std::vector<Signals> executed(static_cast<std::size_t>(ticks));     // the robot's own signals
+  Eigen::MatrixXd joints(model.joints(), ticks);                       // its joint angles
   Eigen::VectorXd reference = robot.current_signals(), y(count);
   const Signals initial = robot.current_signals();
   TrialResult r;
@@ -233,6 +258,8 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
       sent[std::size_t(k)] = reference;
       received[std::size_t(k)] = predictor.receiver().has_sample();
       y = robot.current_signals();
+      executed[std::size_t(k)] = y;
+      joints.col(k) = robot.q();
       static_cast<void>(backward.send(now, y));
       backward.receive(now, [&](const Packet<double>& p) { static_cast<void>(view.receive(p, now)); });
       seen[std::size_t(k)] = view.has_sample() ? Signals(view.newest()) : initial;
@@ -262,6 +289,26 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
   r.ref_waist_cm = 100 * ref(waist_z);
   r.ref_joints_rad = ref.segment(neck_pitch, count - neck_pitch).mean();
   r.ref_hands_first_delay_cm = 100 * (sq_ref_first / double(ticks)).sqrt().segment(r_hand_x, 6).mean();
+  const HandPeaks robot_peaks = hand_peaks(executed, 0.01), ref_peaks = hand_peaks(sent, 0.01),
+                  command_peaks = hand_peaks(commands, 0.01);
+  r.hands_peak_speed = robot_peaks.speed;
+  r.hands_peak_accel = robot_peaks.accel;
+  r.ref_hands_peak_speed = ref_peaks.speed;
+  r.ref_hands_peak_accel = ref_peaks.accel;
+  r.command_hands_peak_speed = command_peaks.speed;
+  r.command_hands_peak_accel = command_peaks.accel;
+  long at_bound = 0;
+  for (long k = 1; k < ticks; ++k) {
+    bool bound = false;
+    for (int j = 0; j < model.joints(); ++j) {
+      const double v = std::abs(joints(j, k) - joints(j, k - 1)) / 0.01;
+      bound = bound || v >= 0.999 * model.joint(j).velocity_rad_s;
+      if (k + 1 < ticks)
+        r.joints_peak_accel = std::max(r.joints_peak_accel, std::abs(joints(j, k + 1) - 2 * joints(j, k) + joints(j, k - 1)) / 1e-4);
+    }
+    at_bound += bound;
+  }
+  r.velocity_bound_share = ticks > 1 ? double(at_bound) / double(ticks - 1) : 0.0;
   r.ticks = ticks;
   if (trace) {
     for (long k = 0; k < ticks; ++k) {
@@ -561,11 +608,22 @@ int main(int argc, char** argv) try {
     const std::string table2 = "{\"hands_cm\": " + ref_pair(&TrialResult::ref_hands_cm) + ", \"com_cm\": " +
                                ref_pair(&TrialResult::ref_com_cm) + ", \"waist_cm\": " + ref_pair(&TrialResult::ref_waist_cm) +
                                ", \"joints_rad\": " + ref_pair(&TrialResult::ref_joints_rad) + "}";
+    const auto peak = [&](double TrialResult::*m, double TrialResult::*ref, double TrialResult::*command) {
+      return "{\"robot\": " + pair(m) + ", \"reference\": " + pair(ref) + ", \"operator\": " +
+             fmt(field(main_row.plain, command).mean, 4) + "}";
+    };
+    const std::string smooth =
+        "{\"hands_peak_speed_m_s\": " +
+        peak(&TrialResult::hands_peak_speed, &TrialResult::ref_hands_peak_speed, &TrialResult::command_hands_peak_speed) +
+        ", \"hands_peak_accel_m_s2\": " +
+        peak(&TrialResult::hands_peak_accel, &TrialResult::ref_hands_peak_accel, &TrialResult::command_hands_peak_accel) +
+        ", \"joints_peak_accel_rad_s2\": " + pair(&TrialResult::joints_peak_accel) +
+        ", \"velocity_bound_share\": " + pair(&TrialResult::velocity_bound_share) + "}";
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
-                "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d, \"train_demos\": %d}\n",
+                "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"smoothness\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d, \"train_demos\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
                 pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
-                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials, o.train_demos);
+                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), smooth.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials, o.train_demos);
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)%s\n",
@@ -608,6 +666,17 @@ int main(int argc, char** argv) try {
     std::printf("hands ratio compensated / not: %.2f (the first round trip alone, which no prediction can show\n"
                 "earlier, is %.2f cm without compensation: a floor of %.2f on this ratio)\n\n",
                 ratio, first, first / field(row.plain, &TrialResult::hands_cm).mean);
+    const auto mean_of = [&](const std::vector<TrialResult>& v, double TrialResult::*m) { return field(v, m).mean; };
+    std::printf("smoothness, compensated / not (finite differences at 100 Hz, peaks averaged over the trials): the\n"
+                "robot's hands peak at %.2f / %.2f m/s and %.0f / %.0f m/s^2 (the operator's commands: %.2f m/s, %.1f m/s^2;\n"
+                "the controller's reference: %.2f / %.2f m/s); its joints peak at %.0f / %.0f rad/s^2 and sit at a velocity\n"
+                "bound in %.1f / %.1f %% of the periods\n\n",
+                mean_of(row.comp, &TrialResult::hands_peak_speed), mean_of(row.plain, &TrialResult::hands_peak_speed),
+                mean_of(row.comp, &TrialResult::hands_peak_accel), mean_of(row.plain, &TrialResult::hands_peak_accel),
+                mean_of(row.plain, &TrialResult::command_hands_peak_speed), mean_of(row.plain, &TrialResult::command_hands_peak_accel),
+                mean_of(row.comp, &TrialResult::ref_hands_peak_speed), mean_of(row.plain, &TrialResult::ref_hands_peak_speed),
+                mean_of(row.comp, &TrialResult::joints_peak_accel), mean_of(row.plain, &TrialResult::joints_peak_accel),
+                100 * mean_of(row.comp, &TrialResult::velocity_bound_share), 100 * mean_of(row.plain, &TrialResult::velocity_bound_share));
     std::printf("the paper's Table 2 protocol: forward delay only (Eq. (17)), the controller's reference vs the\n"
                 "operator's retargeted command now (no backward delay, no tracking error)\n");
     table_header();

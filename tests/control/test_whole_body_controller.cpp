@@ -84,37 +84,87 @@ TEST_CASE("joint limits and velocity bounds hold under an unreachable reference"
   CHECK(c.step(Eigen::VectorXd::Zero(5)) == Status::invalid_input);
 }
 
-TEST_CASE("out-of-reach hand targets do not drive the elbows and wrists to their bounds", "[control]") {
-  // Both hands 15 cm further forward than they start, a few centimetres beyond the arms' reach;
-  // the postures' references stay at the standing posture. The damped levels
-  // (WholeBodySettings::qp) reach as far as the undamped ones without spending the elbows and
-  // wrists on the last millimetres. (The neck still goes to its limit here: with the arms
-  // stretched it is what is left to keep the CoM, at a higher level, in place.)
-  const auto model = icub::model();
-  const auto run = [&](double regularisation) {
-    WholeBodySettings s;
-    s.qp.regularisation = regularisation;
-    WholeBodyController c(model, s);
-    c.reset(icub::standing_posture());
-    const Eigen::VectorXd start = c.current_signals();
-    Eigen::VectorXd ref = start;
-    for (int k = 0; k < 300; ++k) {
-      const double e = std::min(1.0, k / 150.0);
-      ref(r_hand_x) = start(r_hand_x) - 0.15 * e;
-      ref(l_hand_x) = start(l_hand_x) - 0.15 * e;
-      REQUIRE(is_success(c.step(ref)));
+namespace wbc_test {
+
+/// Both hands 15 cm further forward than they start, a few centimetres beyond the arms' reach,
+/// over 1.5 s, then held for 1.5 s; the postures' references stay at the standing posture.
+/// Returns the tracking error at the end. `reversals` counts, over every joint and period, the
+/// acceleration changing sign with more than 2 rad/s² on both sides (a period-two oscillation
+/// counts once per period); `rms_acceleration` is over every joint and period (rad/s²).
+struct OutOfReach {
+  TrackingError end;
+  long reversals = 0;
+  double rms_acceleration = 0;
+};
+inline OutOfReach out_of_reach(const KinematicTree& model, const WholeBodySettings& s) {
+  WholeBodyController c(model, s);
+  c.reset(icub::standing_posture());
+  const Eigen::VectorXd start = c.current_signals();
+  Eigen::VectorXd ref = start, before = c.q(), v_before = Eigen::VectorXd::Zero(model.joints()),
+                  dv_before = v_before;
+  OutOfReach r;
+  double sum = 0;
+  const int ticks = 300;
+  for (int k = 0; k < ticks; ++k) {
+    const double e = std::min(1.0, k / 150.0);
+    ref(r_hand_x) = start(r_hand_x) - 0.15 * e;
+    ref(l_hand_x) = start(l_hand_x) - 0.15 * e;
+    REQUIRE(is_success(c.step(ref)));
+    const Eigen::VectorXd v = (c.q() - before) / s.period_s, dv = v - v_before;
+    for (int j = 0; j < model.joints(); ++j) {
+      const double threshold = 2.0 * s.period_s;  // 2 rad/s² over one period
+      r.reversals += k > 1 && dv(j) * dv_before(j) < 0 && std::abs(dv(j)) > threshold && std::abs(dv_before(j)) > threshold;
+      sum += dv(j) * dv(j) / (s.period_s * s.period_s);
     }
-    return c.tracking_error();
-  };
-  const auto damped = run(WholeBodySettings{}.qp.regularisation);
-  const auto undamped = run(1e-12);
+    before = c.q();
+    v_before = v;
+    dv_before = dv;
+  }
+  r.end = c.tracking_error();
+  r.rms_acceleration = std::sqrt(sum / double(ticks * model.joints()));
+  return r;
+}
+
+}  // namespace wbc_test
+
+TEST_CASE("out-of-reach hand targets drive the elbows and wrists to their bounds more slowly with damping", "[control]") {
+  // The damped levels (WholeBodySettings::qp) reach as far as the undamped ones and spend the
+  // elbows and wrists on the last millimetres more slowly. They still spend them: the hands are
+  // on a higher level, and an unreachable target keeps asking for motion. (Before the smoothing
+  // of level 4 the damped controller seemed to hold the arms, at 0.63 rad against 1.57: it was
+  // oscillating at the velocity bounds, which the next test checks. The neck still goes to its
+  // limit here: with the arms stretched it is what is left to keep the CoM, on a higher level,
+  // in place.)
+  const auto model = icub::model();
+  WholeBodySettings undamped_settings;
+  undamped_settings.qp.regularisation = 1e-12;
+  const auto damped = wbc_test::out_of_reach(model, WholeBodySettings{}).end;
+  const auto undamped = wbc_test::out_of_reach(model, undamped_settings).end;
   CAPTURE(damped.head_rad, damped.arms_rad, damped.right_hand_m, undamped.head_rad, undamped.arms_rad,
           undamped.right_hand_m);
   CHECK(damped.right_hand_m > 0.02);                          // out of reach indeed
   CHECK(damped.right_hand_m < undamped.right_hand_m + 0.005);  // reaches as far
-  CHECK(damped.arms_rad < 0.5 * undamped.arms_rad);           // what the damping prevents
+  CHECK(damped.arms_rad < 0.6 * undamped.arms_rad);           // what the damping slows down
   CHECK(damped.head_rad <= undamped.head_rad);
   CHECK(damped.feet_m < 1e-3);
+}
+
+TEST_CASE("the smoothing of level 4 stops the joints oscillating at their velocity bounds", "[control]") {
+  // Without the smoothing (smoothing_weight 0), the same out-of-reach reach oscillates: joint
+  // velocities flip between their bounds every period, with accelerations of 400 rad/s². With
+  // the defaults, the accelerations stay small and hardly change sign.
+  const auto model = icub::model();
+  WholeBodySettings off;
+  off.smoothing_weight = 0;
+  const auto smooth = wbc_test::out_of_reach(model, WholeBodySettings{});
+  const auto rough = wbc_test::out_of_reach(model, off);
+  CAPTURE(smooth.reversals, smooth.rms_acceleration, rough.reversals, rough.rms_acceleration);
+  CHECK(rough.reversals > 1000);
+  CHECK(rough.rms_acceleration > 50);
+  CHECK(smooth.reversals < 100);
+  CHECK(smooth.rms_acceleration < 10);
+  CHECK(smooth.end.right_hand_m < rough.end.right_hand_m + 0.002);  // reaches as far
+  CHECK(smooth.end.feet_m < 1e-3);
 }
 
 namespace wbc_test {
@@ -228,5 +278,9 @@ TEST_CASE("settings that would freeze the robot or corrupt its bounds are refuse
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.polygon_gain = 0; })), Contains("polygon_gain must be in (0, 1]"));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.gain = INFINITY; })), Contains("period and gain must be finite"));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.qp.tolerance = -1; })), Contains("HierarchicalQP: settings need"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.smoothing_weight = -1; })),
+                    Contains("smoothing_weight must be finite and >= 0"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.smoothing_weight = std::nan(""); })),
+                    Contains("smoothing_weight must be finite and >= 0"));
   CHECK_NOTHROW(WholeBodyController(model, with([](auto& s) { s.com_margin_m = 0, s.limit_margin_rad = 0, s.polygon_gain = 1; })));
 }

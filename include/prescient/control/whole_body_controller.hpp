@@ -79,7 +79,20 @@ struct WholeBodySettings {
   /// 0.06 rad and the elbows' and wrists' from 1.07 to 0.47 rad, for 0.02 cm more hand error
   /// (docs/icub.md). Reaching forward beyond the arms, the neck still goes to its limit: with the
   /// arms stretched it is what is left to hold the CoM, on a higher level.
-  HierarchicalQPSettings qp{.regularisation = 1e-3};
+  ///
+  /// The regularisation is 3e-3 since the smoothing below came in (1e-3 before). Together they
+  /// remove the chatter described there, for 10 % more hand error (docs/icub.md, "Smoothness").
+  HierarchicalQPSettings qp{.regularisation = 3e-3};
+  /// Level 4 also holds each joint's velocity near the previous period's: one row
+  /// q̇_j = q̇_j(previous) per joint, with this weight (0 turns it off). It penalises the
+  /// joints' acceleration. Without it, the strict hierarchy can make the joint velocities so
+  /// sensitive to the posture that the loop turns unstable. The symptoms are a period-two
+  /// oscillation, q̇ flipping between the velocity bounds every period, and joint accelerations
+  /// of 400 rad/s². In the case examined, two joints sat at their position limits, and freeing
+  /// either one made the loop stable. Without the postures level the oscillation was gone too.
+  /// On the demo's 60 training demonstrations, RMS joint acceleration was 81 rad/s² before the
+  /// change and 2.4 rad/s² after (docs/icub.md).
+  double smoothing_weight = 3.0;
 };
 
 /// Per-task tracking error after a step (the paper's Fig. S12 kind of figure).
@@ -94,12 +107,13 @@ struct TrackingError {
 ///   level 1: both feet fixed (6 + 6 rows)
 ///   level 2: CoM ground projection (2 rows; on level 1 with WholeBodySettings::feet_first false)
 ///   level 3: hands positions (w = 1), waist height (w = 0.65)
-///   level 4: head posture (w = 1), torso (0.72), elbows and wrists (0.11)
+///   level 4: head posture (w = 1), torso (0.72), elbows and wrists (0.11); every joint's
+///            velocity near the previous period's (WholeBodySettings::smoothing_weight, 3)
 /// solves it with HierarchicalQP, and integrates the robot state. Allocation-free after
 /// construction; step() is noexcept.
 class WholeBodyController {
  public:
-  using QP = HierarchicalQP<48, 96, 6>;
+  using QP = HierarchicalQP<48, 128, 6>;
 
   /// Keeps a reference to `tree`, which must outlive the controller (a temporary is refused at
   /// compile time).
@@ -129,6 +143,8 @@ class WholeBodyController {
     for (const double w : {settings.hand_weight, settings.waist_weight, settings.head_weight, settings.torso_weight, settings.arm_weight})
       if (!positive(w))
         throw Error("WholeBodyController: task weights must be finite and > 0, got " + std::to_string(w));
+    if (!nonnegative(settings.smoothing_weight))
+      throw Error("WholeBodyController: smoothing_weight must be finite and >= 0, got " + std::to_string(settings.smoothing_weight));
   }
   WholeBodyController(const KinematicTree&&, WholeBodySettings = {}) = delete;
 
@@ -148,6 +164,7 @@ class WholeBodyController {
       foot_rot_[f] = state_.frame_rotation(frame);
     }
     build_polygon();
+    velocity_.setZero();  // at rest
     has_previous_ = false;
     reference_ = current_signals();
   }
@@ -230,11 +247,30 @@ class WholeBodyController {
       const double w = sig <= neck_yaw ? s_.head_weight : sig <= torso_yaw ? s_.torso_weight : s_.arm_weight;
       add(qp.add_task(postures, row_, Eigen::Matrix<double, 1, 1>(ff(sig) + k * (reference(sig) - q_(j))), w));
     }
-    if (is_error(st)) return st;
+    // Level 4 too: each joint's velocity near the previous period's (WholeBodySettings::smoothing_weight).
+    if (s_.smoothing_weight > 0) {
+      for (int j = 0; j < tree_->joints(); ++j) {
+        row_.setZero();
+        row_(6 + j) = 1;
+        add(qp.add_task(postures, row_, Eigen::Matrix<double, 1, 1>(velocity_(j)), s_.smoothing_weight));
+      }
+    }
+    // On an error the robot does not move: its velocity is zero.
+    if (is_error(st)) {
+      velocity_.setZero();
+      return st;
+    }
     const Status solved = qp.solve(nu_);
-    if (is_error(solved)) return solved;
+    if (is_error(solved)) {
+      velocity_.setZero();
+      return solved;
+    }
     integrate(base_, q_, nu_, dt);
-    if (const Status moved = state_.update(base_, q_); is_error(moved)) return moved;
+    if (const Status moved = state_.update(base_, q_); is_error(moved)) {
+      velocity_.setZero();
+      return moved;
+    }
+    velocity_ = nu_.tail(tree_->joints());
     return solved;
   }
 
@@ -313,6 +349,7 @@ class WholeBodyController {
   std::unique_ptr<QP> qp_;
   Eigen::Isometry3d base_ = Eigen::Isometry3d::Identity();
   Eigen::VectorXd q_, nu_;
+  Eigen::Matrix<double, icub::joint_count, 1> velocity_ = Eigen::Matrix<double, icub::joint_count, 1>::Zero();  ///< The last period's joint velocities.
   Eigen::Matrix<double, 6, Eigen::Dynamic> jf_;
   Eigen::Matrix<double, 3, Eigen::Dynamic> jc_;
   Eigen::Matrix<double, 38, 1> lo_, hi_;
