@@ -106,9 +106,12 @@ struct TrialResult {
   double ref_hands_first_delay_cm = 0;
   /// How smoothly the robot moves (finite differences at 100 Hz of what it executed): the larger
   /// hand's peak speed and acceleration, the largest joint acceleration, and the share of ticks
-  /// with a joint at its velocity bound. The same peaks of the reference its controller got,
+  /// with a joint at its velocity bound (and reversal_share). The same peaks of the reference its controller got,
   /// and of the operator's retargeted commands.
   double hands_peak_speed = 0, hands_peak_accel = 0, joints_peak_accel = 0, velocity_bound_share = 0;
+  /// The share of joint-periods whose acceleration changes sign with more than 2 rad/s² on both
+  /// sides: a joint oscillating every period counts in each one.
+  double reversal_share = 0;
   double ref_hands_peak_speed = 0, ref_hands_peak_accel = 0;
   double command_hands_peak_speed = 0, command_hands_peak_accel = 0;
   long qp_failures = 0, ticks = 0;
@@ -297,7 +300,7 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
   r.ref_hands_peak_accel = ref_peaks.accel;
   r.command_hands_peak_speed = command_peaks.speed;
   r.command_hands_peak_accel = command_peaks.accel;
-  long at_bound = 0;
+  long at_bound = 0, reversals = 0;
   for (long k = 1; k < ticks; ++k) {
     bool bound = false;
     for (int j = 0; j < model.joints(); ++j) {
@@ -305,10 +308,16 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
       bound = bound || v >= 0.999 * model.joint(j).velocity_rad_s;
       if (k + 1 < ticks)
         r.joints_peak_accel = std::max(r.joints_peak_accel, std::abs(joints(j, k + 1) - 2 * joints(j, k) + joints(j, k - 1)) / 1e-4);
+      if (k >= 2 && k + 1 < ticks) {  // accelerations over (k-2, k-1, k) and (k-1, k, k+1), rad/s²
+        const double a0 = (joints(j, k) - 2 * joints(j, k - 1) + joints(j, k - 2)) / 1e-4;
+        const double a1 = (joints(j, k + 1) - 2 * joints(j, k) + joints(j, k - 1)) / 1e-4;
+        reversals += a0 * a1 < 0 && std::abs(a0) > 2 && std::abs(a1) > 2;
+      }
     }
     at_bound += bound;
   }
   r.velocity_bound_share = ticks > 1 ? double(at_bound) / double(ticks - 1) : 0.0;
+  r.reversal_share = ticks > 3 ? double(reversals) / double((ticks - 3) * model.joints()) : 0.0;
   r.ticks = ticks;
   if (trace) {
     for (long k = 0; k < ticks; ++k) {
@@ -618,7 +627,8 @@ int main(int argc, char** argv) try {
         ", \"hands_peak_accel_m_s2\": " +
         peak(&TrialResult::hands_peak_accel, &TrialResult::ref_hands_peak_accel, &TrialResult::command_hands_peak_accel) +
         ", \"joints_peak_accel_rad_s2\": " + pair(&TrialResult::joints_peak_accel) +
-        ", \"velocity_bound_share\": " + pair(&TrialResult::velocity_bound_share) + "}";
+        ", \"velocity_bound_share\": " + pair(&TrialResult::velocity_bound_share) +
+        ", \"acceleration_reversal_share\": " + pair(&TrialResult::reversal_share) + "}";
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
                 "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"smoothness\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d, \"train_demos\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
@@ -670,13 +680,15 @@ int main(int argc, char** argv) try {
     std::printf("smoothness, compensated / not (finite differences at 100 Hz, peaks averaged over the trials): the\n"
                 "robot's hands peak at %.2f / %.2f m/s and %.0f / %.0f m/s^2 (the operator's commands: %.2f m/s, %.1f m/s^2;\n"
                 "the controller's reference: %.2f / %.2f m/s); its joints peak at %.0f / %.0f rad/s^2 and sit at a velocity\n"
-                "bound in %.1f / %.1f %% of the periods\n\n",
+                "bound in %.1f / %.1f %% of the periods; their acceleration reverses (> 2 rad/s^2 either way) in %.2f / %.2f %%\n"
+                "of the joint-periods\n\n",
                 mean_of(row.comp, &TrialResult::hands_peak_speed), mean_of(row.plain, &TrialResult::hands_peak_speed),
                 mean_of(row.comp, &TrialResult::hands_peak_accel), mean_of(row.plain, &TrialResult::hands_peak_accel),
                 mean_of(row.plain, &TrialResult::command_hands_peak_speed), mean_of(row.plain, &TrialResult::command_hands_peak_accel),
                 mean_of(row.comp, &TrialResult::ref_hands_peak_speed), mean_of(row.plain, &TrialResult::ref_hands_peak_speed),
                 mean_of(row.comp, &TrialResult::joints_peak_accel), mean_of(row.plain, &TrialResult::joints_peak_accel),
-                100 * mean_of(row.comp, &TrialResult::velocity_bound_share), 100 * mean_of(row.plain, &TrialResult::velocity_bound_share));
+                100 * mean_of(row.comp, &TrialResult::velocity_bound_share), 100 * mean_of(row.plain, &TrialResult::velocity_bound_share),
+                100 * mean_of(row.comp, &TrialResult::reversal_share), 100 * mean_of(row.plain, &TrialResult::reversal_share));
     std::printf("the paper's Table 2 protocol: forward delay only (Eq. (17)), the controller's reference vs the\n"
                 "operator's retargeted command now (no backward delay, no tracking error)\n");
     table_header();

@@ -79,20 +79,19 @@ struct WholeBodySettings {
   /// 0.06 rad and the elbows' and wrists' from 1.07 to 0.47 rad, for 0.02 cm more hand error
   /// (docs/icub.md). Reaching forward beyond the arms, the neck still goes to its limit: with the
   /// arms stretched it is what is left to hold the CoM, on a higher level.
-  ///
-  /// The regularisation is 3e-3 since the smoothing below came in (1e-3 before). Together they
-  /// remove the chatter described there, for 10 % more hand error (docs/icub.md, "Smoothness").
-  HierarchicalQPSettings qp{.regularisation = 3e-3};
+  HierarchicalQPSettings qp{.regularisation = 1e-3};
   /// Level 4 also holds each joint's velocity near the previous period's: one row
   /// q̇_j = q̇_j(previous) per joint, with this weight (0 turns it off). It penalises the
   /// joints' acceleration. Without it, the strict hierarchy can make the joint velocities so
   /// sensitive to the posture that the loop turns unstable. The symptoms are a period-two
   /// oscillation, q̇ flipping between the velocity bounds every period, and joint accelerations
-  /// of 400 rad/s². In the case examined, two joints sat at their position limits, and freeing
-  /// either one made the loop stable. Without the postures level the oscillation was gone too.
-  /// On the demo's 60 training demonstrations, RMS joint acceleration was 81 rad/s² before the
-  /// change and 2.4 rad/s² after (docs/icub.md).
-  double smoothing_weight = 3.0;
+  /// of 400 rad/s². Without the postures level the oscillation was gone too. Over the demo's 60
+  /// training demonstrations, weight 1 lowers the RMS joint acceleration from 81 to 4.3 rad/s².
+  /// Over the 10 Xsens recordings it lowers it from 27 to 11 rad/s², for an elbows-and-wrists
+  /// error of 0.10 rad instead of 0.046. The hands, CoM and waist keep their accuracy, because they
+  /// are on higher levels. A larger weight smooths more and makes the postures lag more
+  /// (docs/icub.md, "Smoothness").
+  double smoothing_weight = 1.0;
 };
 
 /// Per-task tracking error after a step (the paper's Fig. S12 kind of figure).
@@ -108,7 +107,7 @@ struct TrackingError {
 ///   level 2: CoM ground projection (2 rows; on level 1 with WholeBodySettings::feet_first false)
 ///   level 3: hands positions (w = 1), waist height (w = 0.65)
 ///   level 4: head posture (w = 1), torso (0.72), elbows and wrists (0.11); every joint's
-///            velocity near the previous period's (WholeBodySettings::smoothing_weight, 3)
+///            velocity near the previous period's (WholeBodySettings::smoothing_weight, 1)
 /// solves it with HierarchicalQP, and integrates the robot state. Allocation-free after
 /// construction; step() is noexcept.
 class WholeBodyController {
