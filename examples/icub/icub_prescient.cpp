@@ -461,19 +461,14 @@ int main(int argc, char** argv) try {
   // The operators: the synthetic one performing the paper's 11 tasks, or recordings of one task.
   std::vector<std::string> tasks_list = demo::task_names();
   std::vector<demo::RecordedOperator> recorded;
-  if (!o.xsens.empty()) {
-    try {
-      const Task task = read_task_folder(o.xsens);
-      if (int(task.demonstrations.size()) <= o.train_demos)
-        throw Error(o.xsens + ": " + std::to_string(task.demonstrations.size()) + " recordings; --xsens needs more than --train-demos (" +
-                    std::to_string(o.train_demos) + "): those to learn from, and at least one to teleoperate");
-      for (const Demonstration& d : task.demonstrations) recorded.emplace_back(d);
-      tasks_list = {task.name};
-      o.trials = int(recorded.size()) - o.train_demos;
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "icub_prescient: %s\n", e.what());
-      return 1;
-    }
+  if (!o.xsens.empty()) {  // errors (a missing folder, too few recordings) reach main's handler: exit 1
+    const Task task = read_task_folder(o.xsens);
+    if (int(task.demonstrations.size()) <= o.train_demos)
+      throw Error(o.xsens + ": " + std::to_string(task.demonstrations.size()) + " recordings; --xsens needs more than --train-demos (" +
+                  std::to_string(o.train_demos) + "): those to learn from, and at least one to teleoperate");
+    for (const Demonstration& d : task.demonstrations) recorded.emplace_back(d);
+    tasks_list = {task.name};
+    o.trials = int(recorded.size()) - o.train_demos;
   }
   const int task_count = int(tasks_list.size());
   // A recording the retargeting refuses (feet that coincide) is named in the error.
