@@ -208,11 +208,14 @@ LoopFigures closed_loop(const KinematicTree& model, const WholeBodySettings& s, 
 TEST_CASE("CoM reference jumps the joints cannot follow do not slide the feet", "[control]") {
   // Random jumps of up to ±3 cm in the CoM reference every 0.5 s for 20 s, as when delayed
   // commands resume after an outage. With the feet on a level of their own (the default) they
-  // hold; sharing a level with the CoM, the compromise slides them (by 15 mm in this run).
+  // hold; sharing a level with the CoM, the compromise slides them (by 15 mm in this run). The
+  // jumps are passed on within one period here (no feed-forward limit), as before the limit
+  // existed; with the default limit the shared level slid them by 1.6 mm.
   const auto model = icub::model();
   const auto worst_feet = [&](bool feet_first) {
     WholeBodySettings s;
     s.feet_first = feet_first;
+    s.feedforward_limit_m_s = INFINITY;
     std::mt19937 rng(1);
     std::uniform_real_distribution<double> u(-0.03, 0.03);
     const auto f = wbc_test::closed_loop(model, s, 2000, [&](int k, const wbc_test::Small& start, wbc_test::Small& ref) {
@@ -259,6 +262,37 @@ static_assert(!std::is_constructible_v<WholeBodyController, KinematicTree>);
 static_assert(!std::is_constructible_v<WholeBodyController, KinematicTree, WholeBodySettings>);
 static_assert(std::is_constructible_v<WholeBodyController, const KinematicTree&, WholeBodySettings>);
 
+TEST_CASE("a jump of a hand's reference is not followed within one period", "[control]") {
+  // A delayed packet arriving after a burst moves the reference by centimetres at once. The
+  // feed-forward velocity is limited (WholeBodySettings::feedforward_limit_m_s), so the hand
+  // moves at most (limit + gain × jump) × period in the first period, and the error feedback
+  // takes it the rest of the way. Without the limit the hand covers most of the jump at once.
+  const auto model = icub::model();
+  const auto first_and_last = [&](double limit) {
+    WholeBodySettings s;
+    s.feedforward_limit_m_s = limit;
+    WholeBodyController c(model, s);
+    c.reset(icub::standing_posture());
+    Eigen::VectorXd ref = c.current_signals();
+    REQUIRE(is_success(c.step(ref)));
+    const Eigen::Vector3d before = c.current_signals().segment<3>(r_hand_x);
+    ref(r_hand_z) += 0.03;  // 3 cm up, within reach
+    REQUIRE(is_success(c.step(ref)));
+    const double first = (c.current_signals().segment<3>(r_hand_x) - before).norm();
+    for (int k = 0; k < 100; ++k) REQUIRE(is_success(c.step(ref)));
+    return std::pair{first, c.tracking_error().right_hand_m};
+  };
+  const auto [limited_first, limited_end] = first_and_last(WholeBodySettings{}.feedforward_limit_m_s);
+  const auto [free_first, free_end] = first_and_last(INFINITY);
+  CAPTURE(limited_first, limited_end, free_first, free_end);
+  const WholeBodySettings d;
+  CHECK(limited_first <= (d.feedforward_limit_m_s + d.gain * 0.03) * d.period_s + 1e-4);
+  CHECK(free_first > 1.5 * limited_first);
+  CHECK(free_first > 0.02);  // most of the 3 cm at once
+  CHECK(limited_end < 1e-3);  // the feedback closes the gap within 1 s
+  CHECK(free_end < 1e-3);
+}
+
 TEST_CASE("settings that would freeze the robot or corrupt its bounds are refused at construction", "[control][errors]") {
   // Before, each of these constructed a controller whose every step failed (a NaN weight:
   // invalid_input; a negative QP tolerance: iteration_limit) or, for a NaN joint-limit margin,
@@ -278,6 +312,11 @@ TEST_CASE("settings that would freeze the robot or corrupt its bounds are refuse
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.polygon_gain = 0; })), Contains("polygon_gain must be in (0, 1]"));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.gain = INFINITY; })), Contains("period and gain must be finite"));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.qp.tolerance = -1; })), Contains("HierarchicalQP: settings need"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.feedforward_limit_m_s = 0; })),
+                    Contains("feedforward_limit_m_s must be > 0"));
+  CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.feedforward_limit_m_s = std::nan(""); })),
+                    Contains("feedforward_limit_m_s must be > 0"));
+  CHECK_NOTHROW(WholeBodyController(model, with([](auto& s) { s.feedforward_limit_m_s = INFINITY; })));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.smoothing_weight = -1; })),
                     Contains("smoothing_weight must be finite and >= 0"));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.smoothing_weight = std::nan(""); })),

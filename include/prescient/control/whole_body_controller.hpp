@@ -92,6 +92,16 @@ struct WholeBodySettings {
   /// are on higher levels. A larger weight smooths more and makes the postures lag more
   /// (docs/icub.md, "Smoothness").
   double smoothing_weight = 1.0;
+  /// The feed-forward velocity of each Cartesian task is limited to this (m/s): each hand's,
+  /// the CoM's and the waist's. Each posture's is limited to its joint's velocity bound. The
+  /// feed-forward is the reference's difference over one period. When delayed packets arrive
+  /// in a burst, the reference jumps by centimetres (up to 6 cm in one period with the demo's
+  /// recorded operator), and without a limit the jump would be passed on within that period. The
+  /// error feedback takes back what the limit leaves. In the demo at 0.75 s, 1 m/s lowered the
+  /// hands' peak speed from 2.12 to 1.22 m/s, for 0.03 % more hands error in the operator's view.
+  /// With the recorded operator, whose commands peak at 0.69 m/s, it went from 2.85 to 1.57 m/s,
+  /// for 0.8 % more error (docs/icub.md, "Smoothness"). Infinity: no limit.
+  double feedforward_limit_m_s = 1.0;
 };
 
 /// Per-task tracking error after a step (the paper's Fig. S12 kind of figure).
@@ -142,6 +152,8 @@ class WholeBodyController {
     for (const double w : {settings.hand_weight, settings.waist_weight, settings.head_weight, settings.torso_weight, settings.arm_weight})
       if (!positive(w))
         throw Error("WholeBodyController: task weights must be finite and > 0, got " + std::to_string(w));
+    if (!(settings.feedforward_limit_m_s > 0))  // +infinity allowed: no limit
+      throw Error("WholeBodyController: feedforward_limit_m_s must be > 0, got " + std::to_string(settings.feedforward_limit_m_s));
     if (!nonnegative(settings.smoothing_weight))
       throw Error("WholeBodyController: smoothing_weight must be finite and >= 0, got " + std::to_string(settings.smoothing_weight));
   }
@@ -181,14 +193,25 @@ class WholeBodyController {
   }
 
   /// One control period towards `reference` (23 signals). The feed-forward velocity is the
-  /// finite difference of consecutive references. Returns the QP status (ok or
+  /// finite difference of consecutive references, limited (WholeBodySettings::feedforward_limit_m_s). Returns the QP status (ok or
   /// infeasible_relaxed on success); on an error the robot does not move.
   [[nodiscard]] Status step(const Eigen::Ref<const Eigen::VectorXd>& reference) noexcept {
     using namespace icub_signals;
     if (reference.size() != count || !reference.allFinite()) return Status::invalid_input;
     const double dt = s_.period_s, k = s_.gain;
     if (!has_previous_) previous_ = reference;
-    const Eigen::Matrix<double, count, 1> ff = (reference - previous_) / dt;
+    Eigen::Matrix<double, count, 1> ff = (reference - previous_) / dt;
+    // Feed-forward limits (WholeBodySettings::feedforward_limit_m_s): a jump of the reference is
+    // not a velocity to follow within one period.
+    const double lim = s_.feedforward_limit_m_s;
+    for (const int b : {int(r_hand_x), int(l_hand_x)})
+      if (const double n = ff.segment<3>(b).norm(); n > lim) ff.segment<3>(b) *= lim / n;
+    if (const double n = ff.segment<2>(com_x).norm(); n > lim) ff.segment<2>(com_x) *= lim / n;
+    ff(waist_z) = std::clamp(ff(waist_z), -lim, lim);
+    for (int sig = neck_pitch; sig < count; ++sig) {
+      const double v = tree_->joint(joint_of(sig)).velocity_rad_s;
+      ff(sig) = std::clamp(ff(sig), -v, v);
+    }
     previous_ = reference;
     has_previous_ = true;
     reference_ = reference;
