@@ -98,9 +98,10 @@ struct WholeBodySettings {
   /// in a burst, the reference jumps by centimetres (up to 6 cm in one period with the demo's
   /// recorded operator), and without a limit the jump would be passed on within that period. The
   /// error feedback takes back what the limit leaves. In the demo at 0.75 s, 1 m/s lowered the
-  /// hands' peak speed from 2.12 to 1.22 m/s, for 0.03 % more hands error in the operator's view.
-  /// With the recorded operator, whose commands peak at 0.69 m/s, it went from 2.85 to 1.57 m/s,
-  /// for 0.8 % more error (docs/icub.md, "Smoothness"). Infinity: no limit.
+  /// hands' peak speed from 2.12 to 1.22 m/s with compensation. The hands error in the
+  /// operator's view grew by 0.03 % with compensation and 0.5 % without. With the recorded
+  /// operator, whose commands peak at 0.69 m/s, the peak went from 2.85 to 1.57 m/s, for 0.8 %
+  /// and 1.0 % more error (docs/icub.md, "Smoothness"). Infinity: no limit.
   double feedforward_limit_m_s = 1.0;
 };
 
