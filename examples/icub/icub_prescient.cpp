@@ -300,18 +300,21 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
   r.ref_hands_peak_accel = ref_peaks.accel;
   r.command_hands_peak_speed = command_peaks.speed;
   r.command_hands_peak_accel = command_peaks.accel;
+  // The joints' velocity over (k−1, k) and acceleration at k (second difference), at 100 Hz.
+  const double dt = 0.01;
+  const auto velocity = [&](int j, long k) { return (joints(j, k) - joints(j, k - 1)) / dt; };
+  const auto acceleration = [&](int j, long k) { return (joints(j, k + 1) - 2 * joints(j, k) + joints(j, k - 1)) / (dt * dt); };
   long at_bound = 0, reversals = 0;
   for (long k = 1; k < ticks; ++k) {
     bool bound = false;
     for (int j = 0; j < model.joints(); ++j) {
-      const double v = std::abs(joints(j, k) - joints(j, k - 1)) / 0.01;
-      bound = bound || v >= 0.999 * model.joint(j).velocity_rad_s;
-      if (k + 1 < ticks)
-        r.joints_peak_accel = std::max(r.joints_peak_accel, std::abs(joints(j, k + 1) - 2 * joints(j, k) + joints(j, k - 1)) / 1e-4);
-      if (k >= 2 && k + 1 < ticks) {  // accelerations over (k-2, k-1, k) and (k-1, k, k+1), rad/s²
-        const double a0 = (joints(j, k) - 2 * joints(j, k - 1) + joints(j, k - 2)) / 1e-4;
-        const double a1 = (joints(j, k + 1) - 2 * joints(j, k) + joints(j, k - 1)) / 1e-4;
-        reversals += a0 * a1 < 0 && std::abs(a0) > 2 && std::abs(a1) > 2;
+      bound = bound || std::abs(velocity(j, k)) >= 0.999 * model.joint(j).velocity_rad_s;
+      if (k + 1 == ticks) continue;
+      const double a = acceleration(j, k);
+      r.joints_peak_accel = std::max(r.joints_peak_accel, std::abs(a));
+      if (k >= 2) {  // a reversal: the sign changes, with more than 2 rad/s² on both sides
+        const double before = acceleration(j, k - 1);
+        reversals += before * a < 0 && std::abs(before) > 2 && std::abs(a) > 2;
       }
     }
     at_bound += bound;
