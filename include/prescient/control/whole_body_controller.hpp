@@ -85,8 +85,9 @@ struct WholeBodySettings {
   /// joints' acceleration. Without it, the strict hierarchy can make the joint velocities so
   /// sensitive to the posture that the loop turns unstable. The symptoms are a period-two
   /// oscillation, q̇ flipping between the velocity bounds every period, and joint accelerations
-  /// of 400 rad/s². Without the postures level the oscillation was gone too. Over the demo's 60
-  /// training demonstrations, weight 1 lowers the RMS joint acceleration from 81 to 4.3 rad/s².
+  /// of 400 rad/s². Without the postures level the oscillation was gone too. Over 60 of the
+  /// demo's training demonstrations (tasks 0–9), weight 1 lowers the RMS joint acceleration from
+  /// 81 to 4.3 rad/s².
   /// Over the 10 Xsens recordings it lowers it from 27 to 11 rad/s², for an elbows-and-wrists
   /// error of 0.10 rad instead of 0.046. The hands, CoM and waist keep their accuracy, because they
   /// are on higher levels. A larger weight smooths more and makes the postures lag more
