@@ -71,6 +71,9 @@ const char* usage =
     "                                        by the prior's spread to the power P\n"
     "                                        (PredictorSettings::offset_fade, default 0.5; 0: off),\n"
     "                                        P in [0, 10]\n"
+    "  --jump-time S                         table2: jump absorption's time constant in seconds\n"
+    "                                        (PredictorSettings::jump_time_constant_s, default 0: off),\n"
+    "                                        S in [0, 10]\n"
     "  --timing fit|likelihood|predictive    the duration estimate: fit to the prior mean, ProMP marginal\n"
     "                                        likelihood, or predictive score (default predictive)\n"
     "  --per-trial                           add a \"per_trial\" array to the JSON\n"
@@ -218,7 +221,7 @@ int main(int argc, char** argv) {
                                   "--timing", "--amplitude-sigma", "--bases", "--basis-width", "--max-condition",
                                   "--max-duration-ratio",
                                   "--prediction-shrinkage", "--continuation-weight", "--velocity-horizon",
-                                  "--offset-fade", "--predictions", "--save-models"};
+                                  "--offset-fade", "--jump-time", "--predictions", "--save-models"};
     for (const auto& [k, v] : args) {
       bool ok = false;
       for (const char* n : known) ok |= k == n;
@@ -313,7 +316,7 @@ int main(int argc, char** argv) {
     }
     eval::Table2Options table2_options;
     if (command == "table1")
-      for (const char* only : {"--delay", "--jitter", "--seed", "--loss", "--duplicates", "--ticks-per-unit"})
+      for (const char* only : {"--delay", "--jitter", "--seed", "--loss", "--duplicates", "--ticks-per-unit", "--jump-time"})
         if (args.count(only)) throw Error(std::string(only) + " is an option of table2 only");
     if (command == "table2") {
       table2_options.delay_s = number(args, "--delay");
@@ -321,6 +324,11 @@ int main(int argc, char** argv) {
       table2_options.seed = std::uint64_t(integer(args, "--seed", 0, std::numeric_limits<long>::max()));
       if (args.count("--loss")) table2_options.loss = number(args, "--loss");
       if (args.count("--duplicates")) table2_options.duplicates = number(args, "--duplicates");
+      if (args.count("--jump-time")) {
+        const double j = number(args, "--jump-time");
+        if (!(j >= 0 && j <= 10)) throw Error("--jump-time: expected a value in [0, 10] (seconds)");
+        settings.predictor.jump_time_constant_s = j;
+      }
       if (args.count("--ticks-per-unit")) {
         table2_options.ticks_per_unit = number(args, "--ticks-per-unit");
         if (!(table2_options.ticks_per_unit > 0))

@@ -8,7 +8,8 @@
 /// Usage: icub_prescient [--json] [--out DIR] [--trials N] [--delay S] [--jitter S] [--seed N]
 ///                       [--coupling per-signal|full] [--coupling-shrinkage L] [--train-demos N]
 ///                       [--timing likelihood|predictive|fit] [--continuation-weight B]
-///                       [--velocity-horizon S] [--method prescient|paper]
+///                       [--velocity-horizon S] [--method prescient|paper] [--xsens DIR]
+///                       [--ramp-scale F] [--jump-time S]
 ///   default: 10 unseen trials at 0.75 s ± 0.3 s, then 0.1, 0.25, 0.5, 1.0 s means (jitter 2/5
 ///   of the mean); CSV traces of the 0.75 s trials in DIR (default icub_prescient_out); one
 ///   ProMP per signal (docs/icub.md says why), or `full` for the library's coupled ProMPs, whose
@@ -33,6 +34,8 @@
 ///   Their hands, centre of mass, feet, pelvis and upper-body joint angles are retargeted
 ///   (MvnSegmentPoses, demo::RecordedOperator). `--ramp-scale F` multiplies the blending ramp's length (Eq. (20); default 1,
 ///   the paper's: one tick per mm of the initial gap, one per 0.1 degree), 0 < F <= 100.
+///   `--jump-time S` turns on the predictor's jump absorption with the time constant S
+///   (PredictorSettings::jump_time_constant_s; default 0, off), 0 <= S <= 10.
 #include "../cli.hpp"
 #include "operator.hpp"
 
@@ -89,6 +92,7 @@ struct Options {
   /// The blending ramp's length (Eq. (20)) × this: 1, the paper's, is one tick per mm of the
   /// initial gap for the Cartesian signals and one per 0.1 degree for the postural ones.
   double ramp_scale = 1;
+  double jump_time = 0;  ///< PredictorSettings::jump_time_constant_s (--jump-time; 0: off).
 };
 
 /// One teleoperation run of one trial; what the operator sees vs what they command.
@@ -216,6 +220,7 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
   const bool paper = o.method == "paper";
   PredictorSettings ps = paper ? PredictorSettings::paper() : PredictorSettings{};
   ps.compensation = mode;
+  ps.jump_time_constant_s = o.jump_time;
   if (!paper) {
     ps.grid_timing = o.timing != "fit";
     // The library's default grid score is the predictive one; this demo's default is the likelihood.
@@ -379,7 +384,8 @@ const char* const usage =
     "                      [--seed N] [--coupling per-signal|full] [--coupling-shrinkage L]\n"
     "                      [--train-demos N] [--timing likelihood|predictive|fit]\n"
     "                      [--continuation-weight B] [--velocity-horizon S]\n"
-    "                      [--method prescient|paper] [--xsens DIR] [--ramp-scale F]\n";
+    "                      [--method prescient|paper] [--xsens DIR] [--ramp-scale F]\n"
+    "                      [--jump-time S]\n";
 
 int main(int argc, char** argv) try {
   Options o;
@@ -404,6 +410,7 @@ int main(int argc, char** argv) try {
         o.ramp_scale = cli::parse_real(a, value(), 0, 100);
         if (!(o.ramp_scale > 0)) throw Error("--ramp-scale: expected a value > 0, got 0");
       }
+      else if (a == "--jump-time") o.jump_time = cli::parse_real(a, value(), 0, 10);
       else if (a == "--delay") o.delay = cli::parse_real(a, value(), 0, 10);
       else if (a == "--jitter") o.jitter = cli::parse_real(a, value(), 0, 10);
       else if (a == "--seed") o.seed = unsigned(cli::parse_integer(a, value(), 0, 1000000));

@@ -1289,6 +1289,96 @@ TEST_CASE("with sample spacing on, the posterior weighs the samples by the measu
   }
 }
 
+TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and fades the rest", "[pipeline]") {
+  // Two predictors get the same packets: one without jump absorption (its reference r* is the
+  // other's input, as the absorption does not feed back), one with τ = 0.1 s. The channel holds
+  // what is sent in [1.0, 1.4) s and delivers it with the packet due next, after the decision:
+  // the newest sample, and r* with it, jumps by 0.4 s of motion in one tick.
+  const auto tasks = exact_task(smooth_motion, 3.0);
+  PredictorSettings off;
+  PredictorSettings on = off;
+  on.jump_time_constant_s = 0.1;
+  PrescientPredictor<double> p_off(tasks, off), p_on(tasks, on);
+  // The limits: twice the prior mean's peak speed, which is the demonstrations' (a: 40 · 1.5 / 3
+  // units/s at mid-motion; b by finite differences of the motion on a fine grid).
+  Eigen::VectorXd y(2), y0(2), ref_off(Eigen::VectorXd::Zero(2)), ref_on(ref_off), prev_off(2), prev_on(2);
+  double peak_b = 0;
+  smooth_motion(0, y0);
+  for (int g = 1; g <= 30000; ++g) {
+    smooth_motion(3.0 * g / 30000, y);
+    peak_b = std::max(peak_b, std::abs(y(1) - y0(1)) * 10000);
+    y0 = y;
+  }
+  CAPTURE(p_on.jump_speed_limits().transpose(), peak_b);
+  CHECK(p_on.jump_speed_limits()(0) == Approx(2 * 20.0).epsilon(0.03));
+  CHECK(p_on.jump_speed_limits()(1) == Approx(2 * peak_b).epsilon(0.03));
+  const Eigen::VectorXd limit = p_on.jump_speed_limits() * 0.01;  // per tick
+  for (int pass = 0; pass < 2; ++pass) {  // the second after reset(): the same again
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    std::vector<Packet<double>> held;
+    bool started = false, identical = true, clamped = false;
+    double jump_off = 0, step_on = 0, excess = 0, offset = 0;
+    long predicting = 0;
+    for (long k = 0; k <= 500; ++k) {
+      const double now = 0.01 * double(k);
+      smooth_motion(now, y);
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) {
+        if (pk.send_time_s >= 1.0 - 1e-9 && pk.send_time_s < 1.4 - 1e-9) {
+          held.push_back(pk);
+          return;
+        }
+        for (const auto& h : held)
+          for (auto* p : {&p_off, &p_on}) static_cast<void>(p->receive(h, now));
+        held.clear();
+        for (auto* p : {&p_off, &p_on}) static_cast<void>(p->receive(pk, now));
+      });
+      const Status s_off = p_off.tick(now, ref_off), s_on = p_on.tick(now, ref_on);
+      REQUIRE(s_off == s_on);  // the absorption changes the reference only
+      REQUIRE(ref_on.allFinite());
+      if (s_on == Status::warming_up) continue;
+      predicting += p_on.state().mode == PredictorMode::predicting;
+      if (started) {
+        const Eigen::ArrayXd d_off = (ref_off - prev_off).array().abs(), d_on = (ref_on - prev_on).array().abs();
+        // Until r* first moves faster than a limit, the reference is r* itself.
+        clamped = clamped || (d_off > limit.array()).any();
+        if (!clamped) identical = identical && ref_on == ref_off;
+        jump_off = std::max(jump_off, (d_off / limit.array()).maxCoeff());
+        step_on = std::max(step_on, (d_on / limit.array()).maxCoeff());
+        // Per tick the reference moves at most the limit plus the fading share of the offset
+        // it had: (1 − e^(−0.01 / 0.1)) |o|.
+        const Eigen::ArrayXd bound = limit.array() + (1 - std::exp(-0.1)) * (prev_on - prev_off).array().abs();
+        excess = std::max(excess, (d_on - bound - 1e-9).maxCoeff());
+        offset = std::max(offset, (ref_on - ref_off).cwiseAbs().maxCoeff());
+      } else {
+        CHECK(ref_on == ref_off);  // the first reference is r*
+      }
+      started = true;
+      prev_off = ref_off;
+      prev_on = ref_on;
+    }
+    CAPTURE(pass, jump_off, step_on, excess, offset, predicting);
+    CHECK(predicting > 100);
+    CHECK(identical);
+    CHECK(jump_off > 5);               // r* jumped by more than 5 ticks' worth of a limit …
+    CHECK(step_on < 0.6 * jump_off);   // … the reference by half of that (the fading offset's share)
+    CHECK(excess <= 0);
+    CHECK(offset > 1);            // the offset was real (units of the signals: 0 to 40) …
+    CHECK((ref_on - ref_off).norm() < 1e-6);  // … and faded within the 2 s at rest
+    p_off.reset();
+    p_on.reset();
+  }
+  // Bad settings are refused at construction.
+  for (const auto& [tau, factor] : {std::pair{-0.1, 2.0}, std::pair{std::nan(""), 2.0}, std::pair{HUGE_VAL, 2.0},
+                                    std::pair{0.1, 0.0}, std::pair{0.1, -1.0}, std::pair{0.1, std::nan("")}}) {
+    PredictorSettings bad;
+    bad.jump_time_constant_s = tau;
+    bad.jump_speed_factor = factor;
+    CAPTURE(tau, factor);
+    CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("jump_time_constant_s"));
+  }
+}
+
 TEST_CASE("with grid timing the predictor re-estimates the duration of a time-scaled operator", "[pipeline]") {
   const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
   const double mean = tasks.model(0).mean_duration_s();

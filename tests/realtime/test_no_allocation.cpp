@@ -199,7 +199,9 @@ TEST_CASE("following an operator side that restarts its packet numbering allocat
 
 TEST_CASE("a long rest, then packets arriving in bursts after outages, allocates nothing", "[realtime]") {
   const TaskSet<double> tasks = four_shapes();
-  PrescientPredictor<double> predictor(tasks);  // the defaults
+  PredictorSettings ps;  // the defaults, and with jump absorption (which the bursts exercise)
+  ps.jump_time_constant_s = GENERATE(0.0, 0.1);
+  PrescientPredictor<double> predictor(tasks, ps);
   DelayedChannel<double> channel(DelayModel::paper(0.5), 5, 512, 6);
   const auto demo = test::shape_demos(2, 1, 999, 2.5, 2.5, 6)[0];
   const double rest = 45.0;  // longer than the 4096-sample history: it is trimmed before the onset
@@ -233,6 +235,7 @@ TEST_CASE("a long rest, then packets arriving in bursts after outages, allocates
       predicting += predictor.tick(now, reference) == Status::ok && t > 1.8;
     }
   });
+  CAPTURE(ps.jump_time_constant_s);
   CHECK(bursts == 2);
   CHECK(predicting > 20);  // the loop went on predicting after the second burst
   CHECK(count == 0);

@@ -153,6 +153,24 @@ struct PredictorSettings {
   /// default: on the iCub demo it raised the Table 2 ratio at 0.1 s from 0.21 to 0.30, while on
   /// LASA it helped only the long horizons (docs/evaluation.md). false: every sample at Σ*_y.
   bool sample_spacing = false;
+  /// Jump absorption, τ ≥ 0 (s): the reference tick() writes follows the predictor's reference
+  /// r* (delayed command, prediction or blend) with an offset o that takes what r* moves faster
+  /// than a signal's limit v_n, and fades with the time constant τ:
+  ///   o ← e^(−Δt/τ) o − (Δr* − clamp(Δr*, ±v_n Δt)),   reference = r* + o,
+  /// Δt the time since the last tick, v_n = jump_speed_factor × the fastest the task set's
+  /// prior means move signal n (over every task, at its mean duration). Packets that arrive in
+  /// a burst after a gap move the newest sample, and with it r*, by several centimetres in one
+  /// tick (up to 6.8 cm in the iCub demo at 0.75 s ± 0.3 s, whose operator's hands peak at
+  /// 0.14 m/s); absorbed, such a jump reaches the reference at v_n plus |o| (1 − e^(−Δt/τ)) / Δt.
+  /// Motions slower than v_n pass unchanged once an offset has faded. The cost is the lag
+  /// after each jump: in that demo τ = 0.1 s lowered the reference's largest step from 68 to
+  /// 12 mm and the robot hands' peak speed from 1.22 to 0.79 m/s, for 0.6 % more hands error
+  /// in the operator's view and 3.6 % more in the Table 2 protocol; `prescient-eval table2`
+  /// at 0.75 s ± 0.3 s went from 0.350 to 0.365 on LASA and from 0.615 to 0.644 on
+  /// put-aside-box (docs/evaluation.md, "Jump absorption"). The first reference after
+  /// construction or reset() is r* itself. 0: off (the default), the reference is r*.
+  double jump_time_constant_s = 0.0;
+  double jump_speed_factor = 2.0;    ///< > 0 (see jump_time_constant_s).
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
   long max_ramp_ticks = 300;
@@ -368,6 +386,10 @@ class PrescientPredictor {
         cont_now_(Vector::Zero(tasks.signals())),
         cont_at_(Vector::Zero(tasks.signals())),
         velocity_gap_(Vector::Zero(tasks.signals())),
+        jump_limit_(jump_limits(tasks, s_)),
+        jump_last_(Vector::Zero(tasks.signals())),
+        jump_offset_(Vector::Zero(tasks.signals())),
+        output_(Vector::Zero(tasks.signals())),
         task_loglik_(std::size_t(tasks.tasks())),
         task_duration_(std::size_t(tasks.tasks())),
         order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
@@ -419,6 +441,8 @@ class PrescientPredictor {
     new_motion();
     state_ = {};
     reference_.setZero();
+    jump_started_ = false;
+    jump_offset_.setZero();
   }
 
   /// Feeds one packet that arrived at `now_s` (robot clock). `clock_offset_s` (robot − operator
@@ -550,7 +574,12 @@ class PrescientPredictor {
     } else {
       reference_ = from;
     }
-    reference = reference_;
+    if (s_.jump_time_constant_s > 0) {
+      absorb_jumps(now_s);
+      reference = output_;
+    } else {
+      reference = reference_;
+    }
     state_.mode = mode_;
     state_.task = task_;
     state_.duration_s = double(duration_);
@@ -583,10 +612,49 @@ class PrescientPredictor {
   /// Velocity matching's gap between the observed velocity and the prediction's, per signal, at
   /// the last prediction (zero when off or without an earlier sample, state().velocity_partner_s < 0).
   [[nodiscard]] const Vector& velocity_gap() const noexcept { return velocity_gap_; }
+  /// Jump absorption's speed limit v_n per signal (PredictorSettings::jump_time_constant_s), in
+  /// the signals' units per second.
+  [[nodiscard]] const Vector& jump_speed_limits() const noexcept { return jump_limit_; }
   /// The posterior of the recognised task (valid when state().task >= 0).
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
  private:
+  /// The speed limits v_n of jump absorption (PredictorSettings::jump_time_constant_s): the
+  /// factor times the fastest any task's prior mean moves signal n, on a grid of 200 phases at
+  /// the task's mean duration.
+  static Vector jump_limits(const Tasks& tasks, const PredictorSettings& s) {
+    Vector peak = Vector::Zero(tasks.signals());
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
+      const auto& m = tasks.model(k);
+      Vector prev = m.mean_at(Scalar(0));
+      for (int g = 1; g <= 200; ++g) {
+        const Vector cur = m.mean_at(Scalar(g) / 200);
+        peak = peak.cwiseMax(((cur - prev) * Scalar(200) / Scalar(m.mean_duration_s())).cwiseAbs());
+        prev = cur;
+      }
+    }
+    return Scalar(s.jump_speed_factor) * peak;
+  }
+
+  /// output_ = reference_ + the jump offset (PredictorSettings::jump_time_constant_s).
+  void absorb_jumps(Scalar now_s) noexcept {
+    if (!jump_started_) {
+      jump_started_ = true;
+      jump_last_ = reference_;
+      jump_offset_.setZero();
+      jump_time_ = now_s;
+    }
+    const Scalar dt = std::max(Scalar(0), now_s - jump_time_);
+    const Scalar decay = std::exp(-dt / Scalar(s_.jump_time_constant_s));
+    for (Eigen::Index n = 0; n < n_; ++n) {
+      const Scalar change = reference_(n) - jump_last_(n), c = jump_limit_(n) * dt;
+      jump_offset_(n) = decay * jump_offset_(n) - (change - std::clamp(change, -c, c));
+    }
+    jump_last_ = reference_;
+    jump_time_ = now_s;
+    output_ = reference_ + jump_offset_;
+  }
+
   /// The settings checked (Error for any out of range, before anything is allocated), with the
   /// default history filled in.
   static PredictorSettings with_history(const Tasks& tasks, PredictorSettings s) {
@@ -615,6 +683,10 @@ class PrescientPredictor {
       throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
     if (!(s.offset_fade >= 0) || !std::isfinite(s.offset_fade))
       throw Error("PrescientPredictor: offset_fade must be finite and >= 0");
+    if (!(s.jump_time_constant_s >= 0) || !std::isfinite(s.jump_time_constant_s) || !(s.jump_speed_factor > 0) ||
+        !std::isfinite(s.jump_speed_factor))
+      throw Error("PrescientPredictor: jump_time_constant_s must be finite and >= 0 (0: off) and jump_speed_factor finite and > 0, got " +
+                  std::to_string(s.jump_time_constant_s) + " and " + std::to_string(s.jump_speed_factor));
     if (s.history == 0) s.history = history_for(tasks, s);
     if (s.history > max_history)
       throw Error("PrescientPredictor: history must be at most " + std::to_string(max_history) + " samples, got " +
@@ -1096,6 +1168,9 @@ class PrescientPredictor {
   Vector history_time_;
   Vector fade_base_, fade_var_, fade_col_;  // the offset fade: the posterior mean, the prior variance at the newest sample
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_, velocity_gap_;
+  Vector jump_limit_, jump_last_, jump_offset_, output_;  // jump absorption (PredictorSettings::jump_time_constant_s)
+  Scalar jump_time_ = 0;
+  bool jump_started_ = false;
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
