@@ -1291,13 +1291,15 @@ TEST_CASE("with sample spacing on, the posterior weighs the samples by the measu
 
 TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and fades the rest", "[pipeline]") {
   // Two predictors get the same packets: one without jump absorption (its reference r* is the
-  // other's input, as the absorption does not feed back), one with τ = 0.1 s. The channel holds
-  // what is sent in [1.0, 1.4) s and delivers it with the packet due next, after the decision:
-  // the newest sample, and r* with it, jumps by 0.4 s of motion in one tick.
+  // other's input, as the absorption does not feed back), one with it. The channel holds what
+  // is sent in [1.0, 1.4) s and delivers it with the packet due next, after the decision: the
+  // newest sample, and r* with it, jumps by 0.4 s of motion in one tick. With τ = 0.1 s the
+  // offset's exponential fade is below the limit; with τ = 0.01 s the limit caps it.
   const auto tasks = exact_task(smooth_motion, 3.0);
+  const double tau = GENERATE(0.1, 0.01);
   PredictorSettings off;
   PredictorSettings on = off;
-  on.jump_time_constant_s = 0.1;
+  on.jump_time_constant_s = tau;
   PrescientPredictor<double> p_off(tasks, off), p_on(tasks, on);
   // The limits: twice the prior mean's peak speed, which is the demonstrations' (a: 40 · 1.5 / 3
   // units/s at mid-motion; b by finite differences of the motion on a fine grid).
@@ -1309,7 +1311,7 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
     peak_b = std::max(peak_b, std::abs(y(1) - y0(1)) * 10000);
     y0 = y;
   }
-  CAPTURE(p_on.jump_speed_limits().transpose(), peak_b);
+  CAPTURE(tau, p_on.jump_speed_limits().transpose(), peak_b);
   CHECK(p_on.jump_speed_limits()(0) == Approx(2 * 20.0).epsilon(0.03));
   CHECK(p_on.jump_speed_limits()(1) == Approx(2 * peak_b).epsilon(0.03));
   const Eigen::VectorXd limit = p_on.jump_speed_limits() * 0.01;  // per tick
@@ -1345,10 +1347,10 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
         if (!clamped) identical = identical && ref_on == ref_off;
         jump_off = std::max(jump_off, (d_off / limit.array()).maxCoeff());
         step_on = std::max(step_on, (d_on / limit.array()).maxCoeff());
-        // Per tick the reference moves at most the limit plus the fading share of the offset
-        // it had: (1 − e^(−0.01 / 0.1)) |o|.
-        const Eigen::ArrayXd bound = limit.array() + (1 - std::exp(-0.1)) * (prev_on - prev_off).array().abs();
-        excess = std::max(excess, (d_on - bound - 1e-9).maxCoeff());
+        // Per tick the reference moves at most the limit plus the fade of the offset it had:
+        // (1 − e^(−0.01 / τ)) |o|, at most the limit.
+        const Eigen::ArrayXd fade = ((1 - std::exp(-0.01 / tau)) * (prev_on - prev_off).array().abs()).min(limit.array());
+        excess = std::max(excess, (d_on - limit.array() - fade - 1e-9).maxCoeff());
         offset = std::max(offset, (ref_on - ref_off).cwiseAbs().maxCoeff());
       } else {
         CHECK(ref_on == ref_off);  // the first reference is r*
@@ -1361,20 +1363,21 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
     CHECK(predicting > 100);
     CHECK(identical);
     CHECK(jump_off > 5);               // r* jumped by more than 5 ticks' worth of a limit …
-    CHECK(step_on < 0.6 * jump_off);   // … the reference by half of that (the fading offset's share)
+    CHECK(step_on <= 2 + 1e-6);        // … the reference never moved by more than 2
+    CHECK(step_on < 0.6 * jump_off);
     CHECK(excess <= 0);
-    CHECK(offset > 1);            // the offset was real (units of the signals: 0 to 40) …
+    CHECK(offset > 1);                 // the offset was real (the signals span 0 to 40) …
     CHECK((ref_on - ref_off).norm() < 1e-6);  // … and faded within the 2 s at rest
     p_off.reset();
     p_on.reset();
   }
   // Bad settings are refused at construction.
-  for (const auto& [tau, factor] : {std::pair{-0.1, 2.0}, std::pair{std::nan(""), 2.0}, std::pair{HUGE_VAL, 2.0},
-                                    std::pair{0.1, 0.0}, std::pair{0.1, -1.0}, std::pair{0.1, std::nan("")}}) {
+  for (const auto& [bad_tau, factor] : {std::pair{-0.1, 2.0}, std::pair{std::nan(""), 2.0}, std::pair{HUGE_VAL, 2.0},
+                                        std::pair{0.1, 0.0}, std::pair{0.1, -1.0}, std::pair{0.1, std::nan("")}}) {
     PredictorSettings bad;
-    bad.jump_time_constant_s = tau;
+    bad.jump_time_constant_s = bad_tau;
     bad.jump_speed_factor = factor;
-    CAPTURE(tau, factor);
+    CAPTURE(bad_tau, factor);
     CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, bad), Catch::Contains("jump_time_constant_s"));
   }
 }

@@ -155,20 +155,22 @@ struct PredictorSettings {
   bool sample_spacing = false;
   /// Jump absorption, τ ≥ 0 (s): the reference tick() writes follows the predictor's reference
   /// r* (delayed command, prediction or blend) with an offset o that takes what r* moves faster
-  /// than a signal's limit v_n, and fades with the time constant τ:
-  ///   o ← e^(−Δt/τ) o − (Δr* − clamp(Δr*, ±v_n Δt)),   reference = r* + o,
+  /// than a signal's limit v_n, and fades exponentially with the time constant τ, at most at
+  /// the limit:
+  ///   o ← o − clamp((1 − e^(−Δt/τ)) o, ±v_n Δt) − (Δr* − clamp(Δr*, ±v_n Δt)),   reference = r* + o,
   /// Δt the time since the last tick, v_n = jump_speed_factor × the fastest the task set's
-  /// prior means move signal n (over every task, at its mean duration). Packets that arrive in
-  /// a burst after a gap move the newest sample, and with it r*, by several centimetres in one
-  /// tick (up to 6.8 cm in the iCub demo at 0.75 s ± 0.3 s, whose operator's hands peak at
-  /// 0.14 m/s); absorbed, such a jump reaches the reference at v_n plus |o| (1 − e^(−Δt/τ)) / Δt.
-  /// Motions slower than v_n pass unchanged once an offset has faded. The cost is the lag
-  /// after each jump: in that demo τ = 0.1 s lowered the reference's largest step from 68 to
-  /// 12 mm and the robot hands' peak speed from 1.22 to 0.79 m/s, for 0.6 % more hands error
-  /// in the operator's view and 3.6 % more in the Table 2 protocol; `prescient-eval table2`
-  /// at 0.75 s ± 0.3 s went from 0.350 to 0.365 on LASA and from 0.615 to 0.644 on
-  /// put-aside-box (docs/evaluation.md, "Jump absorption"). The first reference after
-  /// construction or reset() is r* itself. 0: off (the default), the reference is r*.
+  /// prior means move signal n (over every task, at its mean duration; jump_speed_limits()).
+  /// So the reference moves at most 2 v_n Δt per tick, and r* slower than v_n passes unchanged
+  /// once an offset has faded. Packets that arrive in a burst after a gap move the newest
+  /// sample, and with it r*, by several centimetres in one tick: up to 68 mm in the iCub demo
+  /// at 0.75 s ± 0.3 s, whose operator's hands peak at 0.14 m/s. There τ = 0.02 s lowered the
+  /// largest step to 11 mm, the reference hands' peak speed from 2.97 to 0.89 m/s and the
+  /// robot's from 1.22 to 0.88 m/s. The cost is the lag after each jump, which carries what the
+  /// burst says: 0.4 % more hands error in the operator's view and 1.5 % more in the Table 2
+  /// protocol; `prescient-eval table2` at 0.75 s ± 0.3 s went from 0.350 to 0.357 on LASA and
+  /// from 0.615 to 0.635 on put-aside-box (docs/evaluation.md, "Jump absorption"). The first
+  /// reference after construction or reset() is r* itself. 0: off (the default), the reference
+  /// is r*.
   double jump_time_constant_s = 0.0;
   double jump_speed_factor = 2.0;    ///< > 0 (see jump_time_constant_s).
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
@@ -648,7 +650,10 @@ class PrescientPredictor {
     const Scalar decay = std::exp(-dt / Scalar(s_.jump_time_constant_s));
     for (Eigen::Index n = 0; n < n_; ++n) {
       const Scalar change = reference_(n) - jump_last_(n), c = jump_limit_(n) * dt;
-      jump_offset_(n) = decay * jump_offset_(n) - (change - std::clamp(change, -c, c));
+      // The offset fades exponentially, at most at the limit: with the clamped change, the
+      // reference moves at most 2 v_n Δt per tick.
+      const Scalar fade = std::clamp((1 - decay) * jump_offset_(n), -c, c);
+      jump_offset_(n) -= fade + (change - std::clamp(change, -c, c));
     }
     jump_last_ = reference_;
     jump_time_ = now_s;
