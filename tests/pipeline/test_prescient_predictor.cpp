@@ -1348,8 +1348,9 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
         jump_off = std::max(jump_off, (d_off / limit.array()).maxCoeff());
         step_on = std::max(step_on, (d_on / limit.array()).maxCoeff());
         // Per tick the reference moves at most the limit plus the fade of the offset it had:
-        // (1 − e^(−0.01 / τ)) |o|, at most the limit.
-        const Eigen::ArrayXd fade = ((1 - std::exp(-0.01 / tau)) * (prev_on - prev_off).array().abs()).min(limit.array());
+        // (1 − e^(−0.01 / τ)) |o|, at most the limit (or the fade with T̄ = 3 s, if more).
+        const Eigen::ArrayXd o = (prev_on - prev_off).array().abs();
+        const Eigen::ArrayXd fade = ((1 - std::exp(-0.01 / tau)) * o).min(limit.array().max((1 - std::exp(-0.01 / 3.0)) * o));
         excess = std::max(excess, (d_on - limit.array() - fade - 1e-9).maxCoeff());
         offset = std::max(offset, (ref_on - ref_off).cwiseAbs().maxCoeff());
       } else {
@@ -1370,6 +1371,31 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
     CHECK((ref_on - ref_off).norm() < 1e-6);  // … and faded within the 2 s at rest
     p_off.reset();
     p_on.reset();
+  }
+  // A signal constant in the demonstrations has the limit 0: what the operator moves it by
+  // still reaches the reference, fading with the task's T̄ (3 s).
+  {
+    const auto flat = exact_task([](double t, Eigen::VectorXd& v) { smooth_motion(t, v), v(1) = 0; }, 3.0);
+    PrescientPredictor<double> f_off(flat, off), f_on(flat, on);
+    CHECK(f_on.jump_speed_limits()(1) == 0);
+    DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);
+    double gap_at_2s = 0;
+    for (long k = 0; k <= 1200; ++k) {
+      const double now = 0.01 * double(k);
+      smooth_motion(now, y);
+      y(1) = now >= 1.0 ? 5.0 : 0.0;  // the operator moves b, which no demonstration did
+      REQUIRE(is_success(ch.send(now, y)));
+      ch.receive(now, [&](const Packet<double>& pk) {
+        for (auto* p : {&f_off, &f_on}) static_cast<void>(p->receive(pk, now));
+      });
+      static_cast<void>(f_off.tick(now, ref_off));
+      static_cast<void>(f_on.tick(now, ref_on));
+      if (k == 200) gap_at_2s = std::abs(ref_on(1) - ref_off(1));
+    }
+    CAPTURE(gap_at_2s, ref_on.transpose(), ref_off.transpose());
+    CHECK(ref_off(1) == Approx(5.0));
+    CHECK(gap_at_2s > 0.5);                               // absorbed at first …
+    CHECK(std::abs(ref_on(1) - ref_off(1)) < 0.25);       // … then faded: e^(−10.5 / 3) · 5 = 0.15
   }
   // Bad settings are refused at construction.
   for (const auto& [bad_tau, factor] : {std::pair{-0.1, 2.0}, std::pair{std::nan(""), 2.0}, std::pair{HUGE_VAL, 2.0},

@@ -156,12 +156,15 @@ struct PredictorSettings {
   /// Jump absorption, τ ≥ 0 (s): the reference tick() writes follows the predictor's reference
   /// r* (delayed command, prediction or blend) with an offset o that takes what r* moves faster
   /// than a signal's limit v_n, and fades exponentially with the time constant τ, at most at
-  /// the limit:
-  ///   o ← o − clamp((1 − e^(−Δt/τ)) o, ±v_n Δt) − (Δr* − clamp(Δr*, ±v_n Δt)),   reference = r* + o,
+  /// the limit unless that is slower than a fade with the longest task's mean duration T̄:
+  ///   o ← o − clamp((1 − e^(−Δt/τ)) o, ±max(v_n Δt, (1 − e^(−Δt/T̄)) |o|))
+  ///         − (Δr* − clamp(Δr*, ±v_n Δt)),   reference = r* + o,
   /// Δt the time since the last tick, v_n = jump_speed_factor × the fastest the task set's
   /// prior means move signal n (over every task, at its mean duration; jump_speed_limits()).
-  /// So the reference moves at most 2 v_n Δt per tick, and r* slower than v_n passes unchanged
-  /// once an offset has faded. Packets that arrive in a burst after a gap move the newest
+  /// So while |o| ≤ T̄ v_n (a whole motion at the limit) the reference moves at most 2 v_n Δt
+  /// per tick. Where v_n is zero (a signal constant in every task's mean) the offset still
+  /// fades, with the time constant T̄. r* slower than v_n passes unchanged once an offset has
+  /// faded. Packets that arrive in a burst after a gap move the newest
   /// sample, and with it r*, by several centimetres in one tick: up to 68 mm in the iCub demo
   /// at 0.75 s ± 0.3 s, whose operator's hands peak at 0.14 m/s. There τ = 0.02 s lowered the
   /// largest step to 11 mm, the reference hands' peak speed from 2.97 to 0.89 m/s and the
@@ -407,6 +410,7 @@ class PrescientPredictor {
                     ") or none, and lower <= upper");
     }
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) jump_slow_s_ = std::max(jump_slow_s_, Scalar(tasks.model(k).mean_duration_s()));
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
@@ -647,12 +651,15 @@ class PrescientPredictor {
       jump_time_ = now_s;
     }
     const Scalar dt = std::max(Scalar(0), now_s - jump_time_);
-    const Scalar decay = std::exp(-dt / Scalar(s_.jump_time_constant_s));
+    const Scalar tau = Scalar(s_.jump_time_constant_s);
+    const Scalar decay = std::exp(-dt / tau), slow = 1 - std::exp(-dt / jump_slow_s_);
     for (Eigen::Index n = 0; n < n_; ++n) {
       const Scalar change = reference_(n) - jump_last_(n), c = jump_limit_(n) * dt;
-      // The offset fades exponentially, at most at the limit: with the clamped change, the
-      // reference moves at most 2 v_n Δt per tick.
-      const Scalar fade = std::clamp((1 - decay) * jump_offset_(n), -c, c);
+      // The offset fades exponentially with τ, at most at the limit (with the clamped change,
+      // the reference then moves at most 2 v_n Δt per tick), unless that is slower than a fade
+      // with the longest task's T̄: so it fades where the limit is zero too.
+      const Scalar cap = std::max(c, slow * std::abs(jump_offset_(n)));
+      const Scalar fade = std::clamp((1 - decay) * jump_offset_(n), -cap, cap);
       jump_offset_(n) -= fade + (change - std::clamp(change, -c, c));
     }
     jump_last_ = reference_;
@@ -1174,7 +1181,7 @@ class PrescientPredictor {
   Vector fade_base_, fade_var_, fade_col_;  // the offset fade: the posterior mean, the prior variance at the newest sample
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_, velocity_gap_;
   Vector jump_limit_, jump_last_, jump_offset_, output_;  // jump absorption (PredictorSettings::jump_time_constant_s)
-  Scalar jump_time_ = 0;
+  Scalar jump_time_ = 0, jump_slow_s_ = Scalar(1e-3);  // the last tick's time; the longest task's T̄ (at least 1 ms)
   bool jump_started_ = false;
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
