@@ -1375,7 +1375,12 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
   // A signal constant in the demonstrations has the limit 0: what the operator moves it by
   // still reaches the reference, fading with the task's T̄ (3 s).
   {
-    const auto flat = exact_task([](double t, Eigen::VectorXd& v) { smooth_motion(t, v), v(1) = 0; }, 3.0);
+    const auto flat = exact_task(
+        [](double t, Eigen::VectorXd& v) {
+          smooth_motion(t, v);
+          v(1) = 0;
+        },
+        3.0);
     PrescientPredictor<double> f_off(flat, off), f_on(flat, on);
     CHECK(f_on.jump_speed_limits()(1) == 0);
     DelayedChannel<double> ch({0.5, 0.0}, 1, 1024, 2);

@@ -410,7 +410,7 @@ class PrescientPredictor {
                     ") or none, and lower <= upper");
     }
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
-    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) jump_slow_s_ = std::max(jump_slow_s_, Scalar(tasks.model(k).mean_duration_s()));
+    jump_slow_s_ = std::max(jump_slow_s_, Scalar(longest_duration_s(tasks)));
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
@@ -427,8 +427,7 @@ class PrescientPredictor {
   /// At least 4096, at most 2²⁰ samples. 0 if period_s is not positive (the constructor throws).
   [[nodiscard]] static std::size_t history_for(const Tasks& tasks, const PredictorSettings& s) noexcept {
     if (!(s.period_s > 0) || !std::isfinite(s.period_s)) return 0;
-    double longest = 0;
-    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) longest = std::max(longest, double(tasks.model(k).mean_duration_s()));
+    const double longest = longest_duration_s(tasks);
     const double factor = std::max(s.timing.max_factor, s.grid_timing ? s.marginal_timing.max_factor : 0.0);
     const double span_s = std::max(0.0, s.pre_onset_keep_s) + 2 * factor * longest +
                           double(std::max(0L, s.max_ramp_ticks)) * s.period_s + 1.0;
@@ -625,6 +624,13 @@ class PrescientPredictor {
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
  private:
+  /// The longest mean duration T̄ among the tasks (s).
+  static double longest_duration_s(const Tasks& tasks) noexcept {
+    double longest = 0;
+    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) longest = std::max(longest, double(tasks.model(k).mean_duration_s()));
+    return longest;
+  }
+
   /// The speed limits v_n of jump absorption (PredictorSettings::jump_time_constant_s): the
   /// factor times the fastest any task's prior mean moves signal n, on a grid of 200 phases at
   /// the task's mean duration.
