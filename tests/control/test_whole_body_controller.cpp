@@ -134,11 +134,14 @@ TEST_CASE("out-of-reach hand targets drive the elbows and wrists to their bounds
   // of level 4 the damped controller seemed to hold the arms, at 0.63 rad against 1.57: it was
   // oscillating at the velocity bounds, which the next test checks. Now it is at 1.14 after 3 s. The neck still goes to its
   // limit here: with the arms stretched it is what is left to keep the CoM, on a higher level,
-  // in place.)
+  // in place.) Both without the residual damping, which the next tests check: with it, the
+  // defaults, the arms are at 0.74 rad.
   const auto model = icub::model();
-  WholeBodySettings undamped_settings;
+  WholeBodySettings damped_settings;
+  damped_settings.hands_sensitivity_limit = damped_settings.postures_sensitivity_limit = 0;
+  WholeBodySettings undamped_settings = damped_settings;
   undamped_settings.qp.regularisation = 1e-12;
-  const auto damped = wbc_test::out_of_reach(model, WholeBodySettings{}).end;
+  const auto damped = wbc_test::out_of_reach(model, damped_settings).end;
   const auto undamped = wbc_test::out_of_reach(model, undamped_settings).end;
   CAPTURE(damped.head_rad, damped.arms_rad, damped.right_hand_m, undamped.head_rad, undamped.arms_rad,
           undamped.right_hand_m);
@@ -149,22 +152,74 @@ TEST_CASE("out-of-reach hand targets drive the elbows and wrists to their bounds
   CHECK(damped.feet_m < 1e-3);
 }
 
-TEST_CASE("the smoothing of level 4 stops the joints oscillating at their velocity bounds", "[control]") {
-  // Without the smoothing (smoothing_weight 0), the same out-of-reach reach oscillates: joint
-  // velocities flip between their bounds every period, with accelerations of 400 rad/s². With
-  // the defaults, the accelerations stay small and hardly change sign.
+TEST_CASE("the smoothing of level 4 and the residual damping of levels 3 and 4 each stop the joints oscillating at their bounds",
+          "[control]") {
+  // With neither (smoothing_weight 0, both sensitivity limits 0), the out-of-reach reach
+  // oscillates: joint velocities flip between their bounds every period, with accelerations of
+  // 400 rad/s². The smoothing alone, the residual damping alone and the defaults (both) keep the
+  // accelerations small; they hardly change sign. The damping needs both levels here.
   const auto model = icub::model();
-  WholeBodySettings off;
-  off.smoothing_weight = 0;
-  const auto smooth = wbc_test::out_of_reach(model, WholeBodySettings{});
-  const auto rough = wbc_test::out_of_reach(model, off);
-  CAPTURE(smooth.reversals, smooth.rms_acceleration, rough.reversals, rough.rms_acceleration);
+  const auto with = [](double smoothing, double hands_limit, double postures_limit) {
+    WholeBodySettings s;
+    s.smoothing_weight = smoothing, s.hands_sensitivity_limit = hands_limit, s.postures_sensitivity_limit = postures_limit;
+    return s;
+  };
+  const auto rough = wbc_test::out_of_reach(model, with(0, 0, 0));
+  const auto smoothed = wbc_test::out_of_reach(model, with(1, 0, 0));
+  const auto damped = wbc_test::out_of_reach(model, with(0, 100, 30));
+  const auto hands_only = wbc_test::out_of_reach(model, with(0, 100, 0));
+  const auto postures_only = wbc_test::out_of_reach(model, with(0, 0, 30));
+  const auto both = wbc_test::out_of_reach(model, WholeBodySettings{});
+  CAPTURE(rough.reversals, rough.rms_acceleration, smoothed.reversals, smoothed.rms_acceleration, damped.reversals,
+          damped.rms_acceleration, hands_only.reversals, postures_only.reversals, both.reversals, both.rms_acceleration);
   CHECK(rough.reversals > 1000);
   CHECK(rough.rms_acceleration > 50);
-  CHECK(smooth.reversals < 300);
-  CHECK(smooth.rms_acceleration < 15);
-  CHECK(smooth.end.right_hand_m < rough.end.right_hand_m + 0.002);  // reaches as far
-  CHECK(smooth.end.feet_m < 1e-3);
+  CHECK(hands_only.reversals > 1000);
+  CHECK(postures_only.reversals > 1000);
+  for (const auto* r : {&smoothed, &damped, &both}) {
+    CHECK(r->reversals < 300);
+    CHECK(r->rms_acceleration < 15);
+    CHECK(r->end.right_hand_m < rough.end.right_hand_m + 0.002);  // reaches as far
+    CHECK(r->end.feet_m < 1e-3);
+  }
+  CHECK(damped.reversals < 100);
+  CHECK(both.reversals < 100);
+  // The smoothing makes the elbows and wrists lag; the damping much less.
+  CHECK(both.end.arms_rad < 0.8 * smoothed.end.arms_rad);
+}
+
+TEST_CASE("the residual damping raises a level's regularisation to its last residual over the limit, never below the QP's",
+          "[control]") {
+  const auto model = icub::model();
+  WholeBodySettings s;
+  WholeBodyController c(model, s);
+  c.reset(icub::standing_posture());
+  const Eigen::VectorXd start = c.current_signals();
+  constexpr int hands = 3, postures = 4;
+  const double base = s.qp.regularisation;
+  for (int k = 0; k < 5; ++k) REQUIRE(is_success(c.step(start)));  // reachable: nothing to damp
+  CHECK(c.qp().regularisation(hands) == base);
+  CHECK(c.qp().regularisation(postures) == base);
+  Eigen::VectorXd ref = start;
+  double largest = 0;
+  for (int k = 0; k < 200; ++k) {
+    ref(r_hand_x) = start(r_hand_x) - 0.3 * std::min(1.0, k / 50.0);  // out of reach
+    ref(l_hand_x) = start(l_hand_x) - 0.3 * std::min(1.0, k / 50.0);
+    const double r3 = c.qp().result().level[hands].task_residual, r4 = c.qp().result().level[postures].task_residual;
+    REQUIRE(is_success(c.step(ref)));
+    CHECK(c.qp().regularisation(hands) == Approx(std::max(base, r3 / s.hands_sensitivity_limit)).epsilon(1e-12));
+    CHECK(c.qp().regularisation(postures) == Approx(std::max(base, r4 / s.postures_sensitivity_limit)).epsilon(1e-12));
+    largest = std::max(largest, c.qp().regularisation(hands));
+  }
+  CHECK(largest > 10 * base);  // the hands' residual did raise it
+  // Back to a reachable reference, the residuals and with them the damping fade.
+  for (int k = 0; k < 300; ++k) REQUIRE(is_success(c.step(start)));
+  CHECK(c.qp().regularisation(hands) < 2 * base);
+  // reset() forgets the residuals: the first step is damped as the QP's settings say.
+  c.reset(icub::standing_posture());
+  REQUIRE(is_success(c.step(ref)));
+  CHECK(c.qp().regularisation(hands) == base);
+  CHECK(c.qp().regularisation(postures) == base);
 }
 
 namespace wbc_test {
@@ -321,5 +376,11 @@ TEST_CASE("settings that would freeze the robot or corrupt its bounds are refuse
                     Contains("smoothing_weight must be finite and >= 0"));
   CHECK_THROWS_WITH(WholeBodyController(model, with([](auto& s) { s.smoothing_weight = std::nan(""); })),
                     Contains("smoothing_weight must be finite and >= 0"));
+  for (const double bad : {-1.0, std::nan(""), double(INFINITY)}) {
+    CHECK_THROWS_WITH(WholeBodyController(model, with([bad](auto& s) { s.hands_sensitivity_limit = bad; })),
+                      Contains("hands_sensitivity_limit and postures_sensitivity_limit must be finite and >= 0"));
+    CHECK_THROWS_WITH(WholeBodyController(model, with([bad](auto& s) { s.postures_sensitivity_limit = bad; })),
+                      Contains("hands_sensitivity_limit and postures_sensitivity_limit must be finite and >= 0"));
+  }
   CHECK_NOTHROW(WholeBodyController(model, with([](auto& s) { s.com_margin_m = 0, s.limit_margin_rad = 0, s.polygon_gain = 1; })));
 }

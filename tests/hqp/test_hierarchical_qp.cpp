@@ -183,6 +183,62 @@ TEST_CASE("weights inside a level trade off the rows", "[hqp]") {
   CHECK(x(0) == Approx(0.65 / 1.65).epsilon(1e-10));  // argmin (x)² + 0.65 (x − 1)²
 }
 
+TEST_CASE("a level's own regularisation damps its least squares in the freedom left, and no other level", "[hqp]") {
+  // Level 0: x0 + x1 + x2 = 3. Level 1: three rows no x meets together, in level 0's freedom,
+  // damped by ε: the step v from level 0's point x̄ minimises ‖A₁(x̄ + v) − b₁‖² + ε s ‖v‖² over
+  // that freedom, s = max(1, trace(Nᵀ A₁ᵀ A₁ N) / 2), N an orthonormal basis of it. With an
+  // inactive bound on level 1 too, the level goes through the active-set QP instead of the
+  // factorisation of its task rows alone.
+  const bool with_bound = GENERATE(false, true);
+  CAPTURE(with_bound);
+  const Eigen::RowVector3d a0(1, 1, 1);
+  Eigen::Matrix3d a1;
+  a1 << 1, -1, 0, 0, 1, -1, 1, 0, -1;
+  const Eigen::Vector3d b1(1, 2, 4);
+  Eigen::JacobiSVD<Mat> svd(Mat(a0), Eigen::ComputeFullV);
+  const Mat nb = svd.matrixV().rightCols(2);
+  const Eigen::Vector3d xbar = Eigen::Vector3d::Ones();  // level 0's point (its own ε is 1e-12)
+  const Mat m = a1 * nb;
+  const double scale = std::max(1.0, (m.transpose() * m).trace() / 2);
+  QP qp(3);
+  Vec x(3);
+  const auto solve = [&](double eps) {
+    qp.clear();
+    const int l0 = qp.add_level(), l1 = qp.add_level();
+    REQUIRE(qp.add_task(l0, a0, Eigen::Matrix<double, 1, 1>(3.0)) == Status::ok);
+    REQUIRE(qp.add_task(l1, a1, b1) == Status::ok);
+    if (with_bound) REQUIRE(qp.add_inequality(l1, Eigen::RowVector3d(1, 0, 0), Eigen::Matrix<double, 1, 1>(-100.0),
+                                              Eigen::Matrix<double, 1, 1>(100.0)) == Status::ok);
+    CHECK(qp.regularisation(l1) == qp.settings().regularisation);
+    if (eps > 0) REQUIRE(qp.set_regularisation(l1, eps) == Status::ok);
+    REQUIRE(qp.solve(x) == Status::ok);
+  };
+  for (const double eps : {0.3, 3.0}) {
+    CAPTURE(eps);
+    solve(eps);
+    CHECK(qp.regularisation(1) == eps);
+    const Eigen::Vector2d y = (m.transpose() * m + eps * scale * Eigen::Matrix2d::Identity()).ldlt().solve(m.transpose() * (b1 - a1 * xbar));
+    const Eigen::Vector3d expected = xbar + nb * y;
+    CHECK((x - expected).norm() < 1e-9);
+    CHECK(a0.dot(x) == Approx(3.0).epsilon(1e-12));  // level 0 is not damped with it
+  }
+  // Undamped (the settings' 1e-12): the least squares of level 1 in that freedom.
+  solve(0);
+  const Eigen::Vector2d y = m.colPivHouseholderQr().solve(b1 - a1 * xbar);
+  CHECK((x - (xbar + nb * y)).norm() < 1e-9);
+  // Refused: unknown levels and an ε that is not finite and > 0; the level keeps its value.
+  REQUIRE(qp.set_regularisation(1, 0.5) == Status::ok);
+  for (const double bad : {0.0, -1.0, std::nan(""), double(INFINITY)}) CHECK(qp.set_regularisation(1, bad) == Status::invalid_input);
+  CHECK(qp.set_regularisation(-1, 0.5) == Status::invalid_input);
+  CHECK(qp.set_regularisation(2, 0.5) == Status::invalid_input);
+  CHECK(qp.regularisation(1) == 0.5);
+  // clear() and add_level() restore the settings' value.
+  qp.clear();
+  CHECK(qp.add_level() == 0);
+  CHECK(qp.add_level() == 1);
+  CHECK(qp.regularisation(1) == qp.settings().regularisation);
+}
+
 TEST_CASE("random small stacks match the brute-force lexicographic optimum", "[hqp]") {
   std::mt19937 rng(1);
   QP qp(3);

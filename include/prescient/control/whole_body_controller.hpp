@@ -93,6 +93,24 @@ struct WholeBodySettings {
   /// are on higher levels. A larger weight smooths more and makes the postures lag more
   /// (docs/icub.md, "Smoothness").
   double smoothing_weight = 1.0;
+  /// Residual damping of levels 3 (hands, waist) and 4 (postures): each period, the level's
+  /// regularisation ε is raised to r / S, r the level's task residual ‖W^½ (A q̇ − b)‖ in the
+  /// previous period (m/s for level 3, rad/s for level 4) and S this limit in the same units
+  /// (0 turns it off; never below qp.regularisation). Why: where a level's targets cannot all be
+  /// met (a hand out of reach, a posture the hands forbid) its damped least-squares solution
+  /// depends on the configuration through the Jacobians with a sensitivity of about
+  /// r / (σ² + ε), σ the level's smallest singular value in the freedom the higher levels leave.
+  /// A linearisation of the closed loop at every period of an oscillating trial found the loop's
+  /// unstable eigenvalue (below −1: the period-two oscillation) entirely in that dependence, none
+  /// in the feedback through the targets, and growing with r (docs/icub.md, "Smoothness"). With
+  /// r / ε ≤ S it stays away. A level whose targets are met keeps ε. Over 60 of the demo's
+  /// training demonstrations without delay, with the smoothing above, 100 and 30 cut the
+  /// joint-acceleration reversals from 14 649 to 1 260 and the periods with a joint at a
+  /// velocity bound from 3 279 to 1 115, and the postures lag less (head 0.137 → 0.088 rad,
+  /// elbows and wrists 0.570 → 0.456 rad), for 0.027 cm more hand error. A larger damping of
+  /// the postures (a smaller limit) slows them where the recorded operator's postures can be met.
+  double hands_sensitivity_limit = 100.0;
+  double postures_sensitivity_limit = 30.0;
   /// The feed-forward velocity of each Cartesian task is limited to this (m/s): each hand's,
   /// the CoM's and the waist's. Each posture's is limited to its joint's velocity bound. The
   /// feed-forward is the reference's difference over one period. When delayed packets arrive
@@ -120,7 +138,8 @@ struct TrackingError {
 ///   level 3: hands positions (w = 1), waist height (w = 0.65)
 ///   level 4: head posture (w = 1), torso (0.72), elbows and wrists (0.11); every joint's
 ///            velocity near the previous period's (WholeBodySettings::smoothing_weight, 1)
-/// solves it with HierarchicalQP, and integrates the robot state. Allocation-free after
+/// with levels 3 and 4 damped by their previous residual (WholeBodySettings::
+/// hands_sensitivity_limit, postures_sensitivity_limit), solves it with HierarchicalQP, and integrates the robot state. Allocation-free after
 /// construction; step() is noexcept.
 class WholeBodyController {
  public:
@@ -158,6 +177,9 @@ class WholeBodyController {
       throw Error("WholeBodyController: feedforward_limit_m_s must be > 0, got " + std::to_string(settings.feedforward_limit_m_s));
     if (!nonnegative(settings.smoothing_weight))
       throw Error("WholeBodyController: smoothing_weight must be finite and >= 0, got " + std::to_string(settings.smoothing_weight));
+    if (!nonnegative(settings.hands_sensitivity_limit) || !nonnegative(settings.postures_sensitivity_limit))
+      throw Error("WholeBodyController: hands_sensitivity_limit and postures_sensitivity_limit must be finite and >= 0, got " +
+                  std::to_string(settings.hands_sensitivity_limit) + " and " + std::to_string(settings.postures_sensitivity_limit));
   }
   WholeBodyController(const KinematicTree&&, WholeBodySettings = {}) = delete;
 
@@ -178,6 +200,7 @@ class WholeBodyController {
     }
     build_polygon();
     velocity_.setZero();  // at rest
+    residual_ = {};
     has_previous_ = false;
     reference_ = current_signals();
   }
@@ -279,6 +302,13 @@ class WholeBodyController {
         add(qp.add_task(postures, row_, Eigen::Matrix<double, 1, 1>(velocity_(j)), s_.smoothing_weight));
       }
     }
+    // Levels 3 and 4: residual damping (WholeBodySettings::hands_sensitivity_limit and
+    // postures_sensitivity_limit), from the previous period's residuals.
+    const auto damp = [&](int level, double limit, double residual) {
+      if (limit > 0) add(qp.set_regularisation(level, std::max(s_.qp.regularisation, residual / limit)));
+    };
+    damp(hands, s_.hands_sensitivity_limit, residual_[0]);
+    damp(postures, s_.postures_sensitivity_limit, residual_[1]);
     // On an error the robot does not move: its velocity is zero.
     if (is_error(st)) {
       velocity_.setZero();
@@ -288,6 +318,10 @@ class WholeBodyController {
     if (is_error(solved)) {
       velocity_.setZero();
       return solved;
+    }
+    for (const int i : {0, 1}) {
+      const double r = qp.result().level[std::size_t(i == 0 ? hands : postures)].task_residual;
+      residual_[std::size_t(i)] = std::isfinite(r) ? r : 0.0;
     }
     integrate(base_, q_, nu_, dt);
     if (const Status moved = state_.update(base_, q_); is_error(moved)) {
@@ -383,6 +417,7 @@ class WholeBodyController {
   Eigen::Matrix<double, 2, 1> target2_;
   Eigen::Matrix<double, icub_signals::count, 1> previous_, reference_ = Eigen::Matrix<double, icub_signals::count, 1>::Zero();
   bool has_previous_ = false;
+  std::array<double, 2> residual_{};  ///< Levels 3 and 4's task residuals in the last period.
   std::array<Eigen::Vector3d, 2> foot_pos_{};
   std::array<Eigen::Matrix3d, 2> foot_rot_{};
   std::array<Eigen::Vector2d, 8> normal_{};

@@ -108,7 +108,26 @@ class HierarchicalQP {
   }
 
   /// Appends a level below the existing ones; returns its index or −1 when the capacity is full.
-  [[nodiscard]] int add_level() noexcept { return levels_ < MaxLevels ? levels_++ : -1; }
+  /// Its regularisation is the settings' until set_regularisation() changes it.
+  [[nodiscard]] int add_level() noexcept {
+    if (levels_ >= MaxLevels) return -1;
+    regularisation_[std::size_t(levels_)] = Scalar(s_.regularisation);
+    return levels_++;
+  }
+
+  /// The regularisation ε of one level's objective (ε‖u‖², relative to the level's Hessian
+  /// scale, as HierarchicalQPSettings::regularisation): a damped least squares in the freedom
+  /// the higher levels leave. invalid_input for an unknown level or an ε that is not finite
+  /// and > 0. clear() and add_level() restore the settings' value.
+  [[nodiscard]] Status set_regularisation(int level, Scalar eps) noexcept {
+    if (level < 0 || level >= levels_ || !(eps > 0) || !std::isfinite(eps)) return Status::invalid_input;
+    regularisation_[std::size_t(level)] = eps;
+    return Status::ok;
+  }
+  /// The regularisation of `level` (the settings' for a level not added).
+  [[nodiscard]] Scalar regularisation(int level) const noexcept {
+    return level >= 0 && level < levels_ ? regularisation_[std::size_t(level)] : Scalar(s_.regularisation);
+  }
 
   /// Task rows  w ‖J x − target‖²  at `level` (J: rows × n). In velocity IK: J the Jacobian,
   /// target the desired velocity, weight the relative importance inside the level.
@@ -511,7 +530,7 @@ class HierarchicalQP {
     int rank = 0;
     for (Eigen::Index i = 0; i < kk; ++i)
       if (top > Scalar(0) && std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
-    const Scalar eps = Scalar(s_.regularisation) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
+    const Scalar eps = regularisation(level) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
     if (rank > 0) {
       build_wy(kk);
       apply_q(ws_->g.head(p), true);  // g ← Qᵀ g
@@ -632,7 +651,7 @@ class HierarchicalQP {
     ws_->h.resize(p, p);
     ws_->h.noalias() = mt * mt.transpose();
     const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
-    ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;
+    ws_->h.diagonal().array() += regularisation(level) * scale;
   }
 
   /// Mᵀ = (W^½ A Z)ᵀ for the level's rows of `kind` into ws_->mt (and c when `weighted`);
@@ -778,6 +797,7 @@ class HierarchicalQP {
   Eigen::Index n_;
   HierarchicalQPSettings s_;
   int m_ = 0, levels_ = 0, inherited_count_ = 0, mcount_ = 0, pending_level_ = -1, pending_begin_ = 0;
+  std::array<Scalar, std::size_t(MaxLevels)> regularisation_{};  ///< Each level's ε (set_regularisation()).
   bool relaxed_ = false, z_identity_ = true, factor_ready_ = false, rotated_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
