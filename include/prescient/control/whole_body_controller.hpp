@@ -139,8 +139,8 @@ struct TrackingError {
 ///   level 4: head posture (w = 1), torso (0.72), elbows and wrists (0.11); every joint's
 ///            velocity near the previous period's (WholeBodySettings::smoothing_weight, 1)
 /// with levels 3 and 4 damped by their previous residual (WholeBodySettings::
-/// hands_sensitivity_limit, postures_sensitivity_limit), solves it with HierarchicalQP, and integrates the robot state. Allocation-free after
-/// construction; step() is noexcept.
+/// hands_sensitivity_limit, postures_sensitivity_limit), solves it with HierarchicalQP, and
+/// integrates the robot state. Allocation-free after construction; step() is noexcept.
 class WholeBodyController {
  public:
   using QP = HierarchicalQP<48, 128, 6>;
