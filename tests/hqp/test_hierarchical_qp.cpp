@@ -187,19 +187,35 @@ TEST_CASE("a level's own regularisation damps its least squares in the freedom l
   // Level 0: x0 + x1 + x2 = 3. Level 1: three rows no x meets together, in level 0's freedom,
   // damped by ε: the step v from level 0's point x̄ minimises ‖A₁(x̄ + v) − b₁‖² + ε s ‖v‖² over
   // that freedom, s = max(1, trace(Nᵀ A₁ᵀ A₁ N) / 2), N an orthonormal basis of it. With an
-  // inactive bound on level 1 too, the level goes through the active-set QP instead of the
-  // factorisation of its task rows alone.
-  const bool with_bound = GENERATE(false, true);
-  CAPTURE(with_bound);
+  // inactive inequality row on level 1 too (the level's QP then has a constraint), and with an
+  // equality row on it that the damping must not loosen: x0 = 1.5, still met exactly.
+  const int extra = GENERATE(0, 1, 2);  // nothing, an inactive inequality, an equality
+  CAPTURE(extra);
   const Eigen::RowVector3d a0(1, 1, 1);
   Eigen::Matrix3d a1;
   a1 << 1, -1, 0, 0, 1, -1, 1, 0, -1;
   const Eigen::Vector3d b1(1, 2, 4);
-  Eigen::JacobiSVD<Mat> svd(Mat(a0), Eigen::ComputeFullV);
-  const Mat nb = svd.matrixV().rightCols(2);
-  const Eigen::Vector3d xbar = Eigen::Vector3d::Ones();  // level 0's point (its own ε is 1e-12)
+  // The freedom left to level 1's tasks, and the point they start from: level 0's (1, 1, 1), or
+  // with the equality the solver's own point after it (the stack without level 1's tasks and
+  // without the last level). That point is the nearest of x0 = 1.5, (1.5, 0.75, 0.75), but for
+  // 1.5e-5 along the free direction (the equality's step is solved with ε = 1e-12, nearly
+  // singular there), and the damped tasks start from it.
+  Mat fixed(extra == 2 ? 2 : 1, 3);
+  fixed.row(0) = a0;
+  if (extra == 2) fixed.row(1) = Eigen::RowVector3d(1, 0, 0);
+  Eigen::JacobiSVD<Mat> svd(fixed, Eigen::ComputeFullV);
+  const Mat nb = svd.matrixV().rightCols(3 - fixed.rows());
+  Vec xbar = Eigen::Vector3d::Ones();
+  if (extra == 2) {
+    QP before(3, HierarchicalQPSettings{.damping = false});
+    const int l0 = before.add_level(), l1 = before.add_level();
+    REQUIRE(before.add_task(l0, a0, Eigen::Matrix<double, 1, 1>(3.0)) == Status::ok);
+    REQUIRE(before.add_equality(l1, Eigen::RowVector3d(1, 0, 0), Eigen::Matrix<double, 1, 1>(1.5)) == Status::ok);
+    REQUIRE(before.solve(xbar) == Status::ok);
+    CHECK((xbar - Eigen::Vector3d(1.5, 0.75, 0.75)).norm() < 1e-4);
+  }
   const Mat m = a1 * nb;
-  const double scale = std::max(1.0, (m.transpose() * m).trace() / 2);
+  const double scale = std::max(1.0, (m.transpose() * m).trace() / double(nb.cols()));
   QP qp(3);
   Vec x(3);
   const auto solve = [&](double eps) {
@@ -207,8 +223,9 @@ TEST_CASE("a level's own regularisation damps its least squares in the freedom l
     const int l0 = qp.add_level(), l1 = qp.add_level();
     REQUIRE(qp.add_task(l0, a0, Eigen::Matrix<double, 1, 1>(3.0)) == Status::ok);
     REQUIRE(qp.add_task(l1, a1, b1) == Status::ok);
-    if (with_bound) REQUIRE(qp.add_inequality(l1, Eigen::RowVector3d(1, 0, 0), Eigen::Matrix<double, 1, 1>(-100.0),
+    if (extra == 1) REQUIRE(qp.add_inequality(l1, Eigen::RowVector3d(1, 0, 0), Eigen::Matrix<double, 1, 1>(-100.0),
                                               Eigen::Matrix<double, 1, 1>(100.0)) == Status::ok);
+    if (extra == 2) REQUIRE(qp.add_equality(l1, Eigen::RowVector3d(1, 0, 0), Eigen::Matrix<double, 1, 1>(1.5)) == Status::ok);
     CHECK(qp.regularisation(l1) == qp.settings().regularisation);
     if (eps > 0) REQUIRE(qp.set_regularisation(l1, eps) == Status::ok);
     REQUIRE(qp.solve(x) == Status::ok);
@@ -217,14 +234,16 @@ TEST_CASE("a level's own regularisation damps its least squares in the freedom l
     CAPTURE(eps);
     solve(eps);
     CHECK(qp.regularisation(1) == eps);
-    const Eigen::Vector2d y = (m.transpose() * m + eps * scale * Eigen::Matrix2d::Identity()).ldlt().solve(m.transpose() * (b1 - a1 * xbar));
+    const Mat h = m.transpose() * m + eps * scale * Mat::Identity(nb.cols(), nb.cols());
+    const Vec y = h.ldlt().solve(m.transpose() * (b1 - a1 * xbar));
     const Eigen::Vector3d expected = xbar + nb * y;
     CHECK((x - expected).norm() < 1e-9);
     CHECK(a0.dot(x) == Approx(3.0).epsilon(1e-12));  // level 0 is not damped with it
+    if (extra == 2) CHECK(x(0) == Approx(1.5).epsilon(1e-12));  // nor level 1's equality
   }
   // Undamped (the settings' 1e-12): the least squares of level 1 in that freedom.
   solve(0);
-  const Eigen::Vector2d y = m.colPivHouseholderQr().solve(b1 - a1 * xbar);
+  const Vec y = m.colPivHouseholderQr().solve(b1 - a1 * xbar);
   CHECK((x - (xbar + nb * y)).norm() < 1e-9);
   // Refused: unknown levels and an ε that is not finite and > 0; the level keeps its value.
   REQUIRE(qp.set_regularisation(1, 0.5) == Status::ok);

@@ -115,10 +115,11 @@ class HierarchicalQP {
     return levels_++;
   }
 
-  /// The regularisation ε of one level's objective (ε‖u‖², relative to the level's Hessian
+  /// The regularisation ε of one level's task rows (ε‖u‖², relative to the level's Hessian
   /// scale, as HierarchicalQPSettings::regularisation): a damped least squares in the freedom
-  /// the higher levels leave. invalid_input for an unknown level or an ε that is not finite
-  /// and > 0. clear() and add_level() restore the settings' value.
+  /// the higher levels leave. The level's equality rows keep the settings' ε, so that a large
+  /// one never loosens a constraint that can be met. invalid_input for an unknown level or an ε
+  /// that is not finite and > 0. clear() and add_level() restore the settings' value.
   [[nodiscard]] Status set_regularisation(int level, Scalar eps) noexcept {
     if (level < 0 || level >= levels_ || !(eps > 0) || !std::isfinite(eps)) return Status::invalid_input;
     regularisation_[std::size_t(level)] = eps;
@@ -651,7 +652,7 @@ class HierarchicalQP {
     ws_->h.resize(p, p);
     ws_->h.noalias() = mt * mt.transpose();
     const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
-    ws_->h.diagonal().array() += regularisation(level) * scale;
+    ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;  // equality rows: the settings' ε, never a level's (set_regularisation())
   }
 
   /// Mᵀ = (W^½ A Z)ᵀ for the level's rows of `kind` into ws_->mt (and c when `weighted`);
