@@ -197,9 +197,7 @@ TEST_CASE("a level's own regularisation damps its least squares in the freedom l
   const Eigen::Vector3d b1(1, 2, 4);
   // The freedom left to level 1's tasks, and the point they start from: level 0's (1, 1, 1), or
   // with the equality the solver's own point after it (the stack without level 1's tasks and
-  // without the last level). That point is the nearest of x0 = 1.5, (1.5, 0.75, 0.75), but for
-  // 1.5e-5 along the free direction (the equality's step is solved with ε = 1e-12, nearly
-  // singular there), and the damped tasks start from it.
+  // without the last level): the nearest of x0 = 1.5, (1.5, 0.75, 0.75).
   Mat fixed(extra == 2 ? 2 : 1, 3);
   fixed.row(0) = a0;
   if (extra == 2) fixed.row(1) = Eigen::RowVector3d(1, 0, 0);
@@ -212,7 +210,7 @@ TEST_CASE("a level's own regularisation damps its least squares in the freedom l
     REQUIRE(before.add_task(l0, a0, Eigen::Matrix<double, 1, 1>(3.0)) == Status::ok);
     REQUIRE(before.add_equality(l1, Eigen::RowVector3d(1, 0, 0), Eigen::Matrix<double, 1, 1>(1.5)) == Status::ok);
     REQUIRE(before.solve(xbar) == Status::ok);
-    CHECK((xbar - Eigen::Vector3d(1.5, 0.75, 0.75)).norm() < 1e-4);
+    CHECK((xbar - Eigen::Vector3d(1.5, 0.75, 0.75)).norm() < 1e-12);
   }
   const Mat m = a1 * nb;
   const double scale = std::max(1.0, (m.transpose() * m).trace() / double(nb.cols()));
@@ -256,6 +254,54 @@ TEST_CASE("a level's own regularisation damps its least squares in the freedom l
   CHECK(qp.add_level() == 0);
   CHECK(qp.add_level() == 1);
   CHECK(qp.regularisation(1) == qp.settings().regularisation);
+}
+
+TEST_CASE("without inequalities the point is the hierarchy's minimum-norm least squares, damped or not", "[hqp]") {
+  // Task and equality levels only: x₀ = A₀⁺ b₀, then x_{k+1} = x_k + N_k (A_{k+1} N_k)⁺ (b_{k+1} −
+  // A_{k+1} x_k), N_k an orthonormal basis of what the levels above leave free (SVD). The levels'
+  // own steps are minimal, so the damping level (min ‖x‖²) must leave this point as it is; without
+  // it nothing may move the point along the free directions either (a step solved with
+  // ε = 10⁻¹² once drifted there by up to 10⁻³).
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int n = 9;
+  for (const bool damping : {false, true}) {
+    QP qp(n, HierarchicalQPSettings{.damping = damping});
+    Vec x(n);
+    for (int trial = 0; trial < 60; ++trial) {
+      CAPTURE(damping, trial);
+      qp.clear();
+      Vec expected = Vec::Zero(n);
+      Mat free = Mat::Identity(n, n);
+      const int levels = 2 + trial % 3;
+      for (int l = 0; l < levels && free.cols() > 0; ++l) {
+        const bool equality = (trial + l) % 2 == 1;
+        // Equalities within the freedom left (so that they can be met), tasks up to overdetermined;
+        // every fifth level repeats a row (rank-deficient).
+        const int rows = equality ? 1 + int(rng() % std::min<unsigned>(3, unsigned(free.cols())))
+                                  : 1 + int(rng() % 4);
+        Mat a(rows, n);
+        Vec b(rows);
+        for (int i = 0; i < rows; ++i) {
+          for (int j = 0; j < n; ++j) a(i, j) = u(rng);
+          b(i) = 2 * u(rng);
+        }
+        if ((trial + l) % 5 == 0 && rows > 1) {
+          a.row(rows - 1) = a.row(0);
+          b(rows - 1) = equality ? b(0) : b(0) + 0.5;
+        }
+        const int level = qp.add_level();
+        REQUIRE((equality ? qp.add_equality(level, a, b) : qp.add_task(level, a, b)) == Status::ok);
+        const Mat m = a * free;
+        Eigen::JacobiSVD<Mat> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+        svd.setThreshold(1e-10);
+        expected += free * svd.solve(b - a * expected);
+        free = (free * svd.matrixV().rightCols(m.cols() - svd.rank())).eval();
+      }
+      REQUIRE(qp.solve(x) == Status::ok);
+      CHECK((x - expected).norm() < 1e-9 * std::max(1.0, expected.norm()));
+    }
+  }
 }
 
 TEST_CASE("random small stacks match the brute-force lexicographic optimum", "[hqp]") {
@@ -394,6 +440,24 @@ TEST_CASE("contradictory hard constraints give a least-squares compromise and sa
   CHECK(x(0) == Approx(1.5).epsilon(1e-9));  // violations split in the least-squares sense
   CHECK(x(1) == Approx(0.3).epsilon(1e-9));  // the lower level still gets the remaining freedom
   CHECK(qp.result().level[0].violation == Approx(0.5).epsilon(1e-9));
+  // An equality on the relaxed level, below a task that leaves it freedom: level 0 puts x at
+  // (1, 1, 1, 1); level 1 meets x0 = 1.5 and splits x1 ≥ 1 against x1 ≤ 0 at 0.5, keeping the sum,
+  // so x2 = x3 = 1 are untouched. With the damping level exactly; without it, up to the rounding
+  // of the slack rows' normals scaled by 1/ε (10⁻⁶ at ε = 10⁻¹²; a dense MᵀM + εI gave 2.4·10⁻⁵).
+  for (const bool damping : {true, false}) {
+    CAPTURE(damping);
+    HierarchicalQP<8, 16, 4> q4(4, HierarchicalQPSettings{.damping = damping});
+    Vec x4(4);
+    const int l0 = q4.add_level(), l1 = q4.add_level();
+    REQUIRE(q4.add_task(l0, Eigen::RowVector4d(1, 1, 1, 1), Eigen::Matrix<double, 1, 1>(4.0)) == Status::ok);
+    REQUIRE(q4.add_equality(l1, Eigen::RowVector4d(1, 0, 0, 0), Eigen::Matrix<double, 1, 1>(1.5)) == Status::ok);
+    REQUIRE(q4.add_inequality(l1, Eigen::RowVector4d(0, 1, 0, 0), Eigen::Matrix<double, 1, 1>(1.0),
+                              Eigen::Matrix<double, 1, 1>(1e30)) == Status::ok);
+    REQUIRE(q4.add_inequality(l1, Eigen::RowVector4d(0, 1, 0, 0), Eigen::Matrix<double, 1, 1>(-1e30),
+                              Eigen::Matrix<double, 1, 1>(0.0)) == Status::ok);
+    CHECK(q4.solve(x4) == Status::infeasible_relaxed);
+    CHECK((x4 - Eigen::Vector4d(1.5, 0.5, 1, 1)).norm() < (damping ? 1e-12 : 1e-5));
+  }
 }
 
 TEST_CASE("feasible hard constraints do not change an unconstrained solution", "[hqp]") {

@@ -423,8 +423,7 @@ class HierarchicalQP {
       return Status::ok;
     }
     // Equalities as a least-squares objective, the inequalities hard.
-    build_objective(level, RowKind::equality);
-    const Status st = run_qp(level, &rep);
+    const Status st = task_factor(level, RowKind::equality) < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::ok || st == Status::iteration_limit) {
       freeze_rows(level, RowKind::equality);
       return st;
@@ -456,14 +455,9 @@ class HierarchicalQP {
     pending_level_ = -1;
     const Eigen::Index p = ws_->z.cols(), ns = inherited_count_ - begin;
     if (p + ns > 2 * MaxVars) return Status::capacity_exceeded;
-    build_objective(level, RowKind::equality);
-    ws_->hu = ws_->h.topLeftCorner(p, p);
-    ws_->gu = ws_->g.head(p);
-    ws_->h.setZero(p + ns, p + ns);
-    ws_->h.topLeftCorner(p, p) = ws_->hu;
-    ws_->h.bottomRightCorner(ns, ns).setIdentity();
-    ws_->g.setZero(p + ns);
-    ws_->g.head(p) = ws_->gu;
+    // The level's equality least squares (factorised as in solve_constraints()), one unit-weight
+    // slack per inequality row.
+    if (task_factor(level, RowKind::equality, ns) < 0) return Status::numerical_failure;
     LevelReport& rep = result_.level[std::size_t(level)];
     const Status relaxed = run_qp(level, &rep, int(ns));
     if (is_error(relaxed) && relaxed != Status::iteration_limit) return relaxed;
@@ -518,27 +512,38 @@ class HierarchicalQP {
   /// Builds Mᵀ and c for the level's task rows, factorises, and hands J and g, in rotated
   /// coordinates, to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
   /// (Z ← Z Q) make the Hessian block diagonal: Qᵀ(MᵀM + εI)Q = diag(R Rᵀ + εI, εI), so
-  /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI (or R⁻ᵀ when R is square and well conditioned),
-  /// and the level's null space is the last p − rank columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
+  /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI (or R⁻ᵀ when R is square and well conditioned;
+  /// R's rows below the rank are dropped), and the level's null space is the last p − rank
+  /// columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
   /// rotated on the fly and only the kept columns of Z Q are formed afterwards
   /// (keep_null_space()). Returns the rank of M, or −1 on a numerical failure.
-  int task_factor(int level) noexcept {
-    build_objective(level, RowKind::task, false);
+  /// An equality level's least squares (`kind` equality) is factorised the same way, with the
+  /// settings' ε: a dense MᵀM + εI, nearly singular along the directions the rows leave free,
+  /// would let rounding move the point along them.
+  /// `slacks` > 0 (relax_pending()) appends that many variables with a unit Hessian and no
+  /// gradient after the level's coordinates.
+  int task_factor(int level, RowKind kind = RowKind::task, Eigen::Index slacks = 0) noexcept {
+    build_objective(level, kind);
     const Eigen::Index p = ws_->z.cols(), r = mcount_, kk = std::min(p, r);
-    ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
-    const Scalar top = ws_->qr.maxPivot();
+    if (r > 0) ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
+    const Scalar top = r > 0 ? ws_->qr.maxPivot() : Scalar(0);
     const auto& qrm = ws_->qr.matrixQR();
     int rank = 0;
     for (Eigen::Index i = 0; i < kk; ++i)
       if (top > Scalar(0) && std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
-    const Scalar eps = regularisation(level) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
+    const Scalar eps = (kind == RowKind::task ? regularisation(level) : Scalar(s_.regularisation)) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
     if (rank > 0) {
       build_wy(kk);
       apply_q(ws_->g.head(p), true);  // g ← Qᵀ g
+      // g = −Mᵀc lies in the span of Q's first `rank` columns (up to the pivots the rank
+      // tolerance drops): its other rotated entries are rounding, which ε^-½ in J would scale by
+      // 1/ε into a drift along the directions the level leaves free (10⁻³ at ε = 10⁻¹²). They are
+      // zero, and J below treats those directions as the null space they are for the lower levels.
+      ws_->g.segment(rank, p - rank).setZero();
     } else {
       ws_->vq.resize(p, 0);
     }
-    auto& j = ws_->solver.inverse_factor(p);
+    auto& j = ws_->solver.inverse_factor(p + slacks);
     j.setZero();
     const Scalar last = kk > 0 ? std::abs(qrm(kk - 1, kk - 1)) : Scalar(0);
     if (rank == kk && kk == r && last * last > Scalar(1e6) * eps) {
@@ -552,9 +557,10 @@ class HierarchicalQP {
           j(i, c) = -qrm.col(i).segment(c, i - c).dot(j.col(c).segment(c, i - c)) / qrm(i, i);
       }
     } else {
-      // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (kk × kk).
-      ws_->rtop = qrm.topRows(kk).template triangularView<Eigen::Upper>();
-      ws_->small.resize(kk, kk);
+      // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (rank × rank: R's rows below the
+      // rank are rounding, and coupled through L they would move the point along them too).
+      ws_->rtop = qrm.topRows(rank).template triangularView<Eigen::Upper>();
+      ws_->small.resize(rank, rank);
       ws_->small.noalias() = ws_->rtop.lazyProduct(ws_->rtop.transpose());
       ws_->small.diagonal().array() += eps;
       {
@@ -563,22 +569,25 @@ class HierarchicalQP {
       }
       // L⁻ᵀ by forward substitution on the columns of L⁻¹ (kk is small: plain loops beat a blocked solve).
       const auto& l = ws_->small;
-      for (Eigen::Index c = 0; c < kk; ++c) {
+      for (Eigen::Index c = 0; c < rank; ++c) {
         j(c, c) = Scalar(1) / l(c, c);
-        for (Eigen::Index i = c + 1; i < kk; ++i) {
+        for (Eigen::Index i = c + 1; i < rank; ++i) {
           Scalar acc = 0;
           for (Eigen::Index k = c; k < i; ++k) acc += l(i, k) * j(c, k);
           j(c, i) = -acc / l(i, i);
         }
       }
     }
-    j.bottomRightCorner(p - kk, p - kk).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
-    // Only the leading block was computed; the rest is zero or the finite constant above.
-    if (!j.topLeftCorner(kk, kk).allFinite()) return -1;
-    if (is_error(ws_->solver.set_gradient(ws_->g.head(p), false))) return -1;
+    j.block(rank, rank, p - rank, p - rank).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
+    j.bottomRightCorner(slacks, slacks).diagonal().setOnes();
+    // Only the leading block was computed; the rest is zero or the finite constants above.
+    if (!j.topLeftCorner(rank, rank).allFinite()) return -1;
+    ws_->g.conservativeResize(p + slacks);
+    ws_->g.tail(slacks).setZero();
+    if (is_error(ws_->solver.set_gradient(ws_->g, false))) return -1;
     rotated_ = rank > 0;
     factor_ready_ = true;
-    ws_->solver_size = p;
+    ws_->solver_size = p + slacks;
     return rank;
   }
 
@@ -641,18 +650,13 @@ class HierarchicalQP {
   }
 
   /// Gathers the level's rows of `kind` into Mᵀ = (W^½ A Z)ᵀ (ws_->mt, p × r) and
-  /// c = W^½ (b − A x̄); with `hessian`, h = Mᵀ M + ε I; g = −Mᵀ c.
-  void build_objective(int level, RowKind kind, bool hessian = true) noexcept {
+  /// c = W^½ (b − A x̄); g = −Mᵀ c. task_factor() factorises MᵀM + εI from Mᵀ.
+  void build_objective(int level, RowKind kind) noexcept {
     const int r = gather_rows(level, kind, true);
     const Eigen::Index p = ws_->z.cols();
     const auto mt = ws_->mt.topLeftCorner(p, r);
     ws_->g.resize(p);
     ws_->g.noalias() = -(mt * ws_->crhs.head(r));
-    if (!hessian) return;
-    ws_->h.resize(p, p);
-    ws_->h.noalias() = mt * mt.transpose();
-    const Scalar scale = p > 0 ? std::max(Scalar(1), ws_->h.trace() / Scalar(p)) : Scalar(1);
-    ws_->h.diagonal().array() += Scalar(s_.regularisation) * scale;  // equality rows: the settings' ε, never a level's (set_regularisation())
   }
 
   /// Mᵀ = (W^½ A Z)ᵀ for the level's rows of `kind` into ws_->mt (and c when `weighted`);
@@ -788,8 +792,7 @@ class HierarchicalQP {
     detail::PivotedQR<MaxVars, MaxRows, Scalar> qr;
     SMatrix h;
     SVector g, y;
-    Square hu, small;
-    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> gu;
+    Square small;
     Solver solver;
     std::array<std::array<typename Solver::Active, MaxRows>, MaxLevels> warm{};
     std::array<int, MaxLevels> warm_count{};
