@@ -304,6 +304,56 @@ TEST_CASE("without inequalities the point is the hierarchy's minimum-norm least 
   }
 }
 
+TEST_CASE("double and long double agree on random stacks with inequalities, damped or not", "[hqp]") {
+  // The same stacks of tasks, one-row equalities and two-sided inequalities, solved in double and
+  // in long double. Rounding that ε = 10⁻¹² scaled by 1/ε along a level's free directions once
+  // put them 10⁻³ apart without the damping level.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int n = 10;
+  for (const bool damping : {false, true}) {
+    HierarchicalQP<12, 48, 5> qd(n, HierarchicalQPSettings{.damping = damping});
+    HierarchicalQP<12, 48, 5, long double> ql(n, HierarchicalQPSettings{.damping = damping});
+    Vec xd(n);
+    Eigen::Matrix<long double, Eigen::Dynamic, 1> xl(n);
+    for (int trial = 0; trial < 300; ++trial) {
+      CAPTURE(damping, trial);
+      qd.clear();
+      ql.clear();
+      const int levels = 2 + trial % 3;
+      for (int l = 0; l < levels; ++l) {
+        REQUIRE(qd.add_level() == l);
+        REQUIRE(ql.add_level() == l);
+        const int kind = int(rng() % 3), rows = kind == 2 ? 1 : 1 + int(rng() % 3);
+        Mat a(rows, n);
+        Vec b(rows), lo(rows), hi(rows);
+        for (int i = 0; i < rows; ++i) {
+          for (int j = 0; j < n; ++j) a(i, j) = u(rng);
+          b(i) = 2 * u(rng);
+          lo(i) = -0.5 + 0.3 * u(rng);
+          hi(i) = lo(i) + 0.4 + 0.3 * u(rng);
+        }
+        const auto al = a.cast<long double>();
+        if (kind == 0) {
+          REQUIRE(qd.add_task(l, a, b) == Status::ok);
+          REQUIRE(ql.add_task(l, al, b.cast<long double>()) == Status::ok);
+        } else if (kind == 1) {
+          REQUIRE(qd.add_inequality(l, a, lo, hi) == Status::ok);
+          REQUIRE(ql.add_inequality(l, al, lo.cast<long double>(), hi.cast<long double>()) == Status::ok);
+        } else {
+          REQUIRE(qd.add_equality(l, a, b) == Status::ok);
+          REQUIRE(ql.add_equality(l, al, b.cast<long double>()) == Status::ok);
+        }
+      }
+      const Status sd = qd.solve(xd);
+      REQUIRE(is_success(sd));
+      REQUIRE(ql.solve(xl) == sd);
+      const Vec xref = xl.cast<double>();
+      CHECK((xd - xref).norm() < 1e-9 * std::max(1.0, xref.norm()));
+    }
+  }
+}
+
 TEST_CASE("random small stacks match the brute-force lexicographic optimum", "[hqp]") {
   std::mt19937 rng(1);
   QP qp(3);
