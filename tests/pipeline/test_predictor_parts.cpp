@@ -304,6 +304,33 @@ TEST_CASE("a caller's blender replaces both of the predictor's ramps", "[pipelin
   CHECK(step_gap > 1.5 * library_gap);
 }
 
+TEST_CASE("the ramp into the prediction is Eq. (20)'s length up to max_ramp_ticks", "[pipeline][parts]") {
+  // At 10⁴ ticks per unit every gap asks for a ramp far longer than the cap, so the predictor
+  // blends in over exactly the cap (its first step in the tick the ramp starts, as above) and
+  // then predicts: the default 50, 120 when asked; the paper's settings keep 300.
+  const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 6, 11, 2.0, 3.0))}, {"shape"});
+  const auto demo = test::shape_demos(2, 1, 700, 2.5, 2.5)[0];
+  const auto ramp = [&](PredictorSettings s) {
+    s.compensation = Compensation::forward;
+    s.ticks_per_unit = Eigen::VectorXd::Constant(2, 1e4);
+    PrescientPredictor<double> p(tasks, s);
+    const Trace tr = stream(p, demo);
+    const auto begin = std::find(tr.modes.begin(), tr.modes.end(), PredictorMode::blending_in);
+    REQUIRE(begin != tr.modes.end());
+    const long run = long(std::find_if(begin, tr.modes.end(), [](PredictorMode m) { return m != PredictorMode::blending_in; }) - begin);
+    // The ramp ran to its end: the predictor then predicts.
+    REQUIRE(begin + run != tr.modes.end());
+    CHECK(begin[run] == PredictorMode::predicting);
+    return run;
+  };
+  PredictorSettings d;
+  CHECK(d.max_ramp_ticks == 50);
+  CHECK(PredictorSettings::paper().max_ramp_ticks == 300);
+  CHECK(ramp(d) == d.max_ramp_ticks - 1);
+  d.max_ramp_ticks = 120;
+  CHECK(ramp(d) == 119);
+}
+
 TEST_CASE("bad settings for the parts give a clear error", "[pipeline][parts][errors]") {
   const TaskSet<double> tasks({learn_promp(test::shape_demos(2, 4, 11, 2.0, 3.0))}, {"shape"});
   PredictorSettings s;

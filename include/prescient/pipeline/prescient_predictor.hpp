@@ -178,7 +178,11 @@ struct PredictorSettings {
   double jump_speed_factor = 2.0;    ///< > 0 (see jump_time_constant_s).
   Eigen::VectorXd ticks_per_unit;   ///< Blending ramp (Eq. (20)); empty: 1 tick per signal unit.
   long min_ramp_ticks = 5;
-  long max_ramp_ticks = 300;
+  /// The longest ramp (0.5 s at 100 Hz). Eq. (20)'s rule, one tick per mm or per 0.1°, makes a
+  /// gap of 20 cm a 2 s ramp, as long as a fast motion: with the recorded operator of the iCub
+  /// demo (motions of 2.1–3.3 s) the hands ratio in the operator's view at 0.75 s is 0.84 at this
+  /// cap and 0.97 at 300, the previous default (paper() keeps 300; docs/icub.md).
+  long max_ramp_ticks = 50;
   double max_delay_s = 30.0;        ///< Packets later than this are rejected.
   /// Packets with a value outside [lower_bounds, upper_bounds] (per signal: a joint's limits, a
   /// workspace) are rejected as non-finite ones are: receive() returns invalid_input and
@@ -195,7 +199,8 @@ struct PredictorSettings {
   /// of the current motion, our algorithm does not take into account any duration variation");
   /// the reference μ(z_ref) of the posterior mean (Eq. (16)–(18)), with no anchoring, soft
   /// anticipation, duration averaging, shrinkage, continuation, velocity matching or offset
-  /// fade. The channel, onset, blending and the fallbacks are as in the defaults.
+  /// fade. The channel, onset, blending and the fallbacks are as in the defaults, but for the
+  /// longest blending ramp (300 ticks, the defaults' until they took 50).
   [[nodiscard]] static PredictorSettings paper() {
     PredictorSettings s;
     s.recognition.score = RecognitionSettings::Score::distance;
@@ -210,6 +215,7 @@ struct PredictorSettings {
     s.continuation_weight = 0.0;
     s.velocity_horizon_s = 0.0;
     s.offset_fade = 0.0;
+    s.max_ramp_ticks = 300;  // Eq. (20) has no cap; this keeps the one its figures here were measured with
     return s;
   }
 };
