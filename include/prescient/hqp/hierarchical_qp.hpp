@@ -305,7 +305,7 @@ class HierarchicalQP {
     int soft_begin = 0, soft_count = 0;  // rows of ws_->inherited that get a slack
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1>* w;  // Z u (original space)
     SVector const* u = nullptr;
-    bool rotated = false;  // the QP's coordinates are v = Qᵀu (task levels, see task_factor())
+    bool rotated = false;  // the QP's coordinates are v = Qᵀu (task levels, see level_factor())
     [[nodiscard]] int count() const noexcept { return q->inherited_count_; }
     void prepare(const SVector& uu) noexcept {
       u = &uu;
@@ -423,7 +423,7 @@ class HierarchicalQP {
       return Status::ok;
     }
     // Equalities as a least-squares objective, the inequalities hard.
-    const Status st = task_factor(level, RowKind::equality) < 0 ? Status::numerical_failure : run_qp(level, &rep);
+    const Status st = level_factor(level, RowKind::equality) < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::ok || st == Status::iteration_limit) {
       freeze_rows(level, RowKind::equality);
       return st;
@@ -457,7 +457,7 @@ class HierarchicalQP {
     if (p + ns > 2 * MaxVars) return Status::capacity_exceeded;
     // The level's equality least squares (factorised as in solve_constraints()), one unit-weight
     // slack per inequality row.
-    if (task_factor(level, RowKind::equality, ns) < 0) return Status::numerical_failure;
+    if (level_factor(level, RowKind::equality, ns) < 0) return Status::numerical_failure;
     LevelReport& rep = result_.level[std::size_t(level)];
     const Status relaxed = run_qp(level, &rep, int(ns));
     if (is_error(relaxed) && relaxed != Status::iteration_limit) return relaxed;
@@ -481,13 +481,13 @@ class HierarchicalQP {
       tasks += ws_->level_of[std::size_t(i)] == level && ws_->kind[std::size_t(i)] == RowKind::task;
     if (tasks == 0 || ws_->z.cols() == 0) return Status::ok;
     saved_xbar_ = ws_->xbar;
-    int rank = task_factor(level);
+    int rank = level_factor(level);
     Status st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::infeasible && pending_level_ >= 0) {  // the deferred constraints were contradictory
       ws_->xbar = saved_xbar_;
       const Status rs = relax_pending(pending_level_);
       if (is_error(rs)) return rs;
-      rank = task_factor(level);
+      rank = level_factor(level);
       st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     }
     if (st == Status::infeasible) {
@@ -495,7 +495,7 @@ class HierarchicalQP {
       // infeasible: this is rounding at a degenerate vertex. Retry with a looser tolerance, else
       // keep the feasible current point for this level.
       ws_->xbar = saved_xbar_;
-      rank = task_factor(level);
+      rank = level_factor(level);
       st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep, 0, Scalar(1e3) * Scalar(s_.tolerance));
       if (st == Status::infeasible) {
         ws_->xbar = saved_xbar_;
@@ -505,12 +505,12 @@ class HierarchicalQP {
     if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
     rep.rank = rank;
-    keep_null_space(rank);  // Z ← (Z Q)(:, rank:), Q from task_factor()
+    keep_null_space(rank);  // Z ← (Z Q)(:, rank:), Q from level_factor()
     return st == Status::iteration_limit || st == Status::fallback ? st : Status::ok;
   }
 
-  /// Builds Mᵀ and c for the level's task rows, factorises, and hands J and g, in rotated
-  /// coordinates, to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
+  /// Builds Mᵀ and c for the level's task rows (or its equality rows, below), factorises, and
+  /// hands J and g, in rotated coordinates, to the solver. With the column-pivoted QR Mᵀ P = Q R, the coordinates v = Qᵀu
   /// (Z ← Z Q) make the Hessian block diagonal: Qᵀ(MᵀM + εI)Q = diag(R Rᵀ + εI, εI), so
   /// J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R Rᵀ + εI (or R⁻ᵀ when R is square and well conditioned;
   /// R's rows below the rank are dropped), and the level's null space is the last p − rank
@@ -522,7 +522,7 @@ class HierarchicalQP {
   /// would let rounding move the point along them.
   /// `slacks` > 0 (relax_pending()) appends that many variables with a unit Hessian and no
   /// gradient after the level's coordinates.
-  int task_factor(int level, RowKind kind = RowKind::task, Eigen::Index slacks = 0) noexcept {
+  int level_factor(int level, RowKind kind = RowKind::task, Eigen::Index slacks = 0) noexcept {
     build_objective(level, kind);
     const Eigen::Index p = ws_->z.cols(), r = mcount_, kk = std::min(p, r);
     if (r > 0) ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
@@ -636,7 +636,7 @@ class HierarchicalQP {
     z_identity_ = false;
   }
 
-  /// y ← Q y (or Qᵀ y when `transposed`) for Q = I − V T Vᵀ of the last task_factor().
+  /// y ← Q y (or Qᵀ y when `transposed`) for Q = I − V T Vᵀ of the last level_factor().
   template <typename D>
   void apply_q(Eigen::MatrixBase<D> const& y_, bool transposed) noexcept {
     auto& y = const_cast<Eigen::MatrixBase<D>&>(y_);
@@ -650,7 +650,7 @@ class HierarchicalQP {
   }
 
   /// Gathers the level's rows of `kind` into Mᵀ = (W^½ A Z)ᵀ (ws_->mt, p × r) and
-  /// c = W^½ (b − A x̄); g = −Mᵀ c. task_factor() factorises MᵀM + εI from Mᵀ.
+  /// c = W^½ (b − A x̄); g = −Mᵀ c. level_factor() factorises MᵀM + εI from Mᵀ.
   void build_objective(int level, RowKind kind) noexcept {
     const int r = gather_rows(level, kind, true);
     const Eigen::Index p = ws_->z.cols();

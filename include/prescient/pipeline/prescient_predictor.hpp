@@ -170,7 +170,8 @@ struct PredictorSettings {
   /// largest step to 11 mm, the reference hands' peak speed from 2.97 to 0.89 m/s and the
   /// robot's from 1.22 to 0.87 m/s. The cost is the lag after each jump, which carries what the
   /// burst says: 0.15 % more hands error in the operator's view (0.4 % before the controller's
-  /// residual damping and the ramp cap of 50 ticks) and 1.5 % more in the Table 2 protocol; `prescient-eval table2` at 0.75 s ± 0.3 s went from 0.350 to 0.357 on LASA and
+  /// residual damping and the ramp cap of 50 ticks) and 1.5 % more in the Table 2 protocol;
+  /// `prescient-eval table2` at 0.75 s ± 0.3 s went from 0.350 to 0.357 on LASA and
   /// from 0.615 to 0.635 on put-aside-box (docs/evaluation.md, "Jump absorption"). The first
   /// reference after construction or reset() is r* itself. 0: off (the default), the reference
   /// is r*.
