@@ -492,8 +492,8 @@ TEST_CASE("contradictory hard constraints give a least-squares compromise and sa
   CHECK(qp.result().level[0].violation == Approx(0.5).epsilon(1e-9));
   // An equality on the relaxed level, below a task that leaves it freedom: level 0 puts x at
   // (1, 1, 1, 1); level 1 meets x0 = 1.5 and splits x1 ≥ 1 against x1 ≤ 0 at 0.5, keeping the sum,
-  // so x2 = x3 = 1 are untouched. With the damping level exactly; without it, up to the rounding
-  // of the slack rows' normals scaled by 1/ε (10⁻⁶ at ε = 10⁻¹²; a dense MᵀM + εI gave 2.4·10⁻⁵).
+  // so x2 = x3 = 1 are untouched, with the damping level or without it (the point is solved again
+  // with the violated rows frozen; the slack QP's own point was 1.3·10⁻⁶ off without damping).
   for (const bool damping : {true, false}) {
     CAPTURE(damping);
     HierarchicalQP<8, 16, 4> q4(4, HierarchicalQPSettings{.damping = damping});
@@ -506,8 +506,26 @@ TEST_CASE("contradictory hard constraints give a least-squares compromise and sa
     REQUIRE(q4.add_inequality(l1, Eigen::RowVector4d(0, 1, 0, 0), Eigen::Matrix<double, 1, 1>(-1e30),
                               Eigen::Matrix<double, 1, 1>(0.0)) == Status::ok);
     CHECK(q4.solve(x4) == Status::infeasible_relaxed);
-    CHECK((x4 - Eigen::Vector4d(1.5, 0.5, 1, 1)).norm() < (damping ? 1e-12 : 1e-5));
+    CHECK((x4 - Eigen::Vector4d(1.5, 0.5, 1, 1)).norm() < 1e-11);
   }
+  // The compromise is the smallest step from where the level started, not from where the failed
+  // QP stopped: x0 + x1 ≥ 2 is met first by moving both, x0 ≤ 0 then moves x1 to 2, and x0 ≥ 1
+  // contradicts it. The compromise splits x0 at 0.5, and x1 = 1.5 meets the first row with the
+  // smallest step from 0 (the failed QP's x1 = 2 stayed, without damping, before).
+  for (const bool damping : {true, false})
+    for (const bool equality : {false, true}) {  // an equality makes the level's QP run at once
+      CAPTURE(damping, equality);
+      HierarchicalQP<8, 16, 4> q3(3, HierarchicalQPSettings{.damping = damping});
+      Vec x3(3);
+      const int l0 = q3.add_level();
+      using V1 = Eigen::Matrix<double, 1, 1>;
+      if (equality) REQUIRE(q3.add_equality(l0, Eigen::RowVector3d(0, 0, 1), V1(0.0)) == Status::ok);
+      REQUIRE(q3.add_inequality(l0, Eigen::RowVector3d(1, 1, 0), V1(2.0), V1(1e30)) == Status::ok);
+      REQUIRE(q3.add_inequality(l0, Eigen::RowVector3d(1, 0, 0), V1(-1e30), V1(0.0)) == Status::ok);
+      REQUIRE(q3.add_inequality(l0, Eigen::RowVector3d(1, 0, 0), V1(1.0), V1(1e30)) == Status::ok);
+      CHECK(q3.solve(x3) == Status::infeasible_relaxed);
+      CHECK((x3 - Eigen::Vector3d(0.5, 1.5, 0)).norm() < 1e-11);
+    }
 }
 
 TEST_CASE("feasible hard constraints do not change an unconstrained solution", "[hqp]") {

@@ -219,6 +219,7 @@ class HierarchicalQP {
         dst = Status::ok;
       }
       if (dst == Status::infeasible && pending_level_ >= 0) {
+        ws_->xbar = saved_xbar_;  // not the failed QP's partial step
         dst = relax_pending(pending_level_);
         if (!is_error(dst)) {
           ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
@@ -423,12 +424,14 @@ class HierarchicalQP {
       return Status::ok;
     }
     // Equalities as a least-squares objective, the inequalities hard.
+    saved_xbar_ = ws_->xbar;
     const Status st = level_factor(level, RowKind::equality) < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::ok || st == Status::iteration_limit) {
       freeze_rows(level, RowKind::equality);
       return st;
     }
     if (st != Status::infeasible) return st;
+    ws_->xbar = saved_xbar_;  // not the failed QP's partial step
     pending_level_ = level;
     pending_begin_ = ineq_begin;
     return relax_pending(level);
@@ -441,29 +444,47 @@ class HierarchicalQP {
     ws_->h *= Scalar(s_.regularisation);
     ws_->g.setZero(p);
     const int level = pending_level_;
+    saved_xbar_ = ws_->xbar;
     const Status st = run_qp(level, &result_.level[std::size_t(level)]);
-    if (st == Status::infeasible) return relax_pending(level);
+    if (st == Status::infeasible) {
+      ws_->xbar = saved_xbar_;  // not the failed QP's partial step
+      return relax_pending(level);
+    }
     pending_level_ = -1;
     return st == Status::iteration_limit ? st : Status::ok;
   }
 
   /// The pending level's inequality rows contradict the constraints above or each other: minimise
   /// their violation with slacks (plus the level's equality residual), keeping the higher levels'
-  /// constraints hard, then freeze the rows left violated at their compromise value.
+  /// constraints hard, then freeze the rows left violated at their compromise value. Called at
+  /// the point the level started from (not a failed QP's partial step).
+  ///
+  /// The point is then solved for once more from where it started, with the violated rows as
+  /// equalities at their compromise values: the slack QP's multipliers are of the violations' size
+  /// while its Hessian along the directions the level leaves free is ε, so rounding in the rows'
+  /// normals would move the point along them by 1/ε times that (10⁻⁶ at ε = 10⁻¹²). Once the rows
+  /// are consistent their multipliers are of ε's size. If that QP fails, the slack QP's point stays.
   Status relax_pending(int level) noexcept {
     const int begin = pending_begin_;
     pending_level_ = -1;
     const Eigen::Index p = ws_->z.cols(), ns = inherited_count_ - begin;
     if (p + ns > 2 * MaxVars) return Status::capacity_exceeded;
+    relax_xbar_ = ws_->xbar;
     // The level's equality least squares (factorised as in solve_constraints()), one unit-weight
     // slack per inequality row.
     if (level_factor(level, RowKind::equality, ns) < 0) return Status::numerical_failure;
     LevelReport& rep = result_.level[std::size_t(level)];
     const Status relaxed = run_qp(level, &rep, int(ns));
     if (is_error(relaxed) && relaxed != Status::iteration_limit) return relaxed;
+    bool violated = false;
     for (int k = begin; k < inherited_count_; ++k) {
       const Scalar v = row_value(ws_->inherited[std::size_t(k)]);
-      if (v < ws_->ilo(k) || v > ws_->ihi(k)) ws_->ilo(k) = ws_->ihi(k) = v;
+      if (v < ws_->ilo(k) || v > ws_->ihi(k)) ws_->ilo(k) = ws_->ihi(k) = v, violated = true;
+    }
+    if (violated && relaxed == Status::ok) {
+      ws_->xbar.swap(relax_xbar_);  // xbar: the start; relax_xbar_: the slack QP's point
+      const Status again = level_factor(level, RowKind::equality) < 0 ? Status::numerical_failure : run_qp(level, &rep);
+      if (again != Status::ok) ws_->xbar = relax_xbar_;
     }
     freeze_rows(level, RowKind::equality);
     freeze_violated(begin);
@@ -805,7 +826,7 @@ class HierarchicalQP {
   bool relaxed_ = false, z_identity_ = true, factor_ready_ = false, rotated_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> saved_xbar_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> saved_xbar_, relax_xbar_;
   Scalar tolerance_floor_ = 1;  // min(1, the data's size): see solve()
 };
 
