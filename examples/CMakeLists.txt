@@ -145,8 +145,13 @@ if(PRESCIENT_BUILD_TESTS)
   # Its per-task tracking CSV: 11 tasks x 3 training demonstrations.
   add_test(NAME demo.tracking_csv COMMAND ${CMAKE_COMMAND} -DCSV=${CMAKE_CURRENT_BINARY_DIR}/demo_test_out/tracking_error.csv
            -DROWS=33 -P ${PROJECT_SOURCE_DIR}/tests/eval/check_tracking_csv.cmake)
+  # Its traces of trial 0: the predictor's mode per tick, with the predictor and without.
+  add_test(NAME demo.trace_csv COMMAND ${CMAKE_COMMAND} -DCSV=${CMAKE_CURRENT_BINARY_DIR}/demo_test_out/trial0_compensated.csv
+           -DPREDICTED=TRUE -P ${PROJECT_SOURCE_DIR}/tests/eval/check_trace_csv.cmake)
+  add_test(NAME demo.trace_csv_delayed COMMAND ${CMAKE_COMMAND} -DCSV=${CMAKE_CURRENT_BINARY_DIR}/demo_test_out/trial0_delayed.csv
+           -DPREDICTED=FALSE -P ${PROJECT_SOURCE_DIR}/tests/eval/check_trace_csv.cmake)
   set_tests_properties(demo.icub_json PROPERTIES FIXTURES_SETUP demo_out)
-  set_tests_properties(demo.tracking_csv PROPERTIES FIXTURES_REQUIRED demo_out)
+  set_tests_properties(demo.tracking_csv demo.trace_csv demo.trace_csv_delayed PROPERTIES FIXTURES_REQUIRED demo_out)
   # The demo teleoperated from the recorded Xsens segment poses (skipped where they are absent).
   add_test(NAME demo.xsens_json COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:icub_prescient>
            -DDATA=${PROJECT_SOURCE_DIR}/../shared/data/promp-putasidebox/segment_poses

@@ -52,18 +52,6 @@ using namespace prescient;
 
 namespace {
 
-const char* mode_name(PredictorMode m) {
-  switch (m) {
-    case PredictorMode::waiting: return "waiting";
-    case PredictorMode::delayed: return "delayed";
-    case PredictorMode::preparing: return "preparing";
-    case PredictorMode::blending_in: return "blending in";
-    case PredictorMode::predicting: return "predicting";
-    case PredictorMode::falling_back: return "falling back";
-  }
-  return "?";
-}
-
 struct Options {
   std::string data = PRESCIENT_TINY_DATA_DIR;
   std::vector<std::string> signals;  // empty: all

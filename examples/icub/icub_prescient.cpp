@@ -238,6 +238,7 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
   std::vector<Signals> commands(static_cast<std::size_t>(ticks)), seen(static_cast<std::size_t>(ticks)),
       sent(static_cast<std::size_t>(ticks));
   std::vector<char> received(static_cast<std::size_t>(ticks), 0);  // a command has reached the robot
+  std::vector<PredictorState> states(trace && mode != Compensation::none ? static_cast<std::size_t>(ticks) : 0);
   std::vector<Signals> executed(static_cast<std::size_t>(ticks));     // the robot's own signals
   Eigen::MatrixXd joints(model.joints(), ticks);                       // its joint angles
   Eigen::VectorXd reference = robot.current_signals(), y(count);
@@ -259,6 +260,7 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
       } else if (predictor.receiver().has_sample()) {
         reference = predictor.receiver().newest();
       }
+      if (!states.empty()) states[std::size_t(k)] = predictor.state();  // for the trace
       const Status st = robot.step(reference);
       const auto t1 = std::chrono::steady_clock::now();
       timing.us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
@@ -332,6 +334,13 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
       *trace << 0.01 * double(k);
       for (const Signals* s : {&commands[std::size_t(k)], &sent[std::size_t(k)], &seen[std::size_t(k)]})
         for (int i = 0; i < count; ++i) *trace << ',' << (*s)(i);
+      if (mode == Compensation::none) {  // the predictor does not run
+        *trace << ",none,0,0,-1,0,0";
+      } else {
+        const PredictorState& st = states[std::size_t(k)];
+        *trace << ',' << mode_name(st.mode) << ',' << st.blend << ',' << int(st.soft) << ',' << st.task << ','
+               << st.duration_s << ',' << st.onset_s;
+      }
       *trace << '\n';
     }
   }
@@ -586,6 +595,7 @@ int main(int argc, char** argv) try {
           trace << "t";
           for (const char* what : {"command", "robot_reference", "operator_view"})
             for (const char* n : names()) trace << ',' << what << '_' << n;
+          trace << ",predictor_mode,predictor_blend,predictor_soft,predictor_task,predictor_duration_s,predictor_onset_s";
           trace << '\n';
         }
         const auto r = with_trial_operator(trial, [&](const auto& op) {

@@ -10,6 +10,8 @@
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 using namespace prescient;
@@ -329,6 +331,16 @@ TEST_CASE("the ramp into the prediction is Eq. (20)'s length up to max_ramp_tick
   CHECK(ramp(d) == d.max_ramp_ticks - 1);
   d.max_ramp_ticks = 120;
   CHECK(ramp(d) == 119);
+}
+
+TEST_CASE("mode_name() spells each mode as its enumerator, for logs and traces", "[pipeline][parts]") {
+  const std::vector<std::pair<PredictorMode, std::string>> names = {
+      {PredictorMode::waiting, "waiting"},         {PredictorMode::delayed, "delayed"},
+      {PredictorMode::preparing, "preparing"},     {PredictorMode::blending_in, "blending_in"},
+      {PredictorMode::predicting, "predicting"},   {PredictorMode::falling_back, "falling_back"}};
+  for (const auto& [mode, name] : names) CHECK(mode_name(mode) == name);
+  CHECK(mode_name(static_cast<PredictorMode>(7)) == std::string("invalid"));  // not a mode (in the enum's range)
+  static_assert(mode_name(PredictorMode::predicting)[0] == 'p');                // usable at compile time
 }
 
 TEST_CASE("bad settings for the parts give a clear error", "[pipeline][parts][errors]") {

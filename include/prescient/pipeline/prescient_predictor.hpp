@@ -231,6 +231,19 @@ enum class PredictorMode {
   falling_back,  ///< Ramping back to the delayed command (divergence, stop or end of motion).
 };
 
+/// The mode's name as the enumerator spells it ("blending_in"), for logs and traces.
+[[nodiscard]] constexpr const char* mode_name(PredictorMode m) noexcept {
+  switch (m) {
+    case PredictorMode::waiting: return "waiting";
+    case PredictorMode::delayed: return "delayed";
+    case PredictorMode::preparing: return "preparing";
+    case PredictorMode::blending_in: return "blending_in";
+    case PredictorMode::predicting: return "predicting";
+    case PredictorMode::falling_back: return "falling_back";
+  }
+  return "invalid";
+}
+
 /// Diagnostics of the last tick.
 struct PredictorState {
   PredictorMode mode = PredictorMode::waiting;
