@@ -55,6 +55,7 @@
 #include <fstream>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 using namespace prescient;
@@ -118,6 +119,11 @@ struct TrialResult {
   double reversal_share = 0;
   double ref_hands_peak_speed = 0, ref_hands_peak_accel = 0;
   double command_hands_peak_speed = 0, command_hands_peak_accel = 0;
+  /// When the predictor engaged, in seconds from the trial's start (−1: never, and always without
+  /// the predictor): the first packet reached the robot, the reference first anticipated (soft
+  /// anticipation or the decided task's prediction), the task was decided, and the ramp into the
+  /// prediction ended.
+  double first_packet_s = -1, anticipating_s = -1, decided_s = -1, predicting_s = -1;
   long qp_failures = 0, ticks = 0;
 };
 
@@ -260,9 +266,20 @@ TrialResult teleoperate_with(const KinematicTree& model, const TaskSet<double, 2
       } else if (predictor.receiver().has_sample()) {
         reference = predictor.receiver().newest();
       }
-      if (!states.empty()) states[std::size_t(k)] = predictor.state();  // for the trace
       const Status st = robot.step(reference);
       const auto t1 = std::chrono::steady_clock::now();
+      if (mode != Compensation::none) {  // the predictor's timeline (TrialResult), outside the timed tick
+        const PredictorState& pst = predictor.state();
+        if (!states.empty()) states[std::size_t(k)] = pst;  // for the trace
+        const bool anticipating = pst.soft || pst.mode == PredictorMode::blending_in || pst.mode == PredictorMode::predicting;
+        const auto first = [&](double& at, bool reached) {
+          if (at < 0 && reached) at = now;
+        };
+        first(r.first_packet_s, predictor.receiver().has_sample());
+        first(r.anticipating_s, anticipating);
+        first(r.decided_s, pst.task >= 0);
+        first(r.predicting_s, pst.mode == PredictorMode::predicting);
+      }
       timing.us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
       r.qp_failures += is_error(st);
       sent[std::size_t(k)] = reference;
@@ -619,6 +636,15 @@ int main(int argc, char** argv) try {
     for (const auto& r : v) x.push_back(r.*m);
     return summarise(x);
   };
+  // The mean over the trials that reached a moment of the predictor's timeline (−1: none did),
+  // and how many did.
+  const auto when = [](const std::vector<TrialResult>& v, double TrialResult::*m) {
+    double sum = 0;
+    int reached = 0;
+    for (const auto& r : v)
+      if (r.*m >= 0) sum += r.*m, ++reached;
+    return std::pair<double, int>{reached > 0 ? sum / reached : -1.0, reached};
+  };
   const Row& main_row = rows.front();
   if (o.json) {
     const auto pair_of = [&](const std::vector<TrialResult>& comp, double TrialResult::*m) {
@@ -644,11 +670,16 @@ int main(int argc, char** argv) try {
         ", \"joints_peak_accel_rad_s2\": " + pair(&TrialResult::joints_peak_accel) +
         ", \"velocity_bound_share\": " + pair(&TrialResult::velocity_bound_share) +
         ", \"acceleration_reversal_share\": " + pair(&TrialResult::reversal_share) + "}";
+    const std::string timeline = "{\"first_packet\": " + fmt(when(main_row.comp, &TrialResult::first_packet_s).first, 2) +
+                                 ", \"anticipating\": " + fmt(when(main_row.comp, &TrialResult::anticipating_s).first, 2) +
+                                 ", \"decided\": " + fmt(when(main_row.comp, &TrialResult::decided_s).first, 2) +
+                                 ", \"predicting\": " + fmt(when(main_row.comp, &TrialResult::predicting_s).first, 2) +
+                                 ", \"trials_predicting\": " + std::to_string(when(main_row.comp, &TrialResult::predicting_s).second) + "}";
     std::printf("{\"delay_s\": %g, \"jitter_s\": %g, \"hands_cm\": %s, \"com_cm\": %s, \"waist_cm\": %s, \"joints_rad\": %s, "
-                "\"hands_first_round_trip_cm\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"smoothness\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d, \"train_demos\": %d}\n",
+                "\"hands_first_round_trip_cm\": %s, \"timeline_s\": %s, \"tracking_without_delay\": %s, \"table2_protocol\": %s, \"smoothness\": %s, \"tick_mean_us\": %.1f, \"tick_p99_us\": %.1f, \"qp_failures\": %ld, \"allocations\": %ld, \"trials\": %d, \"train_demos\": %d}\n",
                 main_row.delay, o.jitter >= 0 ? o.jitter : 0.4 * main_row.delay, pair(&TrialResult::hands_cm).c_str(),
                 pair(&TrialResult::com_cm).c_str(), pair(&TrialResult::waist_cm).c_str(), pair(&TrialResult::joints_rad).c_str(),
-                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), zero.c_str(), table2.c_str(), smooth.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials, o.train_demos);
+                fmt(field(main_row.plain, &TrialResult::hands_first_round_trip_cm).mean, 4).c_str(), timeline.c_str(), zero.c_str(), table2.c_str(), smooth.c_str(), tick_mean, tick_p99, qp_failures + training_failures, allocations, o.trials, o.train_demos);
     return 0;
   }
   std::printf("prescient teleoperation of a kinematic iCub (32 DoF, 100 Hz)%s\n",
@@ -691,6 +722,13 @@ int main(int argc, char** argv) try {
     std::printf("hands ratio compensated / not: %.2f (the first round trip alone, which no prediction can show\n"
                 "earlier, is %.2f cm without compensation: a floor of %.2f on this ratio)\n\n",
                 ratio, first, first / field(row.plain, &TrialResult::hands_cm).mean);
+    const auto [packet_s, packets] = when(row.comp, &TrialResult::first_packet_s);
+    const auto [anticipating_s, anticipated] = when(row.comp, &TrialResult::anticipating_s);
+    const auto [decided_s, decided] = when(row.comp, &TrialResult::decided_s);
+    const auto [predicting_s, predicted] = when(row.comp, &TrialResult::predicting_s);
+    std::printf("the predictor's timeline, mean seconds from the trial's start (trials that got there): first packet\n"
+                "%.2f (%d), anticipating %.2f (%d), task decided %.2f (%d), blended in, predicting %.2f (%d)\n\n",
+                packet_s, packets, anticipating_s, anticipated, decided_s, decided, predicting_s, predicted);
     const auto mean_of = [&](const std::vector<TrialResult>& v, double TrialResult::*m) { return field(v, m).mean; };
     std::printf("smoothness, compensated / not (finite differences at 100 Hz, peaks averaged over the trials): the\n"
                 "robot's hands peak at %.2f / %.2f m/s and %.0f / %.0f m/s^2 (the operator's commands: %.2f m/s, %.1f m/s^2;\n"

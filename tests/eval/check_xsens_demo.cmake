@@ -2,7 +2,7 @@
 # its JSON: the 4 recordings after the first 6 teleoperated, no QP failure, no allocation in the
 # control loops, and with the prediction the reference closer to the operator's command than the
 # delayed command is (Table 2 protocol: hands, CoM, waist, postures), and the operator's view of
-# the hands closer too. Prints PRESCIENT_SKIP
+# the hands closer too, and the predictor's timeline in order (below). Prints PRESCIENT_SKIP
 # (the test is then reported as skipped) when DATA is absent.
 if(NOT IS_DIRECTORY "${DATA}")
   message("PRESCIENT_SKIP: recorded data not found at ${DATA}")
@@ -32,3 +32,18 @@ foreach(path "table2_protocol;hands_cm" "table2_protocol;com_cm" "table2_protoco
     message(FATAL_ERROR "${path}: with compensation ${c}, not below the ${n} without")
   endif()
 endforeach()
+# The predictor's timeline: every trial predicts, and the moments come in order (the first
+# packet, then the anticipation; the decision before the end of the ramp), within the trial.
+string(JSON reached GET "${out}" timeline_s trials_predicting)
+if(NOT reached EQUAL trials)
+  message(FATAL_ERROR "timeline_s: ${reached} of ${trials} trials predicted")
+endif()
+foreach(key first_packet anticipating decided predicting)
+  string(JSON ${key} GET "${out}" timeline_s ${key})
+  if(${key} LESS 0 OR ${key} GREATER 10)
+    message(FATAL_ERROR "timeline_s: ${key} at ${${key}} s")
+  endif()
+endforeach()
+if(anticipating LESS first_packet OR predicting LESS anticipating OR predicting LESS decided)
+  message(FATAL_ERROR "timeline_s out of order: first packet ${first_packet}, anticipating ${anticipating}, decided ${decided}, predicting ${predicting}")
+endif()
