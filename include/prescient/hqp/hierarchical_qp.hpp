@@ -212,14 +212,9 @@ class HierarchicalQP {
       // Eq. (1)'s regularisation: the smallest x left free by every level.
       ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
       ws_->g.noalias() = ws_->z.transpose() * ws_->xbar;
-      saved_xbar_ = ws_->xbar;
       Status dst = run_qp(-1, nullptr);
-      if (dst == Status::infeasible && pending_level_ < 0) {  // rounding at a vertex (see solve_tasks)
-        ws_->xbar = saved_xbar_;
-        dst = Status::ok;
-      }
+      if (dst == Status::infeasible && pending_level_ < 0) dst = Status::ok;  // rounding at a vertex (see solve_tasks)
       if (dst == Status::infeasible && pending_level_ >= 0) {
-        ws_->xbar = saved_xbar_;  // not the failed QP's partial step
         dst = relax_pending(pending_level_);
         if (!is_error(dst)) {
           ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
@@ -350,7 +345,8 @@ class HierarchicalQP {
   };
 
   /// Solves min ½ yᵀ ws_->h y + ws_->gᵀ y over y = [u; slacks] subject to the inherited rows, the last
-  /// `soft_count` of which get slacks; applies x̄ += Z u. `level` < 0: the damping level.
+  /// `soft_count` of which get slacks; applies x̄ += Z u unless the QP is infeasible. `level` < 0:
+  /// the damping level.
   Status run_qp(int level, LevelReport* rep, int soft_count = 0, Scalar tolerance = Scalar(-1)) noexcept {
     ReducedRows rr{this, inherited_count_ - soft_count, soft_count, &ws_->zu};
     rr.rotated = rotated_;
@@ -376,6 +372,9 @@ class HierarchicalQP {
       }
       ws_->warm_count[std::size_t(level)] = c;
     }
+    // An infeasible QP's iterate is a partial step that meets only some of the constraints:
+    // every caller relaxes or keeps the current point instead, so it is not taken.
+    if (r.status == Status::infeasible) return r.status;
     if (rr.rotated) {
       ws_->qy = ws_->y.head(ws_->z.cols());
       apply_q(ws_->qy, false);
@@ -424,14 +423,12 @@ class HierarchicalQP {
       return Status::ok;
     }
     // Equalities as a least-squares objective, the inequalities hard.
-    saved_xbar_ = ws_->xbar;
     const Status st = level_factor(level, RowKind::equality) < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::ok || st == Status::iteration_limit) {
       freeze_rows(level, RowKind::equality);
       return st;
     }
     if (st != Status::infeasible) return st;
-    ws_->xbar = saved_xbar_;  // not the failed QP's partial step
     pending_level_ = level;
     pending_begin_ = ineq_begin;
     return relax_pending(level);
@@ -444,12 +441,8 @@ class HierarchicalQP {
     ws_->h *= Scalar(s_.regularisation);
     ws_->g.setZero(p);
     const int level = pending_level_;
-    saved_xbar_ = ws_->xbar;
     const Status st = run_qp(level, &result_.level[std::size_t(level)]);
-    if (st == Status::infeasible) {
-      ws_->xbar = saved_xbar_;  // not the failed QP's partial step
-      return relax_pending(level);
-    }
+    if (st == Status::infeasible) return relax_pending(level);
     pending_level_ = -1;
     return st == Status::iteration_limit ? st : Status::ok;
   }
@@ -457,7 +450,7 @@ class HierarchicalQP {
   /// The pending level's inequality rows contradict the constraints above or each other: minimise
   /// their violation with slacks (plus the level's equality residual), keeping the higher levels'
   /// constraints hard, then freeze the rows left violated at their compromise value. Called at
-  /// the point the level started from (not a failed QP's partial step).
+  /// the point the level started from (run_qp() does not take an infeasible QP's partial step).
   ///
   /// The point is then solved for once more from where it started, with the violated rows as
   /// equalities at their compromise values: the slack QP's multipliers are of the violations' size
@@ -501,11 +494,9 @@ class HierarchicalQP {
     for (int i = 0; i < m_; ++i)
       tasks += ws_->level_of[std::size_t(i)] == level && ws_->kind[std::size_t(i)] == RowKind::task;
     if (tasks == 0 || ws_->z.cols() == 0) return Status::ok;
-    saved_xbar_ = ws_->xbar;
     int rank = level_factor(level);
     Status st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::infeasible && pending_level_ >= 0) {  // the deferred constraints were contradictory
-      ws_->xbar = saved_xbar_;
       const Status rs = relax_pending(pending_level_);
       if (is_error(rs)) return rs;
       rank = level_factor(level);
@@ -515,13 +506,9 @@ class HierarchicalQP {
       // The current point (u = 0) satisfies every inherited constraint, so a task level cannot be
       // infeasible: this is rounding at a degenerate vertex. Retry with a looser tolerance, else
       // keep the feasible current point for this level.
-      ws_->xbar = saved_xbar_;
       rank = level_factor(level);
       st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep, 0, Scalar(1e3) * Scalar(s_.tolerance));
-      if (st == Status::infeasible) {
-        ws_->xbar = saved_xbar_;
-        st = Status::fallback;
-      }
+      if (st == Status::infeasible) st = Status::fallback;
     }
     if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
@@ -826,7 +813,7 @@ class HierarchicalQP {
   bool relaxed_ = false, z_identity_ = true, factor_ready_ = false, rotated_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> saved_xbar_, relax_xbar_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> relax_xbar_;
   Scalar tolerance_floor_ = 1;  // min(1, the data's size): see solve()
 };
 
