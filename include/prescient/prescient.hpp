@@ -18,6 +18,8 @@
 #include <prescient/promp/demonstration.hpp>
 #include <prescient/promp/learn.hpp>
 #include <prescient/promp/promp.hpp>
+#include <prescient/pipeline/predictor_parts.hpp>
+#include <prescient/pipeline/predictor_settings.hpp>
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/recognition/task_set.hpp>
