@@ -22,6 +22,7 @@ add_executable(prescient_tests
   channel/test_packet_queue.cpp
   anticipation/test_blender.cpp
   anticipation/test_continuation.cpp
+  anticipation/test_jump_absorber.cpp
   recognition/test_recognition.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp

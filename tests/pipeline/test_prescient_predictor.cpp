@@ -1353,6 +1353,9 @@ TEST_CASE("jump absorption takes a burst's jump at the signals' speed limits and
         const Eigen::ArrayXd fade = ((1 - std::exp(-0.01 / tau)) * o).min(limit.array().max((1 - std::exp(-0.01 / 3.0)) * o));
         excess = std::max(excess, (d_on - limit.array() - fade - 1e-9).maxCoeff());
         offset = std::max(offset, (ref_on - ref_off).cwiseAbs().maxCoeff());
+        // jump_offset() is the departure from r*; the predictor without absorption has none.
+        REQUIRE((p_on.jump_offset() - (ref_on - ref_off)).cwiseAbs().maxCoeff() < 1e-9);
+        REQUIRE(p_off.jump_offset().isZero());
       } else {
         CHECK(ref_on == ref_off);  // the first reference is r*
       }

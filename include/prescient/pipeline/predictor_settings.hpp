@@ -142,8 +142,9 @@ struct PredictorSettings {
   /// default: on the iCub demo it raised the Table 2 ratio at 0.1 s from 0.21 to 0.30, while on
   /// LASA it helped only the long horizons (docs/evaluation.md). false: every sample at Σ*_y.
   bool sample_spacing = false;
-  /// Jump absorption, τ ≥ 0 (s): the reference tick() writes follows the predictor's reference
-  /// r* (delayed command, prediction or blend) with an offset o that takes what r* moves faster
+  /// Jump absorption, τ ≥ 0 (s; JumpAbsorber, anticipation/jump_absorber.hpp): the reference
+  /// tick() writes follows the predictor's reference r* (delayed command, prediction or blend)
+  /// with an offset o (PrescientPredictor::jump_offset()) that takes what r* moves faster
   /// than a signal's limit v_n, and fades exponentially with the time constant τ, at most at
   /// the limit unless that is slower than a fade with the longest task's mean duration T̄:
   ///   o ← o − clamp((1 − e^(−Δt/τ)) o, ±max(v_n Δt, (1 − e^(−Δt/T̄)) |o|))

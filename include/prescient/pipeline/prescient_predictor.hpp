@@ -8,6 +8,7 @@
 #include <prescient/anticipation/anticipation.hpp>
 #include <prescient/anticipation/blender.hpp>
 #include <prescient/anticipation/continuation.hpp>
+#include <prescient/anticipation/jump_absorber.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/pipeline/predictor_parts.hpp>
@@ -83,10 +84,8 @@ class PrescientPredictor {
         cont_now_(Vector::Zero(tasks.signals())),
         cont_at_(Vector::Zero(tasks.signals())),
         velocity_gap_(Vector::Zero(tasks.signals())),
-        jump_limit_(jump_limits(tasks, s_)),
-        jump_last_(Vector::Zero(tasks.signals())),
-        jump_offset_(Vector::Zero(tasks.signals())),
-        output_(Vector::Zero(tasks.signals())),
+        jumps_(JumpAbsorber<Scalar>::speed_limits(tasks, s_.jump_speed_factor), Scalar(s_.jump_time_constant_s),
+               std::max(Scalar(1e-3), Scalar(longest_duration_s(tasks)))),
         task_loglik_(std::size_t(tasks.tasks())),
         task_duration_(std::size_t(tasks.tasks())),
         order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
@@ -102,7 +101,6 @@ class PrescientPredictor {
                     ") or none, and lower <= upper");
     }
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
-    jump_slow_s_ = std::max(jump_slow_s_, Scalar(longest_duration_s(tasks)));
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     conditioners_.reserve(std::size_t(2 * tasks.tasks()));
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
@@ -138,8 +136,7 @@ class PrescientPredictor {
     new_motion();
     state_ = {};
     reference_.setZero();
-    jump_started_ = false;
-    jump_offset_.setZero();
+    jumps_.reset();
   }
 
   /// Feeds one packet that arrived at `now_s` (robot clock). `clock_offset_s` (robot − operator
@@ -271,12 +268,8 @@ class PrescientPredictor {
     } else {
       reference_ = from;
     }
-    if (s_.jump_time_constant_s > 0) {
-      absorb_jumps(now_s);
-      reference = output_;
-    } else {
-      reference = reference_;
-    }
+    // Jump absorption (off: the reference passes); reference_ and now_s are finite here.
+    if (!is_success(jumps_.step(now_s, reference_, reference))) reference = reference_;
     state_.mode = mode_;
     state_.task = task_;
     state_.duration_s = double(duration_);
@@ -311,7 +304,9 @@ class PrescientPredictor {
   [[nodiscard]] const Vector& velocity_gap() const noexcept { return velocity_gap_; }
   /// Jump absorption's speed limit v_n per signal (PredictorSettings::jump_time_constant_s), in
   /// the signals' units per second.
-  [[nodiscard]] const Vector& jump_speed_limits() const noexcept { return jump_limit_; }
+  [[nodiscard]] const Vector& jump_speed_limits() const noexcept { return jumps_.limits(); }
+  /// Jump absorption's offset, the output's departure from the reference (zero when off).
+  [[nodiscard]] const Vector& jump_offset() const noexcept { return jumps_.offset(); }
   /// The posterior of the recognised task (valid when state().task >= 0).
   [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
 
@@ -321,48 +316,6 @@ class PrescientPredictor {
     double longest = 0;
     for (Eigen::Index k = 0; k < tasks.tasks(); ++k) longest = std::max(longest, double(tasks.model(k).mean_duration_s()));
     return longest;
-  }
-
-  /// The speed limits v_n of jump absorption (PredictorSettings::jump_time_constant_s): the
-  /// factor times the fastest any task's prior mean moves signal n, on a grid of 200 phases at
-  /// the task's mean duration.
-  static Vector jump_limits(const Tasks& tasks, const PredictorSettings& s) {
-    Vector peak = Vector::Zero(tasks.signals());
-    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
-      const auto& m = tasks.model(k);
-      Vector prev = m.mean_at(Scalar(0));
-      for (int g = 1; g <= 200; ++g) {
-        const Vector cur = m.mean_at(Scalar(g) / 200);
-        peak = peak.cwiseMax(((cur - prev) * Scalar(200) / Scalar(m.mean_duration_s())).cwiseAbs());
-        prev = cur;
-      }
-    }
-    return Scalar(s.jump_speed_factor) * peak;
-  }
-
-  /// output_ = reference_ + the jump offset (PredictorSettings::jump_time_constant_s).
-  void absorb_jumps(Scalar now_s) noexcept {
-    if (!jump_started_) {
-      jump_started_ = true;
-      jump_last_ = reference_;
-      jump_offset_.setZero();
-      jump_time_ = now_s;
-    }
-    const Scalar dt = std::max(Scalar(0), now_s - jump_time_);
-    const Scalar tau = Scalar(s_.jump_time_constant_s);
-    const Scalar decay = std::exp(-dt / tau), slow = 1 - std::exp(-dt / jump_slow_s_);
-    for (Eigen::Index n = 0; n < n_; ++n) {
-      const Scalar change = reference_(n) - jump_last_(n), c = jump_limit_(n) * dt;
-      // The offset fades exponentially with τ, at most at the limit (with the clamped change,
-      // the reference then moves at most 2 v_n Δt per tick), unless that is slower than a fade
-      // with the longest task's T̄: so it fades where the limit is zero too.
-      const Scalar cap = std::max(c, slow * std::abs(jump_offset_(n)));
-      const Scalar fade = std::clamp((1 - decay) * jump_offset_(n), -cap, cap);
-      jump_offset_(n) -= fade + (change - std::clamp(change, -c, c));
-    }
-    jump_last_ = reference_;
-    jump_time_ = now_s;
-    output_ = reference_ + jump_offset_;
   }
 
   /// The settings checked (Error for any out of range, before anything is allocated), with the
@@ -878,9 +831,7 @@ class PrescientPredictor {
   Vector history_time_;
   Vector fade_base_, fade_var_, fade_col_;  // the offset fade: the posterior mean, the prior variance at the newest sample
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_, velocity_gap_;
-  Vector jump_limit_, jump_last_, jump_offset_, output_;  // jump absorption (PredictorSettings::jump_time_constant_s)
-  Scalar jump_time_ = 0, jump_slow_s_ = Scalar(1e-3);  // the last tick's time; the longest task's T̄ (at least 1 ms)
-  bool jump_started_ = false;
+  JumpAbsorber<Scalar> jumps_;  // PredictorSettings::jump_time_constant_s (0: passes the reference)
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
