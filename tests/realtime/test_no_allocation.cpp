@@ -75,6 +75,7 @@ TEMPLATE_TEST_CASE_SIG("folding observations in and predicting allocates nothing
   }
 }
 
+#include <prescient/anticipation/jump_absorber.hpp>
 #include <prescient/pipeline/prescient_predictor.hpp>
 
 namespace {
@@ -238,6 +239,23 @@ TEST_CASE("a long rest, then packets arriving in bursts after outages, allocates
   CAPTURE(ps.jump_time_constant_s);
   CHECK(bursts == 2);
   CHECK(predicting > 20);  // the loop went on predicting after the second burst
+  CHECK(count == 0);
+}
+
+TEST_CASE("jump absorption on its own allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  JumpAbsorber<double> jumps(JumpAbsorber<double>::speed_limits(tasks, 2.0), 0.05, 3.0);
+  Eigen::VectorXd r(tasks.signals()), out(tasks.signals());
+  long moved = 0;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 1000; ++k) {
+      r.setConstant(k % 200 == 0 ? 10.0 * double(k / 200) : 0.001 * double(k));  // a jump every 2 s
+      static_cast<void>(jumps.step(0.01 * double(k), r, out));
+      moved += (out - r).cwiseAbs().maxCoeff() > 1e-6;
+      if (k == 500) jumps.reset();
+    }
+  });
+  CHECK(moved > 100);  // the offsets were real
   CHECK(count == 0);
 }
 
