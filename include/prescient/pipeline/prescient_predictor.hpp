@@ -268,8 +268,8 @@ class PrescientPredictor {
     } else {
       reference_ = from;
     }
-    // Jump absorption (off: the reference passes); reference_ and now_s are finite here.
-    if (!is_success(jumps_.step(now_s, reference_, reference))) reference = reference_;
+    // Jump absorption when on (reference_ and now_s are finite here); off, a plain copy.
+    if (!(s_.jump_time_constant_s > 0) || !is_success(jumps_.step(now_s, reference_, reference))) reference = reference_;
     state_.mode = mode_;
     state_.task = task_;
     state_.duration_s = double(duration_);
