@@ -23,6 +23,7 @@ add_executable(prescient_tests
   anticipation/test_blender.cpp
   anticipation/test_continuation.cpp
   anticipation/test_jump_absorber.cpp
+  anticipation/test_prediction_composer.cpp
   recognition/test_recognition.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp

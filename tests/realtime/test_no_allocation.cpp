@@ -6,6 +6,7 @@
 /// same Eigen configuration) and a heap-allocation counter.
 #include "../support/allocation_counter.hpp"
 
+#include <prescient/anticipation/prediction_composer.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
 
@@ -256,6 +257,31 @@ TEST_CASE("jump absorption on its own allocates nothing", "[realtime]") {
     }
   });
   CHECK(moved > 100);  // the offsets were real
+  CHECK(count == 0);
+}
+
+TEST_CASE("composing the prediction allocates nothing", "[realtime]") {
+  const Eigen::Index n = 20;
+  PredictionComposer<double> c(n, {true, 0.4, 0.25, 0.5});
+  const auto mean = [](double t, Eigen::VectorXd& out) {
+    out.setLinSpaced(-t, t);
+    return true;
+  };
+  const auto displacement = [](double t, Eigen::VectorXd& out) { out.setConstant(0.5 * t); };
+  const auto variance = [](double t, Eigen::VectorXd& out) { out.setConstant(1.0 / (1.0 + t)); };
+  Eigen::VectorXd y = Eigen::VectorXd::Ones(n), yo = Eigen::VectorXd::Zero(n), out(n);
+  Eigen::MatrixXd buffer(n, 8);
+  bool all_ok = true;
+  const long count = allocations_in([&] {
+    for (long k = 1; k < 1000; ++k) {
+      const double t = 0.01 * double(k);
+      c.begin(t, y, k % 2 == 0, mean, displacement, variance);
+      all_ok &= c.match_velocity(t - 0.1, 0.1, yo, mean, displacement);
+      all_ok &= c.at(t + 0.5, mean, displacement, variance, out);
+      for (Eigen::Index j = 0; j < buffer.cols(); ++j) all_ok &= c.at(t + 0.01 * double(j), mean, displacement, variance, buffer.col(j));
+    }
+  });
+  CHECK(all_ok);
   CHECK(count == 0);
 }
 
