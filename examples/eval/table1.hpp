@@ -208,61 +208,45 @@ inline double predict_after_cut(const TaskSet<double>& tasks, const Settings& s,
       throw Error(d.source + ": observation rejected");
   }
   // The posterior mean at time t, averaged over the duration posterior as PrescientPredictor does.
-  Eigen::VectorXd other(d.signals()), offset = Eigen::VectorXd::Zero(d.signals());
+  Eigen::VectorXd other(d.signals());
   const auto mean_at = [&](double t, Eigen::VectorXd& out) {
     const auto at = [&](double duration_s, Eigen::VectorXd& v) {
       return rt.mean_at(ProMP<double>::phase(t, duration_s), s.predictor.prediction_shrinkage, v);
     };
     if (!duration_averaged(at, duration, s.predictor.duration_averaging ? log_sigma : 0.0, out, other)) throw Error("prediction failed");
   };
-  if (s.predictor.anchor) {  // the predicted displacement from the last sample before the cut
-    mean_at(d.time_s(cut - 1) - d.time_s(0), offset);
-    offset = d.values.row(cut - 1).transpose() - offset;
-  }
-  // The continuation of the demonstrations, blended in as the predictor does: from the last sample
-  // before the cut, y + d(t) − d(t_last).
-  const double beta = continued ? s.predictor.continuation_weight : 0.0;
-  Eigen::VectorXd at_cut = Eigen::VectorXd::Zero(d.signals()), displacement(d.signals());
-  const Eigen::VectorXd last = d.values.row(cut - 1).transpose();
-  const double t_last = d.time_s(cut - 1) - d.time_s(0);
-  if (beta > 0) {
+  // The continuation of the demonstrations, fed the samples before the cut.
+  const bool continuing = continued && s.predictor.continuation_weight > 0;
+  if (continuing) {
     static_cast<void>(continued->set_task(task));  // and reset
     for (Eigen::Index k = 0; k < cut; ++k)
       if (continued->observe(d.time_s(k) - d.time_s(0), d.values.row(k).transpose()) != Status::ok)
         throw Error(d.source + ": observation rejected by the continuation");
-    static_cast<void>(continued->displacement_at(t_last, at_cut));
   }
-  const auto predicted = [&](double t, Eigen::VectorXd& out) {
-    mean_at(t, out);
-    out += offset;
-    if (beta > 0) {
-      static_cast<void>(continued->displacement_at(t, displacement));
-      out = (1 - beta) * out + beta * (last + displacement - at_cut);
-    }
+  const auto displacement = [&](double t, Eigen::VectorXd& out) { static_cast<void>(continued->displacement_at(t, out)); };
+  Eigen::VectorXd prior_mean(d.signals());
+  const auto variance = [&](double t, Eigen::VectorXd& out) {
+    tasks.prior_at(task, ProMP<double>::phase(t, duration), prior_mean, out);
   };
-  // Velocity matching, as the predictor does: the prediction's residual at an earlier sample.
-  Eigen::VectorXd gap = Eigen::VectorXd::Zero(d.signals());
+  const auto mean = [&](double t, Eigen::VectorXd& out) {
+    mean_at(t, out);
+    return true;
+  };
+  // The prediction composed as the predictor composes it (PredictionComposer): anchored at the last
+  // sample before the cut, blended with the continuation, velocity-matched and faded.
+  PredictionComposer<double> composer(d.signals(), {s.predictor.anchor, s.predictor.continuation_weight,
+                                                    s.predictor.velocity_horizon_s, s.predictor.offset_fade});
+  const double t_last = d.time_s(cut - 1) - d.time_s(0);
+  composer.begin(t_last, d.values.row(cut - 1).transpose(), continuing, mean, displacement, variance);
   if (s.predictor.velocity_horizon_s > 0) {
     const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return d.time_s(i); }, 0, cut - 2, d.time_s(cut - 1),
                                             s.predictor.velocity_window_s);
-    if (o >= 0) {
-      predicted(d.time_s(o) - d.time_s(0), gap);
-      gap = (gap - d.values.row(o).transpose()) / (d.time_s(cut - 1) - d.time_s(o));
-    }
+    if (o >= 0)
+      static_cast<void>(composer.match_velocity(d.time_s(o) - d.time_s(0), d.time_s(cut - 1) - d.time_s(o),
+                                                d.values.row(o).transpose(), mean, displacement));
   }
-  // The offset fade, as the predictor does: m + f (P − m), m the posterior mean, f per signal the
-  // prior's standard deviation at t over that at the last sample, capped at 1, to the power p.
-  Eigen::VectorXd scratch(d.signals()), var_last(d.signals()), var_t(d.signals()), m(d.signals());
-  if (s.predictor.offset_fade > 0) tasks.prior_at(task, ProMP<double>::phase(t_last, duration), scratch, var_last);
   const auto prediction = [&](double t, Eigen::VectorXd& out) {
-    predicted(t, out);
-    out += gap * velocity_ramp(t - t_last, s.predictor.velocity_horizon_s);
-    if (s.predictor.offset_fade > 0) {
-      tasks.prior_at(task, ProMP<double>::phase(t, duration), scratch, var_t);
-      mean_at(t, m);
-      for (Eigen::Index n = 0; n < d.signals(); ++n)
-        out(n) = m(n) + offset_fade_factor(var_t(n), var_last(n), s.predictor.offset_fade) * (out(n) - m(n));
-    }
+    static_cast<void>(composer.at(t, mean, displacement, variance, out));
   };
   const Eigen::MatrixXd rest = predictions_after(d, cut, prediction);
   if (!write_to.empty()) write_rest(write_to, d, cut, rest);

@@ -7,6 +7,7 @@
 #include <prescient/anticipation/blender.hpp>
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/anticipation/jump_absorber.hpp>
+#include <prescient/anticipation/prediction_composer.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/channel/packet_queue.hpp>
 #include <prescient/concepts.hpp>

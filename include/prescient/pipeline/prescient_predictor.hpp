@@ -9,6 +9,7 @@
 #include <prescient/anticipation/blender.hpp>
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/anticipation/jump_absorber.hpp>
+#include <prescient/anticipation/prediction_composer.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/pipeline/predictor_parts.hpp>
@@ -68,22 +69,16 @@ class PrescientPredictor {
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
         history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
         history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
-        fade_base_(Vector::Zero(tasks.signals())),
-        fade_var_(Vector::Ones(tasks.signals())),
-        fade_col_(Vector::Zero(tasks.signals())),
         delayed_(Vector::Zero(tasks.signals())),
         predicted_(Vector::Zero(tasks.signals())),
         reference_(Vector::Zero(tasks.signals())),
         previous_(Vector::Zero(tasks.signals())),
         mean_(tasks.signals()),
         var_(tasks.signals()),
-        anchor_(Vector::Zero(tasks.signals())),
         soft_(Vector::Zero(tasks.signals())),
         soft_ref_(Vector::Zero(tasks.signals())),
         soft_disp_(Vector::Zero(tasks.signals())),
-        cont_now_(Vector::Zero(tasks.signals())),
-        cont_at_(Vector::Zero(tasks.signals())),
-        velocity_gap_(Vector::Zero(tasks.signals())),
+        composer_(tasks.signals(), CompositionSettings{s_.anchor, s_.continuation_weight, s_.velocity_horizon_s, s_.offset_fade}),
         jumps_(JumpAbsorber<Scalar>::speed_limits(tasks, s_.jump_speed_factor), Scalar(s_.jump_time_constant_s),
                std::max(Scalar(1e-3), Scalar(longest_duration_s(tasks)))),
         task_loglik_(std::size_t(tasks.tasks())),
@@ -301,7 +296,7 @@ class PrescientPredictor {
   }
   /// Velocity matching's gap between the observed velocity and the prediction's, per signal, at
   /// the last prediction (zero when off or without an earlier sample, state().velocity_partner_s < 0).
-  [[nodiscard]] const Vector& velocity_gap() const noexcept { return velocity_gap_; }
+  [[nodiscard]] const Vector& velocity_gap() const noexcept { return composer_.velocity_gap(); }
   /// Jump absorption's speed limit v_n per signal (PredictorSettings::jump_time_constant_s), in
   /// the signals' units per second.
   [[nodiscard]] const Vector& jump_speed_limits() const noexcept { return jumps_.limits(); }
@@ -727,60 +722,37 @@ class PrescientPredictor {
                                           double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
     state_.reference_time_s = times.reference_s;
     const Scalar t_ref = Scalar(times.reference_s);
-    if (averaged_mean(t_ref, predicted_)) {
-      fade_base_ = predicted_;  // the posterior mean m(t_ref), which the offset fade returns to
-      // anchor_: the offset that turns the posterior mean into the predicted displacement from the
-      // newest received sample (zero without anchoring); the following samples get it too.
-      anchor_.setZero();
-      if (s_.anchor) {
-        if (averaged_mean(receiver_.newest_send_time_s() - Scalar(onset_.onset_time_s()), anchor_)) anchor_ = delayed_ - anchor_;
-        else anchor_.setZero();
-      }
-      predicted_ += anchor_;
-      // The continuation of the demonstrations, from the newest received sample.
-      const Scalar t_newest = receiver_.newest_send_time_s() - onset_.onset_time_s();
-      const Scalar beta = continued() ? Scalar(s_.continuation_weight) : Scalar(0);
-      const auto blend = [&](Scalar t, auto&& v) {  // v: the anchored ProMP prediction at t
-        if (beta > 0) {
-          static_cast<void>(continuation_->displacement_at(t, cont_at_));
-          v = (Scalar(1) - beta) * v + beta * (delayed_ + cont_at_ - cont_now_);
-        }
-      };
-      if (beta > 0) static_cast<void>(continuation_->displacement_at(t_newest, cont_now_));
-      blend(t_ref, predicted_);
-      // Velocity matching: the prediction's residual at an earlier received sample, per second.
-      velocity_gap_.setZero();
-      state_.velocity_partner_s = -1;
-      if (s_.velocity_horizon_s > 0) {
-        const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return history_time_(i); },
-                                                std::max<Eigen::Index>(0, stored_ - 256), stored_ - 1,
-                                                double(receiver_.newest_send_time_s()), s_.velocity_window_s);
-        if (o >= 0 && averaged_mean(history_time_(o) - onset_.onset_time_s(), velocity_gap_)) {
-          velocity_gap_ += anchor_;
-          blend(history_time_(o) - onset_.onset_time_s(), velocity_gap_);
-          velocity_gap_ = (velocity_gap_ - history_values_.col(o)) / (receiver_.newest_send_time_s() - history_time_(o));
-          state_.velocity_partner_s = double(history_time_(o));
-        } else {
-          velocity_gap_.setZero();
-        }
-        predicted_ += velocity_gap_ * Scalar(velocity_ramp(double(t_ref - t_newest), s_.velocity_horizon_s));
-      }
-      if (s_.offset_fade > 0) {
-        tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t_newest, duration_), mean_, fade_var_);
-        fade(t_ref, fade_base_, predicted_);
-      }
-      // Refresh the following samples every half horizon: buffer time 0 is this tick.
+    const Scalar t_newest = receiver_.newest_send_time_s() - onset_.onset_time_s();
+    const auto averaged = [&](Scalar t, Vector& out) { return averaged_mean(t, out); };
+    const auto displacement = [&](Scalar t, Vector& out) { static_cast<void>(continuation_->displacement_at(t, out)); };
+    const auto variance = [&](Scalar t, Vector& out) {
+      tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t, duration_), mean_, out);
+    };
+    composer_.begin(t_newest, delayed_, continued(), averaged, displacement, variance);
+    // Velocity matching from an earlier received sample.
+    state_.velocity_partner_s = -1;
+    if (s_.velocity_horizon_s > 0) {
+      const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return history_time_(i); },
+                                              std::max<Eigen::Index>(0, stored_ - 256), stored_ - 1,
+                                              double(receiver_.newest_send_time_s()), s_.velocity_window_s);
+      if (o >= 0 && composer_.match_velocity(history_time_(o) - onset_.onset_time_s(),
+                                             receiver_.newest_send_time_s() - history_time_(o), history_values_.col(o),
+                                             averaged, displacement))
+        state_.velocity_partner_s = double(history_time_(o));
+    }
+    if (composer_.at(t_ref, averaged, displacement, variance, predicted_)) {
+      // Refresh the following samples every half horizon: buffer time 0 is this tick. They are
+      // composed around the posterior mean at T̂ (no duration averaging).
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
         auto& c = active();
         const Scalar dur = duration_, shrinkage = Scalar(s_.prediction_shrinkage);
+        const auto at_T = [&](Scalar t, Vector& out) {
+          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t, dur), shrinkage, out));
+          return true;
+        };
         buffer_.fill(Scalar(0), [&](Scalar dt, auto&& col) {
-          static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t_ref + dt, dur), shrinkage, col));
-          fade_col_ = col;
-          col += anchor_;
-          blend(t_ref + dt, col);
-          col += velocity_gap_ * Scalar(velocity_ramp(double(t_ref + dt - t_newest), s_.velocity_horizon_s));
-          if (s_.offset_fade > 0) fade(t_ref + dt, fade_col_, col);
+          static_cast<void>(composer_.at(t_ref + dt, at_T, displacement, variance, col));
         });
       }
     } else if (is_success(buffer_.at(now_s - buffer_filled_at_, predicted_))) {
@@ -798,15 +770,6 @@ class PrescientPredictor {
   /// The posterior mean, shrunk by PredictorSettings::prediction_shrinkage, at time t since the
   /// onset into `out`: at T̂, or averaged over the duration posterior
   /// (PredictorSettings::duration_averaging). False if the posterior cannot be queried.
-  /// The offset fade (PredictorSettings::offset_fade): p = m + f ∘ (p − m) at time t since the
-  /// onset, with fade_var_ the prior variance at the newest sample. Uses mean_ and var_.
-  template <typename Out>
-  void fade(Scalar t, const Vector& m, Out&& p) noexcept {
-    tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t, duration_), mean_, var_);
-    for (Eigen::Index n = 0; n < n_; ++n)
-      p(n) = m(n) + Scalar(offset_fade_factor(double(var_(n)), double(fade_var_(n)), s_.offset_fade)) * (p(n) - m(n));
-  }
-
   bool averaged_mean(Scalar t, Vector& out) noexcept {
     const auto at = [&](Scalar duration, Vector& v) {
       return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), Scalar(s_.prediction_shrinkage), v);
@@ -829,8 +792,8 @@ class PrescientPredictor {
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   Matrix history_values_;
   Vector history_time_;
-  Vector fade_base_, fade_var_, fade_col_;  // the offset fade: the posterior mean, the prior variance at the newest sample
-  Vector delayed_, predicted_, reference_, previous_, mean_, var_, anchor_, soft_, soft_ref_, soft_disp_, cont_now_, cont_at_, velocity_gap_;
+  Vector delayed_, predicted_, reference_, previous_, mean_, var_, soft_, soft_ref_, soft_disp_;
+  PredictionComposer<Scalar> composer_;  // anchoring, the continuation, velocity matching, the offset fade
   JumpAbsorber<Scalar> jumps_;  // PredictorSettings::jump_time_constant_s (0: passes the reference)
   std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
   std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
