@@ -24,10 +24,12 @@ add_executable(prescient_tests
   anticipation/test_continuation.cpp
   anticipation/test_jump_absorber.cpp
   anticipation/test_prediction_composer.cpp
+  anticipation/test_soft_anticipation.cpp
   recognition/test_recognition.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp
   pipeline/test_predictor_parts.cpp
+  pipeline/test_sample_history.cpp
   pipeline/test_shared_models.cpp
   hqp/test_hierarchical_qp.cpp
   robot/test_icub_model.cpp

@@ -8,6 +8,7 @@
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/anticipation/jump_absorber.hpp>
 #include <prescient/anticipation/prediction_composer.hpp>
+#include <prescient/anticipation/soft_anticipation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/channel/packet_queue.hpp>
 #include <prescient/concepts.hpp>
@@ -22,6 +23,7 @@
 #include <prescient/promp/promp.hpp>
 #include <prescient/pipeline/predictor_parts.hpp>
 #include <prescient/pipeline/predictor_settings.hpp>
+#include <prescient/pipeline/sample_history.hpp>
 #include <prescient/pipeline/prescient_predictor.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/recognition/task_set.hpp>

@@ -7,6 +7,8 @@
 #include "../support/allocation_counter.hpp"
 
 #include <prescient/anticipation/prediction_composer.hpp>
+#include <prescient/anticipation/soft_anticipation.hpp>
+#include <prescient/pipeline/sample_history.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
 
@@ -279,6 +281,32 @@ TEST_CASE("composing the prediction allocates nothing", "[realtime]") {
       all_ok &= c.match_velocity(t - 0.1, 0.1, yo, mean, displacement);
       all_ok &= c.at(t + 0.5, mean, displacement, variance, out);
       for (Eigen::Index j = 0; j < buffer.cols(); ++j) all_ok &= c.at(t + 0.01 * double(j), mean, displacement, variance, buffer.col(j));
+    }
+  });
+  CHECK(all_ok);
+  CHECK(count == 0);
+}
+
+TEST_CASE("the sample history and soft anticipation allocate nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  SampleHistory<double> history(tasks.signals(), 300);
+  SoftAnticipation<double> soft(tasks, 0.05);
+  HypothesisScores<double> scores(tasks, 8);
+  for (std::size_t h = 0; h < 8; ++h) REQUIRE(scores.set(h, Eigen::Index(h / 2), 2.0 + 0.5 * double(h % 2)) == Status::ok);
+  Eigen::VectorXd y(tasks.signals()), d(tasks.signals());
+  bool all_ok = true;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 1000; ++k) {
+      const double t = 0.01 * double(k % 300);
+      y.setConstant(std::sin(t));
+      if (!history.store(k % 7 == 0 ? t - 0.05 : t, y)) {
+        history.sort_by_time();
+        history.forget_before(history.time(history.by_time(150)));
+        all_ok &= history.store(t, y);
+      }
+      all_ok &= scores.add(t, y) == Status::ok;
+      all_ok &= soft.displacement(scores, [](Eigen::Index j) { return j == 3; }, t + 0.5, t, d);
+      if (k == 500) history.clear();
     }
   });
   CHECK(all_ok);

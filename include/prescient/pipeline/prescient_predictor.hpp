@@ -10,10 +10,12 @@
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/anticipation/jump_absorber.hpp>
 #include <prescient/anticipation/prediction_composer.hpp>
+#include <prescient/anticipation/soft_anticipation.hpp>
 #include <prescient/channel/delayed_channel.hpp>
 #include <prescient/concepts.hpp>
 #include <prescient/pipeline/predictor_parts.hpp>
 #include <prescient/pipeline/predictor_settings.hpp>
+#include <prescient/pipeline/sample_history.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/recognition/task_set.hpp>
@@ -67,8 +69,7 @@ class PrescientPredictor {
         blender_(Parts::make_blender(tasks, s_)),
         soft_blender_(Parts::make_blender(tasks, s_)),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
-        history_values_(tasks.signals(), Eigen::Index(std::max<std::size_t>(1, s_.history))),
-        history_time_(Eigen::Index(std::max<std::size_t>(1, s_.history))),
+        history_(tasks.signals(), std::max<std::size_t>(1, s_.history)),
         delayed_(Vector::Zero(tasks.signals())),
         predicted_(Vector::Zero(tasks.signals())),
         reference_(Vector::Zero(tasks.signals())),
@@ -80,11 +81,10 @@ class PrescientPredictor {
         soft_disp_(Vector::Zero(tasks.signals())),
         composer_(tasks.signals(), CompositionSettings{s_.anchor, s_.continuation_weight, s_.velocity_horizon_s, s_.offset_fade}),
         jumps_(JumpAbsorber<Scalar>::speed_limits(tasks, s_.jump_speed_factor), Scalar(s_.jump_time_constant_s),
-               std::max(Scalar(1e-3), Scalar(longest_duration_s(tasks)))),
-        task_loglik_(std::size_t(tasks.tasks())),
-        task_duration_(std::size_t(tasks.tasks())),
-        order_(std::size_t(std::max<std::size_t>(1, s_.history))) {
+               std::max(Scalar(1e-3), Scalar(longest_duration_s(tasks)))) {
     if (s_.continuation_weight > 0) continuation_.emplace(tasks, s_.continuation);
+    if constexpr (ScoredClassifier<typename Parts::Recognizer>)
+      if (s_.soft_anticipation) soft_mix_.emplace(tasks, Scalar(s_.recognition.temperature));
     if (s_.lower_bounds.size() || s_.upper_bounds.size()) {
       const Eigen::Index n = tasks.signals();
       const Vector lo = s_.lower_bounds.size() ? Vector(s_.lower_bounds.template cast<Scalar>())
@@ -122,7 +122,7 @@ class PrescientPredictor {
   }
 
   /// Samples the history holds (PredictorSettings::history, or history_for() when it is 0).
-  [[nodiscard]] std::size_t history_capacity() const noexcept { return std::size_t(history_time_.size()); }
+  [[nodiscard]] std::size_t history_capacity() const noexcept { return history_.capacity(); }
 
   /// Forgets the motion and every packet (a new session).
   void reset() noexcept {
@@ -152,7 +152,7 @@ class PrescientPredictor {
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
         // Onset confirmed: the next ticks score the stored samples of this motion (catch_up()).
-        forget_before(onset_.onset_time_s() - Scalar(s_.pre_onset_keep_s));
+        history_.forget_before(onset_.onset_time_s() - Scalar(s_.pre_onset_keep_s));
         recognizer_.reset();
         recognized_ = 0;
       }
@@ -163,31 +163,31 @@ class PrescientPredictor {
     // The recognizer scores the sample now while it is needed and has seen every stored sample;
     // once a decided task is predicted it waits, and catches up from the history if the
     // decision fails (PredictorSettings::recognition_catch_up).
-    if (scoring() && recognized_ == stored_ - (kept ? 1 : 0)) {
+    if (scoring() && recognized_ == history_.size() - (kept ? 1 : 0)) {
       if (sent >= onset_.onset_time_s()) static_cast<void>(recognizer_.observe(sent - onset_.onset_time_s(), p.values));
       if (kept) ++recognized_;
     }
     if (sent < onset_.onset_time_s()) return Status::ok;
     const Scalar t = sent - onset_.onset_time_s();
     if (task_ >= 0) {
-      if (timing_fed_ == stored_ - 1) {
+      if (timing_fed_ == history_.size() - 1) {
         static_cast<void>(timing_.observe(t, p.values));
         ++timing_fed_;
       }
       update_divergence(t, p.values);
       // Fold directly once a posterior has caught up with the history; otherwise the builder
       // reaches this sample from the history.
-      if (timing_ready_ && active_built_ == stored_ - 1) {
+      if (timing_ready_ && active_built_ == history_.size() - 1) {
         if (is_success(active().observe(ProMP<Scalar, Bases>::phase(t, duration_), p.values))) ++active_built_;
       }
-      if (rebuilding_ && shadow_built_ == stored_ - 1) {
+      if (rebuilding_ && shadow_built_ == history_.size() - 1) {
         if (is_success(shadow().observe(ProMP<Scalar, Bases>::phase(t, shadow_duration_), p.values))) ++shadow_built_;
       }
-      if (marginal_ && marginal_fed_ == stored_ - 1) {
+      if (marginal_ && marginal_fed_ == history_.size() - 1) {
         static_cast<void>(marginal_->observe(t, p.values));
         ++marginal_fed_;
       }
-      if (continuation_ && continuation_fed_ == stored_ - 1) {  // a stale sample is not aligned
+      if (continuation_ && continuation_fed_ == history_.size() - 1) {  // a stale sample is not aligned
         static_cast<void>(continuation_->observe(t, p.values));
         ++continuation_fed_;
       }
@@ -234,7 +234,8 @@ class PrescientPredictor {
       build(active(), active_built_, duration_);
       feed_marginal();
       feed_continuation();
-      if (mode_ == PredictorMode::preparing && active_built_ == stored_ && (!continuation_ || continuation_fed_ == stored_)) {
+      const Eigen::Index stored = history_.size();
+      if (mode_ == PredictorMode::preparing && active_built_ == stored && (!continuation_ || continuation_fed_ == stored)) {
         predict(now_s);
         static_cast<void>(blender_.start(Scalar(1), from, predicted_));
         mode_ = PredictorMode::blending_in;
@@ -362,7 +363,7 @@ class PrescientPredictor {
     timing_.reset();
     blender_.reset();
     buffer_.invalidate();
-    stored_ = 0;
+    history_.clear();
     task_ = -1;
     active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = recognized_ = timing_fed_ = 0;
     timing_ready_ = false;
@@ -403,19 +404,12 @@ class PrescientPredictor {
   void redate(Scalar now_s) noexcept {
     last_redate_ = now_s;
     reordered_ = false;
-    const Eigen::Index n = stored_;
-    for (Eigen::Index i = 0; i < n; ++i) {  // insertion sort of the indices by send time
-      Eigen::Index j = i;
-      while (j > 0 && history_time_(order_[std::size_t(j - 1)]) > history_time_(i)) {
-        order_[std::size_t(j)] = order_[std::size_t(j - 1)];
-        --j;
-      }
-      order_[std::size_t(j)] = i;
-    }
+    const Eigen::Index n = history_.size();
+    history_.sort_by_time();
     redater_.reset();  // (it ignores a repeated stamp: time must increase)
     for (Eigen::Index i = 0; i < n && !redater_.started(); ++i) {
-      const Eigen::Index k = order_[std::size_t(i)];
-      static_cast<void>(redater_.observe(history_time_(k), history_values_.col(k)));
+      const Eigen::Index k = history_.by_time(i);
+      static_cast<void>(redater_.observe(history_.time(k), history_.values(k)));
     }
     if (!redater_.started()) return;
     const Scalar t0 = redater_.onset_time_s();
@@ -442,7 +436,7 @@ class PrescientPredictor {
   /// per tick, then rules out the task that failed (reopen()). True once it has caught up.
   bool catch_up() noexcept {
     feed_stored(recognizer_, recognized_, s_.recognition_catch_up, [] { return true; });
-    if (recognized_ < stored_) return false;
+    if (recognized_ < history_.size()) return false;
     if constexpr (ExcludingClassifier<typename Parts::Recognizer>)
       if (excluding_ >= 0) static_cast<void>(recognizer_.exclude(excluding_));
     excluding_ = -1;
@@ -451,42 +445,19 @@ class PrescientPredictor {
 
   /// Stores a sample of the motion; false when the history is full (a later sample is then
   /// still scored by a caught-up recognizer, but not folded into the posterior or the fit).
+  /// Before the onset a full history drops what was sent pre_onset_keep_s before `t`.
   bool store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
-    if (stored_ >= history_time_.size() && !onset_.started()) forget_before(t - Scalar(s_.pre_onset_keep_s));
-    if (stored_ >= history_time_.size()) {
-      ++state_.unstored;
-      return false;
-    }
-    history_time_(stored_) = t;
-    history_values_.col(stored_) = y;
-    history_first_ = stored_ == 0 ? t : std::min(history_first_, t);
-    history_last_ = stored_ == 0 ? t : std::max(history_last_, t);
-    ++stored_;
-    return true;
-  }
-
-  /// Drops the stored samples sent before `t`, keeping the others in store order. Only before
-  /// anything has been fed from the history (before the onset, or at its confirmation).
-  void forget_before(Scalar t) noexcept {
-    Eigen::Index kept = 0;
-    for (Eigen::Index i = 0; i < stored_; ++i) {
-      if (history_time_(i) < t) continue;
-      if (kept != i) {
-        history_time_(kept) = history_time_(i);
-        history_values_.col(kept) = history_values_.col(i);
-      }
-      history_first_ = kept == 0 ? history_time_(kept) : std::min(history_first_, history_time_(kept));
-      history_last_ = kept == 0 ? history_time_(kept) : std::max(history_last_, history_time_(kept));
-      ++kept;
-    }
-    stored_ = kept;
+    if (history_.full() && !onset_.started()) history_.forget_before(t - Scalar(s_.pre_onset_keep_s));
+    if (history_.store(t, y)) return true;
+    ++state_.unstored;
+    return false;
   }
 
   /// Resets `c` for a posterior at `duration` with the sample spacing of the stored history.
   void reset_posterior(ProMPConditioner<Scalar, Bases>& c, Scalar duration) noexcept {
     c.reset();
     if (!s_.sample_spacing) return;
-    const Scalar interval = stored_ >= 2 ? (history_last_ - history_first_) / Scalar(stored_ - 1) : Scalar(s_.period_s);
+    const Scalar interval = history_.mean_interval(Scalar(s_.period_s));
     static_cast<void>(c.set_sample_spacing(interval / duration));
   }
 
@@ -529,7 +500,7 @@ class PrescientPredictor {
   /// tick); once it has caught up, the posterior starts at the fit's T̂.
   void start_posterior(Scalar now_s) noexcept {
     feed_stored(timing_, timing_fed_, s_.timing_catch_up, [] { return true; });
-    if (timing_fed_ < stored_) return;
+    if (timing_fed_ < history_.size()) return;
     const DurationEstimate<Scalar> e = timing_estimate();
     duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
@@ -559,51 +530,21 @@ class PrescientPredictor {
     }
   }
 
-  /// soft_disp_ = Σ_k p_k (μ_k(z_ref) − μ_k(z_newest)) from the recognizer's scores; false when
-  /// there is nothing to score yet.
+  /// soft_disp_ = Σ_k p_k (μ_k(z_ref) − μ_k(z_newest)) from the recognizer's scores
+  /// (SoftAnticipation); false when there is nothing to score yet.
   bool soft_mixture(Scalar now_s) noexcept {
     if constexpr (!ScoredClassifier<typename Parts::Recognizer>) {
       static_cast<void>(now_s);
       return false;
     } else {
-      const auto& sc = recognizer_.scores();
-      if (sc.observations() == 0) return false;
-      const Eigen::Index k_count = tasks_->tasks();
-      Scalar mx = -std::numeric_limits<Scalar>::infinity();
-      for (Eigen::Index k = 0; k < k_count; ++k) task_loglik_[std::size_t(k)] = -std::numeric_limits<Scalar>::infinity();
-      for (std::size_t h = 0; h < sc.size(); ++h) {
-        const auto k = std::size_t(sc.task(h));
-        // The task that failed is out as soon as it failed, though the recognizer rules it out only
-        // once it has caught up (catch_up()).
-        if (excluded(Eigen::Index(k)) || Eigen::Index(k) == excluding_ || !(sc.loglik(h) > task_loglik_[k]))
-          continue;
-        task_loglik_[k] = sc.loglik(h);
-        task_duration_[k] = sc.duration_s(h);
-        mx = std::max(mx, sc.loglik(h));
-      }
-      if (!std::isfinite(mx)) return false;
-      Scalar z = 0;
-      const Scalar temperature = Scalar(s_.recognition.temperature);
-      for (Eigen::Index k = 0; k < k_count; ++k) {
-        Scalar& w = task_loglik_[std::size_t(k)];
-        w = std::isfinite(w) ? std::exp(temperature * (w - mx)) : Scalar(0);
-        z += w;
-      }
+      if (!soft_mix_) return false;
       const auto times = anticipation_times(double(now_s), double(receiver_.newest_send_time_s()),
                                             double(onset_.onset_time_s()), state_.backward_delay_s, s_.compensation);
-      const Scalar t_ref = Scalar(times.reference_s);
-      const Scalar t_new = receiver_.newest_send_time_s() - onset_.onset_time_s();
-      soft_disp_.setZero();
-      for (Eigen::Index k = 0; k < k_count; ++k) {
-        const Scalar w = task_loglik_[std::size_t(k)] / z;
-        if (!(w > Scalar(1e-4))) continue;  // negligible tasks are skipped
-        const Scalar dur = task_duration_[std::size_t(k)];
-        tasks_->prior_mean_at(k, t_ref / dur, mean_);
-        soft_disp_ += w * mean_;
-        tasks_->prior_mean_at(k, t_new / dur, mean_);
-        soft_disp_ -= w * mean_;
-      }
-      return soft_disp_.allFinite();
+      // The task that failed is out as soon as it failed, though the recognizer rules it out only
+      // once it has caught up (catch_up()).
+      const auto out = [&](Eigen::Index k) { return excluded(k) || k == excluding_; };
+      return soft_mix_->displacement(recognizer_.scores(), out, Scalar(times.reference_s),
+                                 receiver_.newest_send_time_s() - onset_.onset_time_s(), soft_disp_);
     }
   }
 
@@ -630,10 +571,10 @@ class PrescientPredictor {
 
   /// Folds up to refold_per_tick stored samples into `c` at duration `duration`.
   void build(ProMPConditioner<Scalar, Bases>& c, Eigen::Index& built, Scalar duration) noexcept {
-    for (int n = 0; n < s_.refold_per_tick && built < stored_; ++built) {
-      const Scalar t = history_time_(built) - onset_.onset_time_s();
+    for (int n = 0; n < s_.refold_per_tick && built < history_.size(); ++built) {
+      const Scalar t = history_.time(built) - onset_.onset_time_s();
       if (t < 0) continue;
-      static_cast<void>(c.observe(ProMP<Scalar, Bases>::phase(t, duration), history_values_.col(built)));
+      static_cast<void>(c.observe(ProMP<Scalar, Bases>::phase(t, duration), history_.values(built)));
       ++n;
     }
   }
@@ -642,10 +583,10 @@ class PrescientPredictor {
   /// has caught up: at most `budget` samples per tick, fewer once `more()` is false.
   template <typename Observer, typename More>
   void feed_stored(Observer& o, Eigen::Index& fed, int budget, More&& more) noexcept {
-    for (int n = 0; n < budget && fed < stored_ && more(); ++fed) {
-      const Scalar t = history_time_(fed) - onset_.onset_time_s();
+    for (int n = 0; n < budget && fed < history_.size() && more(); ++fed) {
+      const Scalar t = history_.time(fed) - onset_.onset_time_s();
       if (t < 0) continue;
-      static_cast<void>(o.observe(t, history_values_.col(fed)));
+      static_cast<void>(o.observe(t, history_.values(fed)));
       ++n;
     }
   }
@@ -666,7 +607,7 @@ class PrescientPredictor {
   void retime(Scalar now_s) noexcept {
     if (rebuilding_) {
       build(shadow(), shadow_built_, shadow_duration_);
-      if (shadow_built_ == stored_) {  // caught up: swap
+      if (shadow_built_ == history_.size()) {  // caught up: swap
         active_index_ ^= 1u;
         std::swap(active_built_, shadow_built_);
         duration_ = shadow_duration_;
@@ -676,7 +617,7 @@ class PrescientPredictor {
     }
     if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
     last_retime_ = now_s;
-    const bool grid = marginal_ && marginal_fed_ == stored_ && marginal_->informed();
+    const bool grid = marginal_ && marginal_fed_ == history_.size() && marginal_->informed();
     DurationEstimate<Scalar> e = timing_estimate();
     if (grid) e.duration_s = marginal_->duration_s();  // σ stays the fit's (PredictorSettings::grid_timing)
     log_sigma_ = e.log_sigma;
@@ -732,13 +673,13 @@ class PrescientPredictor {
     // Velocity matching from an earlier received sample.
     state_.velocity_partner_s = -1;
     if (s_.velocity_horizon_s > 0) {
-      const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return history_time_(i); },
-                                              std::max<Eigen::Index>(0, stored_ - 256), stored_ - 1,
+      const Eigen::Index o = velocity_partner([&](Eigen::Index i) { return history_.time(i); },
+                                              std::max<Eigen::Index>(0, history_.size() - 256), history_.size() - 1,
                                               double(receiver_.newest_send_time_s()), s_.velocity_window_s);
-      if (o >= 0 && composer_.match_velocity(history_time_(o) - onset_.onset_time_s(),
-                                             receiver_.newest_send_time_s() - history_time_(o), history_values_.col(o),
+      if (o >= 0 && composer_.match_velocity(history_.time(o) - onset_.onset_time_s(),
+                                             receiver_.newest_send_time_s() - history_.time(o), history_.values(o),
                                              averaged, displacement))
-        state_.velocity_partner_s = double(history_time_(o));
+        state_.velocity_partner_s = double(history_.time(o));
     }
     if (composer_.at(t_ref, averaged, displacement, variance, predicted_)) {
       // Refresh the following samples every half horizon: buffer time 0 is this tick. They are
@@ -764,7 +705,7 @@ class PrescientPredictor {
 
   /// True when the continuation is on, has caught up with the stored samples and has aligned one.
   [[nodiscard]] bool continued() const noexcept {
-    return continuation_ && continuation_fed_ == stored_ && continuation_->aligned() > 0;
+    return continuation_ && continuation_fed_ == history_.size() && continuation_->aligned() > 0;
   }
 
   /// The posterior mean, shrunk by PredictorSettings::prediction_shrinkage, at time t since the
@@ -790,24 +731,21 @@ class PrescientPredictor {
   typename Parts::Blender blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
   std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
-  Matrix history_values_;
-  Vector history_time_;
+  SampleHistory<Scalar> history_;  // the motion's samples in store (arrival) order
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, soft_, soft_ref_, soft_disp_;
   PredictionComposer<Scalar> composer_;  // anchoring, the continuation, velocity matching, the offset fade
   JumpAbsorber<Scalar> jumps_;  // PredictorSettings::jump_time_constant_s (0: passes the reference)
-  std::vector<Scalar> task_loglik_, task_duration_;  // per task: best log-likelihood (then weight), its duration
-  std::vector<Eigen::Index> order_;                  // stored samples by send time (redate())
+  std::optional<SoftAnticipation<Scalar, Bases>> soft_mix_;  // with soft_anticipation and a scoring recognizer
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
   Scalar soft_target_ = 0;  // the target of the soft anticipation's last ramp
-  Eigen::Index stored_ = 0, task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
+  Eigen::Index task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
   Eigen::Index recognized_ = 0;   // stored samples the recognizer has seen (in store order)
   Eigen::Index timing_fed_ = 0;   // stored samples the duration fit has seen since the decision
   bool timing_ready_ = false;     // the fit has caught up after the decision: the posterior is built
   int received_since_tick_ = 0;   // packets receive() has taken since the last tick
   Eigen::Index excluding_ = -1;   // the failed task to rule out once the recognizer has caught up
   std::size_t active_index_ = 0;
-  Scalar history_first_ = 0, history_last_ = 0;  ///< Earliest and latest stored send times.
   Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
   Scalar log_sigma_ = 0;  // uncertainty of log T̂ (time modulation), refreshed with T̂
   Scalar last_redate_ = 0;
