@@ -13,6 +13,7 @@
 #include <functional>
 #include <limits>
 #include <random>
+#include <string>
 
 using namespace prescient;
 
@@ -600,7 +601,14 @@ TEST_CASE("settings that would switch a safeguard off unasked or exhaust memory 
     b.set(s);
     CAPTURE(b.what);
     CHECK_THROWS_WITH(PrescientPredictor<double>(tasks, s), Catch::Contains(b.what));
+    // The predictor's own settings are checked by PredictorSettings::check(), which a caller may
+    // run before constructing anything; its parts' settings by the parts.
+    const std::string what = b.what;
+    if (what == "period_s" || what.rfind("horizon must", 0) == 0 || what.rfind("history must", 0) == 0)
+      CHECK_THROWS_WITH(s.check(), Catch::Contains(b.what));
   }
+  CHECK_NOTHROW(PredictorSettings{}.check());
+  CHECK_NOTHROW(PredictorSettings::paper().check());
   // What the settings document as "off" is still accepted, and the predictor still predicts.
   PredictorSettings off;
   off.stop_fraction = 0;

@@ -7,10 +7,13 @@
 #include <prescient/anticipation/continuation.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/timing/time_modulation.hpp>
+#include <prescient/status.hpp>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstddef>
 #include <limits>
+#include <string>
 
 namespace prescient {
 
@@ -181,6 +184,48 @@ struct PredictorSettings {
   /// for double), so that one glitched packet cannot overflow the conditioning; infinite
   /// entries are clipped to it.
   Eigen::VectorXd lower_bounds, upper_bounds;
+
+  /// The most following samples (horizon) and stored samples (history) the settings may ask for.
+  static constexpr Eigen::Index max_horizon = 1000000;
+  static constexpr std::size_t max_history = 10000000;
+
+  /// Throws Error, naming the setting, for any setting out of range (PrescientPredictor's
+  /// constructor calls it before it allocates anything).
+  void check() const {
+    const PredictorSettings& s = *this;
+    if (!(s.period_s > 0) || !(s.stop_time_s > 0) || !(s.divergence_time_s > 0) || s.refold_per_tick < 1 ||
+        s.recognition_catch_up < 2 || s.timing_catch_up < 2 || s.receive_budget < 1 ||
+        !(s.retime_interval_s > 0) || !(s.retime_tolerance >= 0) || !(s.redate_interval_s >= 0))
+      throw Error("PrescientPredictor: periods and time constants must be positive, refold_per_tick >= 1, recognition_catch_up >= 2, timing_catch_up >= 2, receive_budget >= 1");
+    if (!std::isfinite(s.period_s)) throw Error("PrescientPredictor: period_s must be finite and > 0");
+    if (!(s.stop_fraction >= 0) || !std::isfinite(s.stop_fraction))
+      throw Error("PrescientPredictor: stop_fraction must be finite and >= 0 (0: the stop is never detected), got " +
+                  std::to_string(s.stop_fraction));
+    if (!(s.divergence_threshold > 0))
+      throw Error("PrescientPredictor: divergence_threshold must be > 0 (infinity: never diverged), got " +
+                  std::to_string(s.divergence_threshold));
+    if (s.horizon < 0 || s.horizon > max_horizon)
+      throw Error("PrescientPredictor: horizon must be in [0, " + std::to_string(max_horizon) + "], got " +
+                  std::to_string(s.horizon));
+    if (!(s.pre_onset_keep_s >= 0) || !std::isfinite(s.pre_onset_keep_s))
+      throw Error("PrescientPredictor: pre_onset_keep_s must be finite and >= 0");
+    if (!(s.prediction_shrinkage >= 0 && s.prediction_shrinkage <= 1))
+      throw Error("PrescientPredictor: prediction_shrinkage must be in [0, 1]");
+    if (!(s.continuation_weight >= 0 && s.continuation_weight <= 1))
+      throw Error("PrescientPredictor: continuation_weight must be in [0, 1]");
+    if (!(s.velocity_horizon_s >= 0) || !std::isfinite(s.velocity_horizon_s) ||
+        (s.velocity_horizon_s > 0 && !(s.velocity_window_s > 0 && std::isfinite(s.velocity_window_s))))
+      throw Error("PrescientPredictor: velocity_horizon_s must be finite and >= 0, velocity_window_s finite and > 0");
+    if (!(s.offset_fade >= 0) || !std::isfinite(s.offset_fade))
+      throw Error("PrescientPredictor: offset_fade must be finite and >= 0");
+    if (!(s.jump_time_constant_s >= 0) || !std::isfinite(s.jump_time_constant_s) || !(s.jump_speed_factor > 0) ||
+        !std::isfinite(s.jump_speed_factor))
+      throw Error("PrescientPredictor: jump_time_constant_s must be finite and >= 0 (0: off) and jump_speed_factor finite and > 0, got " +
+                  std::to_string(s.jump_time_constant_s) + " and " + std::to_string(s.jump_speed_factor));
+    if (s.history > max_history)
+      throw Error("PrescientPredictor: history must be at most " + std::to_string(max_history) + " samples, got " +
+                  std::to_string(s.history));
+  }
 
   /// The paper's method, with PaperPredictorParts: recognition by Eq. (9)'s L1 distance at the
   /// mean duration T̄ only, decided after RecognitionSettings::decision_time_s (1 s) of motion,
