@@ -8,6 +8,7 @@
 #include "../support/synthetic.hpp"
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
