@@ -32,6 +32,7 @@ add_executable(prescient_tests
   pipeline/test_sample_history.cpp
   pipeline/test_shared_models.cpp
   hqp/test_hierarchical_qp.cpp
+  hqp/test_hqp_parts.cpp
   robot/test_icub_model.cpp
   control/test_whole_body_controller.cpp
   retarget/test_retargeting.cpp

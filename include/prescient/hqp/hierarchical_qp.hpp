@@ -5,7 +5,8 @@
 #pragma once
 
 #include <prescient/hqp/detail/dual_active_set.hpp>
-#include <prescient/hqp/detail/pivoted_qr.hpp>
+#include <prescient/hqp/detail/null_space_basis.hpp>
+#include <prescient/hqp/detail/row_set.hpp>
 #include <prescient/status.hpp>
 
 #include <Eigen/Core>
@@ -54,11 +55,8 @@ template <int MaxVars = 48, int MaxRows = 160, int MaxLevels = 8, typename Scala
 class HierarchicalQP {
  public:
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1>;
-  using Square = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxVars, MaxVars>;
-  using Rows = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, MaxRows, MaxVars>;
-  using Transposed = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, MaxVars, MaxRows>;
 
-  enum class RowKind : unsigned char { task, equality, inequality };
+  using RowKind = detail::RowKind;
 
   /// What happened at one level.
   struct LevelReport {
@@ -92,18 +90,18 @@ class HierarchicalQP {
                   std::to_string(settings.max_iterations) + ", " + std::to_string(settings.regularisation) + ", " +
                   std::to_string(settings.tolerance) + ", " + std::to_string(settings.rank_tolerance) + ")");
     ws_ = std::make_unique<Workspace>();
-    ws_->rows.setZero(MaxRows, n_);
+    ws_->set.reset(n_);
     clear();
   }
 
   [[nodiscard]] Eigen::Index variables() const noexcept { return n_; }
   [[nodiscard]] int levels() const noexcept { return levels_; }
-  [[nodiscard]] int rows() const noexcept { return m_; }
+  [[nodiscard]] int rows() const noexcept { return ws_->set.count; }
   [[nodiscard]] const HierarchicalQPSettings& settings() const noexcept { return s_; }
 
   /// Removes every row and level (keeps the warm-start memory).
   void clear() noexcept {
-    m_ = 0;
+    ws_->set.count = 0;
     levels_ = 0;
   }
 
@@ -152,24 +150,8 @@ class HierarchicalQP {
   /// Variable bounds lo ≤ x ≤ hi at `level`.
   template <typename DL, typename DH>
   [[nodiscard]] Status add_bounds(int level, const Eigen::MatrixBase<DL>& lo, const Eigen::MatrixBase<DH>& hi) noexcept {
-    if (lo.size() != n_ || hi.size() != n_) return Status::invalid_input;
-    if (m_ + n_ > MaxRows || level < 0 || level >= levels_) return level < 0 || level >= levels_ ? Status::invalid_input : Status::capacity_exceeded;
-    for (Eigen::Index i = 0; i < n_; ++i) {
-      if (std::isnan(lo(i)) || std::isnan(hi(i)) || lo(i) > hi(i)) return Status::invalid_input;
-    }
-    for (Eigen::Index i = 0; i < n_; ++i) {
-      ws_->rows.row(m_).setZero();
-      ws_->rows(m_, i) = 1;
-      ws_->lo(m_) = lo(i);
-      ws_->hi(m_) = hi(i);
-      ws_->weight(m_) = 1;
-      ws_->kind[std::size_t(m_)] = RowKind::inequality;
-      ws_->level_of[std::size_t(m_)] = level;
-      ws_->norm(m_) = 1;
-      ws_->bound_of[std::size_t(m_)] = int(i);
-      ++m_;
-    }
-    return Status::ok;
+    if (level < 0 || level >= levels_) return Status::invalid_input;
+    return ws_->set.append_bounds(level, lo, hi);
   }
 
   /// Solves the hierarchy; `x` (n) receives the solution. Returns ok, infeasible_relaxed (some
@@ -180,8 +162,7 @@ class HierarchicalQP {
     result_.levels = levels_;
     if (x.size() != n_) return result_.status = Status::invalid_input;
     ws_->xbar.setZero(n_);
-    ws_->z.setIdentity(n_, n_);
-    z_identity_ = true;
+    ws_->basis.reset(n_);
     rotated_ = false;
     inherited_count_ = 0;
     pending_level_ = -1;
@@ -189,9 +170,9 @@ class HierarchicalQP {
     // The size below which the tolerance stops following the point: the data's, at most 1. The
     // largest row-normalised right-hand side or finite bound measures it.
     Scalar data = 0;
-    for (int i = 0; i < m_; ++i)
-      for (const Scalar v : {ws_->lo(i), ws_->hi(i)})
-        if (std::isfinite(v)) data = std::max(data, std::abs(v) / ws_->norm(i));
+    for (int i = 0; i < ws_->set.count; ++i)
+      for (const Scalar v : {ws_->set.lo(i), ws_->set.hi(i)})
+        if (std::isfinite(v)) data = std::max(data, std::abs(v) / ws_->set.norm(i));
     tolerance_floor_ = std::min(Scalar(1), data);
     Status overall = Status::ok;
     for (int level = 0; level < levels_; ++level) {
@@ -208,17 +189,17 @@ class HierarchicalQP {
       }
       if (rep.status == Status::ok) rep.status = tst;
     }
-    if (!is_error(overall) && s_.damping && ws_->z.cols() > 0) {
+    if (!is_error(overall) && s_.damping && ws_->basis.dimension() > 0) {
       // Eq. (1)'s regularisation: the smallest x left free by every level.
-      ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
-      ws_->g.noalias() = ws_->z.transpose() * ws_->xbar;
+      ws_->h.setIdentity(ws_->basis.dimension(), ws_->basis.dimension());
+      ws_->g.noalias() = ws_->basis.matrix().transpose() * ws_->xbar;
       Status dst = run_qp(-1, nullptr);
       if (dst == Status::infeasible && pending_level_ < 0) dst = Status::ok;  // rounding at a vertex (see solve_tasks)
       if (dst == Status::infeasible && pending_level_ >= 0) {
         dst = relax_pending(pending_level_);
         if (!is_error(dst)) {
-          ws_->h.setIdentity(ws_->z.cols(), ws_->z.cols());
-          ws_->g.noalias() = ws_->z.transpose() * ws_->xbar;
+          ws_->h.setIdentity(ws_->basis.dimension(), ws_->basis.dimension());
+          ws_->g.noalias() = ws_->basis.matrix().transpose() * ws_->xbar;
           dst = run_qp(-1, nullptr);
         }
       }
@@ -231,7 +212,7 @@ class HierarchicalQP {
     }
     if (!is_error(overall) && relaxed_) overall = Status::infeasible_relaxed;
     for (int level = 0; level < levels_; ++level) report(level, result_.level[std::size_t(level)]);
-    result_.free_dimension = int(ws_->z.cols());
+    result_.free_dimension = int(ws_->basis.dimension());
     collect_active();
     x = ws_->xbar;
     result_.status = overall;
@@ -244,12 +225,12 @@ class HierarchicalQP {
 
   [[nodiscard]] const Result& result() const noexcept { return result_; }
   /// Row data, for checks: coefficients, bounds, weight, kind and level of row i.
-  [[nodiscard]] auto row(int i) const noexcept { return ws_->rows.row(i); }
-  [[nodiscard]] Scalar lower(int i) const noexcept { return ws_->lo(i); }
-  [[nodiscard]] Scalar upper(int i) const noexcept { return ws_->hi(i); }
-  [[nodiscard]] Scalar weight(int i) const noexcept { return ws_->weight(i); }
-  [[nodiscard]] RowKind kind(int i) const noexcept { return ws_->kind[std::size_t(i)]; }
-  [[nodiscard]] int level_of(int i) const noexcept { return ws_->level_of[std::size_t(i)]; }
+  [[nodiscard]] auto row(int i) const noexcept { return ws_->set.a.row(i); }
+  [[nodiscard]] Scalar lower(int i) const noexcept { return ws_->set.lo(i); }
+  [[nodiscard]] Scalar upper(int i) const noexcept { return ws_->set.hi(i); }
+  [[nodiscard]] Scalar weight(int i) const noexcept { return ws_->set.weight(i); }
+  [[nodiscard]] RowKind kind(int i) const noexcept { return ws_->set.kind[std::size_t(i)]; }
+  [[nodiscard]] int level_of(int i) const noexcept { return ws_->set.level_of[std::size_t(i)]; }
 
  private:
   using Solver = detail::DualActiveSet<2 * MaxVars, Scalar>;  // u and up to MaxVars slacks
@@ -259,27 +240,8 @@ class HierarchicalQP {
   template <typename DA, typename DL, typename DH>
   Status append(int level, RowKind kind, const Eigen::MatrixBase<DA>& a, const Eigen::MatrixBase<DL>& lo,
                 const Eigen::MatrixBase<DH>& hi, Scalar weight) noexcept {
-    if (level < 0 || level >= levels_ || a.cols() != n_ || lo.size() != a.rows() || hi.size() != a.rows())
-      return Status::invalid_input;
-    if (m_ + a.rows() > MaxRows) return Status::capacity_exceeded;
-    if (!a.allFinite()) return Status::invalid_input;
-    for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      const bool inequality = kind == RowKind::inequality;
-      if (std::isnan(lo(i)) || std::isnan(hi(i)) || (!inequality && !std::isfinite(lo(i))) || lo(i) > hi(i))
-        return Status::invalid_input;
-    }
-    for (Eigen::Index i = 0; i < a.rows(); ++i) {
-      ws_->rows.row(m_).head(n_) = a.row(i).template cast<Scalar>();
-      ws_->lo(m_) = Scalar(lo(i));
-      ws_->hi(m_) = Scalar(hi(i));
-      ws_->weight(m_) = weight;
-      ws_->kind[std::size_t(m_)] = kind;
-      ws_->level_of[std::size_t(m_)] = level;
-      ws_->norm(m_) = std::max(ws_->rows.row(m_).norm(), Scalar(1e-300));
-      ws_->bound_of[std::size_t(m_)] = -1;
-      ++m_;
-    }
-    return Status::ok;
+    if (level < 0 || level >= levels_) return Status::invalid_input;
+    return ws_->set.append(level, kind, a, lo, hi, weight);
   }
 
   /// `tolerance` relative to the current point's size, or to the data's where both are below 1:
@@ -290,8 +252,7 @@ class HierarchicalQP {
 
   /// Row i times x̄ (a variable bound reads its variable).
   [[nodiscard]] Scalar row_value(int i) const noexcept {
-    const int b = ws_->bound_of[std::size_t(i)];
-    return b >= 0 ? ws_->xbar(b) : ws_->rows.row(i).dot(ws_->xbar);
+    return ws_->set.value(i, ws_->xbar);
   }
 
   /// The constraints the current QP must respect, in the reduced coordinates u (x = x̄ + Z u),
@@ -305,43 +266,43 @@ class HierarchicalQP {
     [[nodiscard]] int count() const noexcept { return q->inherited_count_; }
     void prepare(const SVector& uu) noexcept {
       u = &uu;
-      const Eigen::Index p = q->ws_->z.cols();
+      const Eigen::Index p = q->ws_->basis.dimension();
       if (rotated) {
         q->ws_->qy = uu.head(p);
-        q->apply_q(q->ws_->qy, false);
-        if (q->z_identity_)
+        q->ws_->basis.apply_q(q->ws_->qy, false);
+        if (q->ws_->basis.identity())
           *w = q->ws_->qy;
         else
-          w->noalias() = q->ws_->z * q->ws_->qy;
-      } else if (q->z_identity_) {
+          w->noalias() = q->ws_->basis.matrix() * q->ws_->qy;
+      } else if (q->ws_->basis.identity()) {
         *w = uu.head(q->n_);
       } else {
-        w->noalias() = q->ws_->z * uu.head(p);
+        w->noalias() = q->ws_->basis.matrix() * uu.head(p);
       }
     }
     [[nodiscard]] Scalar value(int i) const noexcept {
       const int r = q->ws_->inherited[std::size_t(i)];
-      const int b = q->ws_->bound_of[std::size_t(r)];
-      Scalar v = b >= 0 ? (*w)(b) : q->ws_->rows.row(r).dot(*w);
-      if (i >= soft_begin && i < soft_begin + soft_count) v += (*u)(q->ws_->z.cols() + (i - soft_begin));
+      const int b = q->ws_->set.bound_of[std::size_t(r)];
+      Scalar v = b >= 0 ? (*w)(b) : q->ws_->set.a.row(r).dot(*w);
+      if (i >= soft_begin && i < soft_begin + soft_count) v += (*u)(q->ws_->basis.dimension() + (i - soft_begin));
       return v;
     }
     void normal(int i, Eigen::Ref<SVector> out) const noexcept {
       const int r = q->ws_->inherited[std::size_t(i)];
-      const int b = q->ws_->bound_of[std::size_t(r)];
+      const int b = q->ws_->set.bound_of[std::size_t(r)];
       out.setZero();
       if (b >= 0)
-        out.head(q->ws_->z.cols()) = q->ws_->z.row(b).transpose();
-      else if (q->z_identity_)
-        out.head(q->n_) = q->ws_->rows.row(r).transpose();
+        out.head(q->ws_->basis.dimension()) = q->ws_->basis.matrix().row(b).transpose();
+      else if (q->ws_->basis.identity())
+        out.head(q->n_) = q->ws_->set.a.row(r).transpose();
       else
-        out.head(q->ws_->z.cols()).noalias() = q->ws_->z.transpose() * q->ws_->rows.row(r).transpose();
-      if (rotated) q->apply_q(out.head(q->ws_->z.cols()), true);
-      if (i >= soft_begin && i < soft_begin + soft_count) out(q->ws_->z.cols() + (i - soft_begin)) = 1;
+        out.head(q->ws_->basis.dimension()).noalias() = q->ws_->basis.matrix().transpose() * q->ws_->set.a.row(r).transpose();
+      if (rotated) q->ws_->basis.apply_q(out.head(q->ws_->basis.dimension()), true);
+      if (i >= soft_begin && i < soft_begin + soft_count) out(q->ws_->basis.dimension() + (i - soft_begin)) = 1;
     }
     [[nodiscard]] Scalar lower(int i) const noexcept { return q->ws_->ilo(i) - q->ws_->ivalue(i); }
     [[nodiscard]] Scalar upper(int i) const noexcept { return q->ws_->ihi(i) - q->ws_->ivalue(i); }
-    [[nodiscard]] Scalar norm(int i) const noexcept { return q->ws_->norm(q->ws_->inherited[std::size_t(i)]); }
+    [[nodiscard]] Scalar norm(int i) const noexcept { return q->ws_->set.norm(q->ws_->inherited[std::size_t(i)]); }
   };
 
   /// Solves min ½ yᵀ ws_->h y + ws_->gᵀ y over y = [u; slacks] subject to the inherited rows, the last
@@ -376,11 +337,11 @@ class HierarchicalQP {
     // every caller relaxes or keeps the current point instead, so it is not taken.
     if (r.status == Status::infeasible) return r.status;
     if (rr.rotated) {
-      ws_->qy = ws_->y.head(ws_->z.cols());
-      apply_q(ws_->qy, false);
-      ws_->xbar.noalias() += ws_->z * ws_->qy;
+      ws_->qy = ws_->y.head(ws_->basis.dimension());
+      ws_->basis.apply_q(ws_->qy, false);
+      ws_->xbar.noalias() += ws_->basis.matrix() * ws_->qy;
     } else {
-      ws_->xbar.noalias() += ws_->z * ws_->y.head(ws_->z.cols());
+      ws_->xbar.noalias() += ws_->basis.matrix() * ws_->y.head(ws_->basis.dimension());
     }
     return r.status;
   }
@@ -390,10 +351,10 @@ class HierarchicalQP {
   /// is the level relaxed (relax_pending()).
   Status solve_constraints(int level, LevelReport& rep) noexcept {
     int eq = 0, fresh = 0;
-    for (int i = 0; i < m_; ++i) {
-      if (ws_->level_of[std::size_t(i)] != level) continue;
-      eq += ws_->kind[std::size_t(i)] == RowKind::equality;
-      fresh += ws_->kind[std::size_t(i)] == RowKind::inequality;
+    for (int i = 0; i < ws_->set.count; ++i) {
+      if (ws_->set.level_of[std::size_t(i)] != level) continue;
+      eq += ws_->set.kind[std::size_t(i)] == RowKind::equality;
+      fresh += ws_->set.kind[std::size_t(i)] == RowKind::inequality;
     }
     if (eq == 0 && fresh == 0) return Status::ok;
     if (pending_level_ >= 0) {  // settle the previous level's rows before adding new ones
@@ -401,11 +362,11 @@ class HierarchicalQP {
       if (is_error(st)) return st;
     }
     const int ineq_begin = inherited_count_;
-    for (int i = 0; i < m_; ++i) {
-      if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != RowKind::inequality) continue;
+    for (int i = 0; i < ws_->set.count; ++i) {
+      if (ws_->set.level_of[std::size_t(i)] != level || ws_->set.kind[std::size_t(i)] != RowKind::inequality) continue;
       ws_->inherited[std::size_t(inherited_count_)] = i;
-      ws_->ilo(inherited_count_) = ws_->lo(i);
-      ws_->ihi(inherited_count_) = ws_->hi(i);
+      ws_->ilo(inherited_count_) = ws_->set.lo(i);
+      ws_->ihi(inherited_count_) = ws_->set.hi(i);
       ++inherited_count_;
     }
     if (eq == 0) {
@@ -413,7 +374,7 @@ class HierarchicalQP {
       const Scalar point_tol = point_tolerance(Scalar(s_.tolerance));
       for (int k = ineq_begin; k < inherited_count_ && holds; ++k) {
         const int r = ws_->inherited[std::size_t(k)];
-        const Scalar v = row_value(r), tol = point_tol * ws_->norm(r);
+        const Scalar v = row_value(r), tol = point_tol * ws_->set.norm(r);
         holds = v >= ws_->ilo(k) - tol && v <= ws_->ihi(k) + tol;
       }
       if (!holds) {
@@ -436,7 +397,7 @@ class HierarchicalQP {
 
   /// Makes sure the pending level's rows are feasible (a QP with only them and ε‖u‖²).
   Status settle_pending() noexcept {
-    const Eigen::Index p = ws_->z.cols();
+    const Eigen::Index p = ws_->basis.dimension();
     ws_->h.setIdentity(p, p);
     ws_->h *= Scalar(s_.regularisation);
     ws_->g.setZero(p);
@@ -460,7 +421,7 @@ class HierarchicalQP {
   Status relax_pending(int level) noexcept {
     const int begin = pending_begin_;
     pending_level_ = -1;
-    const Eigen::Index p = ws_->z.cols(), ns = inherited_count_ - begin;
+    const Eigen::Index p = ws_->basis.dimension(), ns = inherited_count_ - begin;
     if (p + ns > 2 * MaxVars) return Status::capacity_exceeded;
     relax_xbar_ = ws_->xbar;
     // The level's equality least squares (factorised as in solve_constraints()), one unit-weight
@@ -491,9 +452,9 @@ class HierarchicalQP {
   /// RRᵀ + εI = L Lᵀ) and the null space of the level kept for the lower levels, Q(:, rank:).
   Status solve_tasks(int level, LevelReport& rep) noexcept {
     int tasks = 0;
-    for (int i = 0; i < m_; ++i)
-      tasks += ws_->level_of[std::size_t(i)] == level && ws_->kind[std::size_t(i)] == RowKind::task;
-    if (tasks == 0 || ws_->z.cols() == 0) return Status::ok;
+    for (int i = 0; i < ws_->set.count; ++i)
+      tasks += ws_->set.level_of[std::size_t(i)] == level && ws_->set.kind[std::size_t(i)] == RowKind::task;
+    if (tasks == 0 || ws_->basis.dimension() == 0) return Status::ok;
     int rank = level_factor(level);
     Status st = rank < 0 ? Status::numerical_failure : run_qp(level, &rep);
     if (st == Status::infeasible && pending_level_ >= 0) {  // the deferred constraints were contradictory
@@ -513,7 +474,7 @@ class HierarchicalQP {
     if (is_error(st) && st != Status::iteration_limit) return st;
     pending_level_ = -1;  // the QP ran with every deferred row hard: they hold
     rep.rank = rank;
-    keep_null_space(rank);  // Z ← (Z Q)(:, rank:), Q from level_factor()
+    ws_->basis.keep(rank);  // Z ← (Z Q)(:, rank:), Q from level_factor()
     return st == Status::iteration_limit || st == Status::fallback ? st : Status::ok;
   }
 
@@ -524,7 +485,7 @@ class HierarchicalQP {
   /// R's rows below the rank are dropped), and the level's null space is the last p − rank
   /// columns of Z Q. Q stays implicit in compact WY form, Q = I − V T Vᵀ: the QP's vectors are
   /// rotated on the fly and only the kept columns of Z Q are formed afterwards
-  /// (keep_null_space()). Returns the rank of M, or −1 on a numerical failure.
+  /// (NullSpaceBasis::keep()). Returns the rank of M, or −1 on a numerical failure.
   /// An equality level's least squares (`kind` equality) is factorised the same way, with the
   /// settings' ε: a dense MᵀM + εI, nearly singular along the directions the rows leave free,
   /// would let rounding move the point along them.
@@ -532,60 +493,23 @@ class HierarchicalQP {
   /// gradient after the level's coordinates.
   int level_factor(int level, RowKind kind = RowKind::task, Eigen::Index slacks = 0) noexcept {
     build_objective(level, kind);
-    const Eigen::Index p = ws_->z.cols(), r = mcount_, kk = std::min(p, r);
-    if (r > 0) ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
-    const Scalar top = r > 0 ? ws_->qr.maxPivot() : Scalar(0);
-    const auto& qrm = ws_->qr.matrixQR();
-    int rank = 0;
-    for (Eigen::Index i = 0; i < kk; ++i)
-      if (top > Scalar(0) && std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
+    const Eigen::Index p = ws_->basis.dimension(), r = mcount_, kk = std::min(p, r);
+    const int rank = ws_->basis.factor(ws_->mt, r, Scalar(s_.rank_tolerance));
     const Scalar eps = (kind == RowKind::task ? regularisation(level) : Scalar(s_.regularisation)) * std::max(Scalar(1), ws_->mt.topLeftCorner(p, r).squaredNorm() / Scalar(p));
     if (rank > 0) {
-      build_wy(kk);
-      apply_q(ws_->g.head(p), true);  // g ← Qᵀ g
+      ws_->basis.build_wy(kk);
+      ws_->basis.apply_q(ws_->g.head(p), true);  // g ← Qᵀ g
       // g = −Mᵀc lies in the span of Q's first `rank` columns (up to the pivots the rank
       // tolerance drops): its other rotated entries are rounding, which ε^-½ in J would scale by
       // 1/ε into a drift along the directions the level leaves free (10⁻³ at ε = 10⁻¹²). They are
       // zero, and J below treats those directions as the null space they are for the lower levels.
       ws_->g.segment(rank, p - rank).setZero();
     } else {
-      ws_->vq.resize(p, 0);
+      ws_->basis.clear_reflectors();
     }
     auto& j = ws_->solver.inverse_factor(p + slacks);
     j.setZero();
-    const Scalar last = kk > 0 ? std::abs(qrm(kk - 1, kk - 1)) : Scalar(0);
-    if (rank == kk && kk == r && last * last > Scalar(1e6) * eps) {
-      // Square, full rank and well conditioned (the pivots do not increase, so the last one
-      // bounds the others): R Rᵀ is positive definite and ε would shift it by less than 1e-6
-      // relative, so J = R⁻ᵀ (lower triangular, by forward substitution on Rᵀ J = I) skips
-      // forming R Rᵀ + εI and its Cholesky factor. ε stays on the null-space block.
-      for (Eigen::Index c = 0; c < kk; ++c) {
-        j(c, c) = Scalar(1) / qrm(c, c);
-        for (Eigen::Index i = c + 1; i < kk; ++i)
-          j(i, c) = -qrm.col(i).segment(c, i - c).dot(j.col(c).segment(c, i - c)) / qrm(i, i);
-      }
-    } else {
-      // J = diag(L⁻ᵀ, ε^-½ I) with L Lᵀ = R_top R_topᵀ + εI (rank × rank: R's rows below the
-      // rank are rounding, and coupled through L they would move the point along them too).
-      ws_->rtop = qrm.topRows(rank).template triangularView<Eigen::Upper>();
-      ws_->small.resize(rank, rank);
-      ws_->small.noalias() = ws_->rtop.lazyProduct(ws_->rtop.transpose());
-      ws_->small.diagonal().array() += eps;
-      {
-        Eigen::LLT<Eigen::Ref<Square>> llt(ws_->small);
-        if (llt.info() != Eigen::Success) return -1;
-      }
-      // L⁻ᵀ by forward substitution on the columns of L⁻¹ (kk is small: plain loops beat a blocked solve).
-      const auto& l = ws_->small;
-      for (Eigen::Index c = 0; c < rank; ++c) {
-        j(c, c) = Scalar(1) / l(c, c);
-        for (Eigen::Index i = c + 1; i < rank; ++i) {
-          Scalar acc = 0;
-          for (Eigen::Index k = c; k < i; ++k) acc += l(i, k) * j(c, k);
-          j(c, i) = -acc / l(i, i);
-        }
-      }
-    }
+    if (!ws_->basis.inverse_factor(rank, r, eps, j)) return -1;
     j.block(rank, rank, p - rank, p - rank).diagonal().setConstant(Scalar(1) / std::sqrt(eps));
     j.bottomRightCorner(slacks, slacks).diagonal().setOnes();
     // Only the leading block was computed; the rest is zero or the finite constants above.
@@ -599,69 +523,11 @@ class HierarchicalQP {
     return rank;
   }
 
-  /// V (p × kk, unit lower trapezoidal) and T (kk × kk, upper triangular) of the compact WY form
-  /// Q = I − V T Vᵀ of the first kk reflectors of the last QR.
-  void build_wy(Eigen::Index kk) noexcept {
-    const Eigen::Index p = ws_->z.cols();
-    auto& v = ws_->vq;
-    auto& t = ws_->tq;
-    v = ws_->qr.matrixQR().leftCols(kk).template triangularView<Eigen::UnitLower>();
-    t.setZero(kk, kk);
-    ws_->wv.resize(kk);
-    ws_->wt.resize(kk);
-    const auto& tau = ws_->qr.hCoeffs();
-    for (Eigen::Index i = 0; i < kk; ++i) {
-      for (Eigen::Index c = 0; c < i; ++c) ws_->wv(c) = -tau(i) * v.col(c).tail(p - i).dot(v.col(i).tail(p - i));
-      for (Eigen::Index rr = 0; rr < i; ++rr) {
-        Scalar acc = 0;
-        for (Eigen::Index c = rr; c < i; ++c) acc += t(rr, c) * ws_->wv(c);
-        t(rr, i) = acc;
-      }
-      t(i, i) = tau(i);
-    }
-  }
-
-  /// Z ← (Z Q)(:, rank:) = Z(:, rank:) − (Z V)(T V(rank:, :)ᵀ) for Q = I − V T Vᵀ of build_wy():
-  /// only the columns the lower levels keep are formed, in the cheaper of two product orders.
-  void keep_null_space(Eigen::Index rank) noexcept {
-    if (rank <= 0) return;
-    const Eigen::Index p = ws_->z.cols(), n = ws_->z.rows(), kk = ws_->vq.cols(), keep = p - rank;
-    ws_->tv.noalias() = ws_->tq * ws_->vq.bottomRows(keep).transpose();
-    if (z_identity_) {
-      ws_->znew.noalias() = -ws_->vq * ws_->tv;
-      ws_->znew.bottomRows(keep).diagonal().array() += Scalar(1);
-    } else if (p * kk * keep + n * p * keep < n * p * kk + n * kk * keep) {
-      // Q(:, rank:) explicitly, then Z Q(:, rank:): fewer flops when few columns are kept.
-      ws_->zv.noalias() = -ws_->vq * ws_->tv;
-      ws_->zv.bottomRows(keep).diagonal().array() += Scalar(1);
-      ws_->znew.noalias() = ws_->z * ws_->zv;
-    } else {
-      ws_->zv.noalias() = ws_->z * ws_->vq;
-      ws_->znew = ws_->z.rightCols(keep);
-      ws_->znew.noalias() -= ws_->zv * ws_->tv;
-    }
-    ws_->z = ws_->znew;
-    z_identity_ = false;
-  }
-
-  /// y ← Q y (or Qᵀ y when `transposed`) for Q = I − V T Vᵀ of the last level_factor().
-  template <typename D>
-  void apply_q(Eigen::MatrixBase<D> const& y_, bool transposed) noexcept {
-    auto& y = const_cast<Eigen::MatrixBase<D>&>(y_);
-    const Eigen::Index kk = ws_->vq.cols();
-    ws_->wv.head(kk).noalias() = ws_->vq.transpose() * y;
-    if (transposed)
-      ws_->wt.head(kk).noalias() = ws_->tq.transpose() * ws_->wv.head(kk);
-    else
-      ws_->wt.head(kk).noalias() = ws_->tq * ws_->wv.head(kk);
-    y.noalias() -= ws_->vq * ws_->wt.head(kk);
-  }
-
   /// Gathers the level's rows of `kind` into Mᵀ = (W^½ A Z)ᵀ (ws_->mt, p × r) and
   /// c = W^½ (b − A x̄); g = −Mᵀ c. level_factor() factorises MᵀM + εI from Mᵀ.
   void build_objective(int level, RowKind kind) noexcept {
     const int r = gather_rows(level, kind, true);
-    const Eigen::Index p = ws_->z.cols();
+    const Eigen::Index p = ws_->basis.dimension();
     const auto mt = ws_->mt.topLeftCorner(p, r);
     ws_->g.resize(p);
     ws_->g.noalias() = -(mt * ws_->crhs.head(r));
@@ -671,95 +537,38 @@ class HierarchicalQP {
   /// returns the row count.
   int gather_rows(int level, RowKind kind, bool weighted) noexcept {
     int r = 0;
-    for (int i = 0; i < m_; ++i) {
-      if (ws_->level_of[std::size_t(i)] != level || ws_->kind[std::size_t(i)] != kind) continue;
-      const Scalar sw = weighted ? std::sqrt(ws_->weight(i)) : Scalar(1);
-      ws_->arows.row(r).head(n_) = sw * ws_->rows.row(i);
-      if (weighted) ws_->crhs(r) = sw * (ws_->lo(i) - row_value(i));
+    for (int i = 0; i < ws_->set.count; ++i) {
+      if (ws_->set.level_of[std::size_t(i)] != level || ws_->set.kind[std::size_t(i)] != kind) continue;
+      const Scalar sw = weighted ? std::sqrt(ws_->set.weight(i)) : Scalar(1);
+      ws_->arows.row(r).head(n_) = sw * ws_->set.a.row(i);
+      if (weighted) ws_->crhs(r) = sw * (ws_->set.lo(i) - row_value(i));
       ++r;
     }
     mcount_ = r;
-    transform_gathered(r);
+    ws_->basis.project(ws_->arows, r, ws_->mt);
     return r;
-  }
-
-  /// ws_->mt = Zᵀ (first r rows of ws_->arows)ᵀ. Whole-body rows are structurally sparse (a hand
-  /// depends on the base, torso and one arm): only the columns some row uses enter the product.
-  void transform_gathered(int r) noexcept {
-    const Eigen::Index p = ws_->z.cols();
-    if (z_identity_) {
-      ws_->mt.topLeftCorner(p, r) = ws_->arows.topRows(r).leftCols(p).transpose();
-      return;
-    }
-    int used = 0;
-    for (Eigen::Index c = 0; c < n_; ++c) {
-      bool any = false;
-      for (int i = 0; i < r && !any; ++i) any = ws_->arows(i, c) != Scalar(0);
-      if (any) ws_->support[std::size_t(used++)] = int(c);
-    }
-    if (4 * used >= 3 * n_) {
-      ws_->mt.topLeftCorner(p, r).noalias() = ws_->z.transpose() * ws_->arows.topLeftCorner(r, n_).transpose();
-      return;
-    }
-    for (int k = 0; k < used; ++k) {
-      const int c = ws_->support[std::size_t(k)];
-      ws_->zs.row(k).head(p) = ws_->z.row(c);
-      ws_->acomp.col(k).head(r) = ws_->arows.col(c).head(r);
-    }
-    ws_->mt.topLeftCorner(p, r).noalias() =
-        ws_->zs.topLeftCorner(used, p).transpose() * ws_->acomp.topLeftCorner(r, used).transpose();
   }
 
   /// Keeps M x = M x* for the lower levels: Z ← Z · null(M) (rank-revealing QR of Mᵀ).
   /// Returns the rank of M.
   int freeze_rows(int level, RowKind kind) noexcept {
     gather_rows(level, kind, false);
-    return restrict_to_null_space();
+    return ws_->basis.restrict(ws_->mt, mcount_, Scalar(s_.rank_tolerance));
   }
 
   void freeze_violated(int ineq_begin) noexcept {
     int r = 0;
     for (int k = ineq_begin; k < inherited_count_; ++k) {
       if (ws_->ilo(k) != ws_->ihi(k)) continue;
-      ws_->arows.row(r++).head(n_) = ws_->rows.row(ws_->inherited[std::size_t(k)]);
+      ws_->arows.row(r++).head(n_) = ws_->set.a.row(ws_->inherited[std::size_t(k)]);
     }
     mcount_ = r;
-    transform_gathered(r);
-    restrict_to_null_space();
-  }
-
-  int restrict_to_null_space() noexcept {
-    const Eigen::Index p = ws_->z.cols(), r = mcount_;
-    if (r == 0 || p == 0) return 0;
-    ws_->qr.compute(ws_->mt.topLeftCorner(p, r));
-    const Scalar top = ws_->qr.maxPivot();
-    int rank = 0;
-    if (top > Scalar(0)) {
-      const auto& qrm = ws_->qr.matrixQR();
-      const Eigen::Index k = std::min(p, r);
-      for (Eigen::Index i = 0; i < k; ++i)
-        if (std::abs(qrm(i, i)) > Scalar(s_.rank_tolerance) * top) ++rank;
-    }
-    if (rank == 0) return 0;
-    build_wy(std::min(p, r));
-    keep_null_space(rank);
-    return rank;
+    ws_->basis.project(ws_->arows, r, ws_->mt);
+    static_cast<void>(ws_->basis.restrict(ws_->mt, mcount_, Scalar(s_.rank_tolerance)));
   }
 
   void report(int level, LevelReport& rep) noexcept {
-    Scalar task = 0, eq = 0, viol = 0;
-    for (int i = 0; i < m_; ++i) {
-      if (ws_->level_of[std::size_t(i)] != level) continue;
-      const Scalar v = row_value(i);
-      switch (ws_->kind[std::size_t(i)]) {
-        case RowKind::task: task += ws_->weight(i) * (v - ws_->lo(i)) * (v - ws_->lo(i)); break;
-        case RowKind::equality: eq += (v - ws_->lo(i)) * (v - ws_->lo(i)); break;
-        case RowKind::inequality: viol = std::max({viol, ws_->lo(i) - v, v - ws_->hi(i)}); break;
-      }
-    }
-    rep.task_residual = std::sqrt(task);
-    rep.equality_residual = std::sqrt(eq);
-    rep.violation = std::max(Scalar(0), viol);
+    ws_->set.residuals(level, ws_->xbar, rep.task_residual, rep.equality_residual, rep.violation);
   }
 
   void collect_active() noexcept {
@@ -768,10 +577,10 @@ class HierarchicalQP {
     for (int k = 0; k < inherited_count_; ++k) {
       const int r = ws_->inherited[std::size_t(k)];
       const Scalar v = row_value(r);
-      const Scalar tol = point_tol * ws_->norm(r);
-      if (std::abs(v - ws_->lo(r)) <= tol || std::abs(v - ws_->hi(r)) <= tol) {
+      const Scalar tol = point_tol * ws_->set.norm(r);
+      if (std::abs(v - ws_->set.lo(r)) <= tol || std::abs(v - ws_->set.hi(r)) <= tol) {
         result_.active_rows[std::size_t(c)] = r;
-        result_.active_side[std::size_t(c)] = std::abs(v - ws_->lo(r)) <= tol ? 1 : -1;
+        result_.active_side[std::size_t(c)] = std::abs(v - ws_->set.lo(r)) <= tol ? 1 : -1;
         ++c;
       }
     }
@@ -780,27 +589,19 @@ class HierarchicalQP {
 
   /// The large fixed-capacity state, allocated once by the constructor.
   struct Workspace {
-    Rows rows;
-    Eigen::Matrix<Scalar, MaxRows, 1> lo, hi, weight, norm, ilo, ihi;
-    std::array<RowKind, MaxRows> kind{};
-    std::array<int, MaxRows> level_of{}, inherited{}, bound_of{};
+    detail::RowSet<MaxVars, MaxRows, Scalar> set;
+    Eigen::Matrix<Scalar, MaxRows, 1> ilo, ihi;  // the inherited rows' bounds (frozen: lo = hi)
+    std::array<int, MaxRows> inherited{};
     Eigen::Matrix<Scalar, MaxRows, 1> ivalue;
     Eigen::Index solver_size = 0;
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> xbar, zu;
-    Square z, znew, vq, tq, zv, tv;
+    detail::NullSpaceBasis<MaxVars, MaxRows, Scalar> basis;  // Z: x = x̄ + Z u
     Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> qy;
-    Eigen::Matrix<Scalar, MaxRows, MaxVars, Eigen::RowMajor> arows;
-    Eigen::Matrix<Scalar, MaxRows, MaxVars> acomp;
-    Eigen::Matrix<Scalar, MaxVars, MaxVars> zs;
-    std::array<int, MaxVars> support{};
+    typename detail::NullSpaceBasis<MaxVars, MaxRows, Scalar>::Gathered arows;
     Eigen::Matrix<Scalar, MaxRows, 1> crhs;
-    Eigen::Matrix<Scalar, MaxVars, MaxRows> mt;
-    Transposed rtop;
-    Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> wv, wt;
-    detail::PivotedQR<MaxVars, MaxRows, Scalar> qr;
+    typename detail::NullSpaceBasis<MaxVars, MaxRows, Scalar>::Projected mt;
     SMatrix h;
     SVector g, y;
-    Square small;
     Solver solver;
     std::array<std::array<typename Solver::Active, MaxRows>, MaxLevels> warm{};
     std::array<int, MaxLevels> warm_count{};
@@ -808,9 +609,9 @@ class HierarchicalQP {
 
   Eigen::Index n_;
   HierarchicalQPSettings s_;
-  int m_ = 0, levels_ = 0, inherited_count_ = 0, mcount_ = 0, pending_level_ = -1, pending_begin_ = 0;
+  int levels_ = 0, inherited_count_ = 0, mcount_ = 0, pending_level_ = -1, pending_begin_ = 0;
   std::array<Scalar, std::size_t(MaxLevels)> regularisation_{};  ///< Each level's ε (set_regularisation()).
-  bool relaxed_ = false, z_identity_ = true, factor_ready_ = false, rotated_ = false;
+  bool relaxed_ = false, factor_ready_ = false, rotated_ = false;
   std::unique_ptr<Workspace> ws_;
   Result result_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, MaxVars, 1> relax_xbar_;
