@@ -746,3 +746,34 @@ TEST_CASE("the pivoted QR reconstructs A P, orders its pivots and reveals rank",
     CHECK(revealed == rank);
   }
 }
+
+TEST_CASE("rows a higher level already fixes cost the lower levels no freedom", "[hqp]") {
+  // Level 0 fixes a·x = 1 (a task or an equality row); level 1 repeats it, scaled; level 2 asks
+  // for x = t. The lexicographic optimum is t projected onto a·x = 1, whatever level 1 says.
+  const Eigen::RowVector3d a(0.3, 0.7, -0.2);
+  const Vec t = (Vec(3) << 1, 2, 3).finished();
+  const Vec expected = t - a.transpose() * (a.dot(t) - 1) / a.squaredNorm();
+  for (const bool equality : {false, true}) {
+    CAPTURE(equality);
+    QP qp(3);
+    const int l0 = qp.add_level(), l1 = qp.add_level(), l2 = qp.add_level();
+    const Vec one = Vec::Ones(1), two = Vec::Constant(1, 2.0);
+    if (equality) {
+      REQUIRE(qp.add_equality(l0, a, one) == Status::ok);
+      REQUIRE(qp.add_equality(l1, Eigen::RowVector3d(2 * a), two) == Status::ok);
+    } else {
+      REQUIRE(qp.add_task(l0, a, one) == Status::ok);
+      REQUIRE(qp.add_task(l1, Eigen::RowVector3d(2 * a), two) == Status::ok);
+    }
+    REQUIRE(qp.add_task(l2, Mat::Identity(3, 3), t) == Status::ok);
+    Vec x(3);
+    REQUIRE(qp.solve(x) == Status::ok);
+    CHECK((x - expected).norm() < 1e-9);
+    CHECK(std::abs(a.dot(x) - 1) < 1e-12);
+    if (!equality) {
+      CHECK(qp.result().level[1].rank == 0);
+      CHECK(qp.result().level[2].rank == 2);
+    }
+    CHECK(qp.result().level[2].task_residual == Approx(std::abs(a.dot(t) - 1) / a.norm()).epsilon(1e-9));
+  }
+}

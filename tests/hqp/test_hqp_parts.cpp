@@ -81,6 +81,16 @@ TEST_CASE("the null-space basis narrows to the rows' null space, level by level"
     // The same subspace as the second method's: equal orthogonal projectors.
     CHECK((z * z.transpose() - null_projector(both)).norm() < 1e-9);
   }
+  SECTION("rows the basis already satisfies, and no rows, keep it") {
+    Basis basis;
+    basis.reset(n);
+    const Mat a = low_rank(4, n, 2, rng);
+    REQUIRE(restrict_by(basis, a) == 2);
+    const Mat before = basis.matrix();
+    CHECK(restrict_by(basis, Mat(3 * a.topRows(2))) == 0);  // in the span of rows already kept
+    CHECK(restrict_by(basis, Mat::Zero(0, n)) == 0);
+    CHECK(basis.matrix() == before);
+  }
 }
 
 TEST_CASE("the null-space basis's WY rotation is the QR's Q, and its inverse factor inverts the Hessian", "[hqp]") {

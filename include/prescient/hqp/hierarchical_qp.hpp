@@ -505,7 +505,9 @@ class HierarchicalQP {
       // zero, and J below treats those directions as the null space they are for the lower levels.
       ws_->g.segment(rank, p - rank).setZero();
     } else {
+      // No direction above the rank tolerance: g is rounding too (exactly zero for zero rows).
       ws_->basis.clear_reflectors();
+      ws_->g.head(p).setZero();
     }
     auto& j = ws_->solver.inverse_factor(p + slacks);
     j.setZero();

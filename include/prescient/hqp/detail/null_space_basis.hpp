@@ -46,6 +46,8 @@ class NullSpaceBasis {
   /// some row, only those enter the product.
   void project(const Gathered& a, int r, Projected& mt) noexcept {
     const Eigen::Index p = z_.cols(), n = z_.rows();
+    row_scale_ = 0;
+    for (int i = 0; i < r; ++i) row_scale_ = std::max(row_scale_, a.row(i).head(n).norm());
     if (identity_) {
       mt.topLeftCorner(p, r) = a.topRows(r).leftCols(p).transpose();
       return;
@@ -69,11 +71,14 @@ class NullSpaceBasis {
   }
 
   /// The column-pivoted QR of mt(0:p, 0:r), p = dimension(); returns the rank: the pivots above
-  /// rank_tolerance times the largest one (0 when r = 0 or every pivot is 0).
+  /// rank_tolerance times the largest pivot or the largest norm of the rows before their
+  /// projection (the last project()), whichever is larger. So rows the basis already satisfies,
+  /// which the projection leaves as rounding (a row of a higher level repeated, say), have rank 0
+  /// and cost the basis no freedom. 0 when r = 0 or every pivot is 0.
   int factor(const Projected& mt, Eigen::Index r, Scalar rank_tolerance) noexcept {
     const Eigen::Index p = z_.cols(), kk = std::min(p, r);
     if (r > 0) qr_.compute(mt.topLeftCorner(p, r));
-    const Scalar top = r > 0 ? qr_.maxPivot() : Scalar(0);
+    const Scalar top = r > 0 ? std::max(qr_.maxPivot(), row_scale_) : Scalar(0);
     const auto& qrm = qr_.matrixQR();
     int rank = 0;
     for (Eigen::Index i = 0; i < kk; ++i)
@@ -207,6 +212,7 @@ class NullSpaceBasis {
   Eigen::Matrix<Scalar, MaxRows, MaxVars> acomp_;
   Eigen::Matrix<Scalar, MaxVars, MaxVars> zs_;
   std::array<int, MaxVars> support_{};
+  Scalar row_scale_ = 0;  // the largest norm of the last project()'s rows
   bool identity_ = true;
 };
 
