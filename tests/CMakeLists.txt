@@ -30,6 +30,7 @@ add_executable(prescient_tests
   pipeline/test_prescient_predictor.cpp
   pipeline/test_predictor_parts.cpp
   pipeline/test_sample_history.cpp
+  pipeline/test_retimed_posterior.cpp
   pipeline/test_shared_models.cpp
   hqp/test_hierarchical_qp.cpp
   hqp/test_hqp_parts.cpp

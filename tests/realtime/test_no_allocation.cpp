@@ -8,6 +8,7 @@
 
 #include <prescient/anticipation/prediction_composer.hpp>
 #include <prescient/anticipation/soft_anticipation.hpp>
+#include <prescient/pipeline/retimed_posterior.hpp>
 #include <prescient/pipeline/sample_history.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
@@ -310,6 +311,38 @@ TEST_CASE("the sample history and soft anticipation allocate nothing", "[realtim
     }
   });
   CHECK(all_ok);
+  CHECK(count == 0);
+}
+
+TEST_CASE("folding and re-timing the decided task posterior and swapping it allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  SampleHistory<double> history(tasks.signals(), 2000);
+  RetimingSettings rs;
+  rs.sample_spacing = true;
+  RetimedPosterior<double> posterior(tasks, rs);
+  Eigen::VectorXd y(tasks.signals()), mean(tasks.signals());
+  long swaps = 0;
+  bool all_ok = true;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 1500; ++k) {
+      const double now = 0.01 * double(k), t = now - 0.2;  // the motion starts 0.2 s in
+      if (k % 500 == 0) {  // a new decision every 5 s
+        history.clear();
+        posterior.clear();
+        posterior.select(k / 500 % tasks.tasks());
+        posterior.start(2.5, history, now);
+      }
+      y.setConstant(std::sin(t));
+      all_ok &= history.store(now, y);
+      posterior.observe_newest(history.size(), t, y);
+      posterior.build(history, 0.2);
+      // The estimate alternates between two durations 20 % apart: a rebuild after each request.
+      swaps += posterior.retime(now, history, 0.2, [&] { return k / 20 % 2 ? 3.0 : 2.5; });
+      all_ok &= posterior.posterior().mean_at(0.5, mean) == Status::ok || posterior.built() == 0;
+    }
+  });
+  CHECK(all_ok);
+  CHECK(swaps > 10);
   CHECK(count == 0);
 }
 

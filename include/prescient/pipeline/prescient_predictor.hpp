@@ -15,6 +15,7 @@
 #include <prescient/concepts.hpp>
 #include <prescient/pipeline/predictor_parts.hpp>
 #include <prescient/pipeline/predictor_settings.hpp>
+#include <prescient/pipeline/retimed_posterior.hpp>
 #include <prescient/pipeline/sample_history.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/recognition/recognizer.hpp>
@@ -70,6 +71,8 @@ class PrescientPredictor {
         soft_blender_(Parts::make_blender(tasks, s_)),
         buffer_(tasks.signals(), std::max<Eigen::Index>(2, s_.horizon), Scalar(s_.period_s)),
         history_(tasks.signals(), std::max<std::size_t>(1, s_.history)),
+        posterior_(tasks, RetimingSettings{s_.refold_per_tick, s_.retime_interval_s, s_.retime_tolerance, s_.sample_spacing,
+                                           s_.period_s}),
         delayed_(Vector::Zero(tasks.signals())),
         predicted_(Vector::Zero(tasks.signals())),
         reference_(Vector::Zero(tasks.signals())),
@@ -97,11 +100,6 @@ class PrescientPredictor {
     }
     peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
-    conditioners_.reserve(std::size_t(2 * tasks.tasks()));
-    for (Eigen::Index k = 0; k < tasks.tasks(); ++k) {
-      conditioners_.emplace_back(tasks.model(k));
-      conditioners_.emplace_back(tasks.model(k));
-    }
     reset();
   }
 
@@ -177,12 +175,7 @@ class PrescientPredictor {
       update_divergence(t, p.values);
       // Fold directly once a posterior has caught up with the history; otherwise the builder
       // reaches this sample from the history.
-      if (timing_ready_ && active_built_ == history_.size() - 1) {
-        if (is_success(active().observe(ProMP<Scalar, Bases>::phase(t, duration_), p.values))) ++active_built_;
-      }
-      if (rebuilding_ && shadow_built_ == history_.size() - 1) {
-        if (is_success(shadow().observe(ProMP<Scalar, Bases>::phase(t, shadow_duration_), p.values))) ++shadow_built_;
-      }
+      if (timing_ready_) posterior_.observe_newest(history_.size(), t, p.values);
       if (marginal_ && marginal_fed_ == history_.size() - 1) {
         static_cast<void>(marginal_->observe(t, p.values));
         ++marginal_fed_;
@@ -231,11 +224,11 @@ class PrescientPredictor {
     if (task_ >= 0 && !timing_ready_) start_posterior(now_s);
     if (task_ >= 0 && timing_ready_) {
       feed_stored(timing_, timing_fed_, s_.timing_catch_up, [] { return true; });  // after a burst
-      build(active(), active_built_, duration_);
+      posterior_.build(history_, onset_.onset_time_s());
       feed_marginal();
       feed_continuation();
       const Eigen::Index stored = history_.size();
-      if (mode_ == PredictorMode::preparing && active_built_ == stored && (!continuation_ || continuation_fed_ == stored)) {
+      if (mode_ == PredictorMode::preparing && posterior_.built() == stored && (!continuation_ || continuation_fed_ == stored)) {
         predict(now_s);
         static_cast<void>(blender_.start(Scalar(1), from, predicted_));
         mode_ = PredictorMode::blending_in;
@@ -268,7 +261,7 @@ class PrescientPredictor {
     if (!(s_.jump_time_constant_s > 0) || !is_success(jumps_.step(now_s, reference_, reference))) reference = reference_;
     state_.mode = mode_;
     state_.task = task_;
-    state_.duration_s = double(duration_);
+    state_.duration_s = double(posterior_.duration());
     state_.duration_log_sigma = double(log_sigma_);
     state_.onset_s = double(onset_.onset_time_s());
     state_.divergence = double(divergence_);
@@ -304,7 +297,7 @@ class PrescientPredictor {
   /// Jump absorption's offset, the output's departure from the reference (zero when off).
   [[nodiscard]] const Vector& jump_offset() const noexcept { return jumps_.offset(); }
   /// The posterior of the recognised task (valid when state().task >= 0).
-  [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return conditioners_[active_index_]; }
+  [[nodiscard]] const ProMPConditioner<Scalar, Bases>& posterior() const noexcept { return posterior_.posterior(); }
 
  private:
   /// The longest mean duration T̄ among the tasks (s).
@@ -322,9 +315,6 @@ class PrescientPredictor {
     return s;
   }
 
-  ProMPConditioner<Scalar, Bases>& active() noexcept { return conditioners_[active_index_]; }
-  ProMPConditioner<Scalar, Bases>& shadow() noexcept { return conditioners_[active_index_ ^ 1u]; }
-
   /// Starts a new motion: everything but the receiver and the fallback count.
   void new_motion() noexcept {
     onset_.reset();
@@ -334,10 +324,10 @@ class PrescientPredictor {
     buffer_.invalidate();
     history_.clear();
     task_ = -1;
-    active_built_ = shadow_built_ = marginal_fed_ = continuation_fed_ = recognized_ = timing_fed_ = 0;
+    posterior_.clear();
+    marginal_fed_ = continuation_fed_ = recognized_ = timing_fed_ = 0;
     timing_ready_ = false;
     excluding_ = -1;
-    rebuilding_ = false;
     retry_ = false;
     divergence_ = 0;
     still_since_ = -1;
@@ -357,8 +347,7 @@ class PrescientPredictor {
     excluding_ = task_;  // ruled out once the recognizer has caught up (catch_up())
     task_ = -1;
     static_cast<void>(catch_up());
-    active_built_ = shadow_built_ = 0;
-    rebuilding_ = false;
+    posterior_.clear();
     divergence_ = 0;
     retry_ = false;
     blender_.reset();
@@ -422,14 +411,6 @@ class PrescientPredictor {
     return false;
   }
 
-  /// Resets `c` for a posterior at `duration` with the sample spacing of the stored history.
-  void reset_posterior(ProMPConditioner<Scalar, Bases>& c, Scalar duration) noexcept {
-    c.reset();
-    if (!s_.sample_spacing) return;
-    const Scalar interval = history_.mean_interval(Scalar(s_.period_s));
-    static_cast<void>(c.set_sample_spacing(interval / duration));
-  }
-
   void track_speed(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
     if (has_previous_ && t > previous_t_) {
       const Scalar speed = (y - previous_).norm() / (t - previous_t_);
@@ -453,7 +434,7 @@ class PrescientPredictor {
     if (r.status != Status::ok) return;
     decided_once_ = true;
     task_ = r.task;
-    active_index_ = std::size_t(2 * task_);
+    posterior_.select(task_);
     static_cast<void>(timing_.set_task(task_));
     timing_fed_ = 0;
     timing_ready_ = false;
@@ -471,11 +452,8 @@ class PrescientPredictor {
     feed_stored(timing_, timing_fed_, s_.timing_catch_up, [] { return true; });
     if (timing_fed_ < history_.size()) return;
     const DurationEstimate<Scalar> e = timing_estimate();
-    duration_ = e.duration_s;
     log_sigma_ = e.log_sigma;
-    reset_posterior(active(), duration_);
-    active_built_ = 0;
-    last_retime_ = now_s;
+    posterior_.start(e.duration_s, history_, now_s);
     timing_ready_ = true;
   }
 
@@ -538,26 +516,12 @@ class PrescientPredictor {
     }
   }
 
-  /// Folds up to refold_per_tick stored samples into `c` at duration `duration`.
-  void build(ProMPConditioner<Scalar, Bases>& c, Eigen::Index& built, Scalar duration) noexcept {
-    for (int n = 0; n < s_.refold_per_tick && built < history_.size(); ++built) {
-      const Scalar t = history_.time(built) - onset_.onset_time_s();
-      if (t < 0) continue;
-      static_cast<void>(c.observe(ProMP<Scalar, Bases>::phase(t, duration), history_.values(built)));
-      ++n;
-    }
-  }
-
   /// Feeds `o` the stored samples from index `fed` on, at their time since the onset, until it
   /// has caught up: at most `budget` samples per tick, fewer once `more()` is false.
   template <typename Observer, typename More>
   void feed_stored(Observer& o, Eigen::Index& fed, int budget, More&& more) noexcept {
-    for (int n = 0; n < budget && fed < history_.size() && more(); ++fed) {
-      const Scalar t = history_.time(fed) - onset_.onset_time_s();
-      if (t < 0) continue;
-      static_cast<void>(o.observe(t, history_.values(fed)));
-      ++n;
-    }
+    const auto observe = [&](Scalar t, const auto& y) { static_cast<void>(o.observe(t, y)); };
+    history_.feed(observe, fed, budget, onset_.onset_time_s(), more);
   }
 
   /// The grid time modulation (MarginalAlphaEstimator): also at most one accepted sample (grid
@@ -573,37 +537,25 @@ class PrescientPredictor {
     if (continuation_) feed_stored(*continuation_, continuation_fed_, s_.timing_catch_up, [] { return true; });
   }
 
+  /// The posterior rebuilt when the duration estimate moves (RetimedPosterior): the grid's T̂
+  /// once it has caught up and is informed, else the fit's; σ of log T always the fit's.
   void retime(Scalar now_s) noexcept {
-    if (rebuilding_) {
-      build(shadow(), shadow_built_, shadow_duration_);
-      if (shadow_built_ == history_.size()) {  // caught up: swap
-        active_index_ ^= 1u;
-        std::swap(active_built_, shadow_built_);
-        duration_ = shadow_duration_;
-        rebuilding_ = false;
-      }
-      return;
-    }
-    if (now_s - last_retime_ < Scalar(s_.retime_interval_s)) return;
-    last_retime_ = now_s;
-    const bool grid = marginal_ && marginal_fed_ == history_.size() && marginal_->informed();
-    DurationEstimate<Scalar> e = timing_estimate();
-    if (grid) e.duration_s = marginal_->duration_s();  // σ stays the fit's (PredictorSettings::grid_timing)
-    log_sigma_ = e.log_sigma;
-    if (std::abs(e.duration_s / duration_ - Scalar(1)) > Scalar(s_.retime_tolerance)) {
-      shadow_duration_ = e.duration_s;
-      reset_posterior(shadow(), shadow_duration_);
-      shadow_built_ = 0;
-      rebuilding_ = true;
-    }
+    static_cast<void>(posterior_.retime(now_s, history_, onset_.onset_time_s(), [&] {
+      const bool grid = marginal_ && marginal_fed_ == history_.size() && marginal_->informed();
+      DurationEstimate<Scalar> e = timing_estimate();
+      if (grid) e.duration_s = marginal_->duration_s();  // (PredictorSettings::grid_timing)
+      log_sigma_ = e.log_sigma;
+      return e.duration_s;
+    }));
   }
+
 
   /// Normalised squared residual of a sample under the task's prior, taking the best phase
   /// within ±0.1 of the current one: a timing error is not a divergence from the demonstrations.
   void update_divergence(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
     Scalar r = std::numeric_limits<Scalar>::infinity();
     for (int i = -10; i <= 10; ++i) {
-      tasks_->prior_at(task_, t / duration_ + Scalar(0.01) * Scalar(i), mean_, var_);
+      tasks_->prior_at(task_, t / posterior_.duration() + Scalar(0.01) * Scalar(i), mean_, var_);
       r = std::min(r, Scalar(((y - mean_).array().square() / var_.array()).mean()));
     }
     const Scalar a = std::min(Scalar(1), Scalar(s_.period_s / s_.divergence_time_s));
@@ -615,13 +567,13 @@ class PrescientPredictor {
     const Scalar t = newest_t - onset_.onset_time_s();
     const bool diverged = divergence_ > Scalar(s_.divergence_threshold);
     const bool stopped = still_since_ >= 0 && newest_t - still_since_ >= Scalar(s_.stop_time_s);
-    if (diverged || stopped || t > Scalar(2) * duration_) {
+    if (diverged || stopped || t > Scalar(2) * posterior_.duration()) {
       static_cast<void>(blender_.start(Scalar(0), delayed_, predicted_));
       mode_ = PredictorMode::falling_back;
       ++state_.fallbacks;
       // A divergence while the operator keeps moving means the decision was wrong (or the
       // operator switched): rule the task out and re-decide from the same onset.
-      retry_ = ExcludingClassifier<typename Parts::Recognizer> && diverged && !stopped && t <= duration_;
+      retry_ = ExcludingClassifier<typename Parts::Recognizer> && diverged && !stopped && t <= posterior_.duration();
     }
   }
 
@@ -636,7 +588,7 @@ class PrescientPredictor {
     const auto averaged = [&](Scalar t, Vector& out) { return averaged_mean(t, out); };
     const auto displacement = [&](Scalar t, Vector& out) { static_cast<void>(continuation_->displacement_at(t, out)); };
     const auto variance = [&](Scalar t, Vector& out) {
-      tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t, duration_), mean_, out);
+      tasks_->prior_at(task_, ProMP<Scalar, Bases>::phase(t, posterior_.duration()), mean_, out);
     };
     composer_.begin(t_newest, delayed_, continued(), averaged, displacement, variance);
     // Velocity matching from an earlier received sample.
@@ -655,8 +607,8 @@ class PrescientPredictor {
       // composed around the posterior mean at T̂ (no duration averaging).
       if (!buffer_.valid() || now_s - buffer_filled_at_ >= Scalar(s_.period_s) * Scalar(buffer_.horizon() / 2)) {
         buffer_filled_at_ = now_s;
-        auto& c = active();
-        const Scalar dur = duration_, shrinkage = Scalar(s_.prediction_shrinkage);
+        const auto& c = posterior_.posterior();
+        const Scalar dur = posterior_.duration(), shrinkage = Scalar(s_.prediction_shrinkage);
         const auto at_T = [&](Scalar t, Vector& out) {
           static_cast<void>(c.mean_at(ProMP<Scalar, Bases>::phase(t, dur), shrinkage, out));
           return true;
@@ -682,9 +634,9 @@ class PrescientPredictor {
   /// (PredictorSettings::duration_averaging). False if the posterior cannot be queried.
   bool averaged_mean(Scalar t, Vector& out) noexcept {
     const auto at = [&](Scalar duration, Vector& v) {
-      return active().mean_at(ProMP<Scalar, Bases>::phase(t, duration), Scalar(s_.prediction_shrinkage), v);
+      return posterior_.posterior().mean_at(ProMP<Scalar, Bases>::phase(t, duration), Scalar(s_.prediction_shrinkage), v);
     };
-    return duration_averaged(at, duration_, s_.duration_averaging ? log_sigma_ : Scalar(0), out, mean_);
+    return duration_averaged(at, posterior_.duration(), s_.duration_averaging ? log_sigma_ : Scalar(0), out, mean_);
   }
 
   const Tasks* tasks_;
@@ -699,8 +651,8 @@ class PrescientPredictor {
   std::optional<DemonstrationContinuation<Scalar, Bases>> continuation_;  // only with continuation_weight > 0
   typename Parts::Blender blender_, soft_blender_;
   ReferenceBuffer<Scalar> buffer_;
-  std::vector<ProMPConditioner<Scalar, Bases>> conditioners_;
   SampleHistory<Scalar> history_;  // the motion's samples in store (arrival) order
+  RetimedPosterior<Scalar, Bases> posterior_;  // the decided task's, at T̂
   Vector delayed_, predicted_, reference_, previous_, mean_, var_, soft_, soft_ref_, soft_disp_;
   PredictionComposer<Scalar> composer_;  // anchoring, the continuation, velocity matching, the offset fade
   JumpAbsorber<Scalar> jumps_;  // PredictorSettings::jump_time_constant_s (0: passes the reference)
@@ -708,18 +660,17 @@ class PrescientPredictor {
   bool reordered_ = false, decided_once_ = false;    // late packets since the last redate(); a decision was made
   bool soft_on_ = false;
   Scalar soft_target_ = 0;  // the target of the soft anticipation's last ramp
-  Eigen::Index task_ = -1, active_built_ = 0, shadow_built_ = 0, marginal_fed_ = 0, continuation_fed_ = 0;
+  Eigen::Index task_ = -1, marginal_fed_ = 0, continuation_fed_ = 0;
   Eigen::Index recognized_ = 0;   // stored samples the recognizer has seen (in store order)
   Eigen::Index timing_fed_ = 0;   // stored samples the duration fit has seen since the decision
   bool timing_ready_ = false;     // the fit has caught up after the decision: the posterior is built
   int received_since_tick_ = 0;   // packets receive() has taken since the last tick
   Eigen::Index excluding_ = -1;   // the failed task to rule out once the recognizer has caught up
-  std::size_t active_index_ = 0;
-  Scalar duration_ = 1, shadow_duration_ = 1, last_retime_ = 0, divergence_ = 0, peak_speed_ = 1;
+  Scalar divergence_ = 0, peak_speed_ = 1;
   Scalar log_sigma_ = 0;  // uncertainty of log T̂ (time modulation), refreshed with T̂
   Scalar last_redate_ = 0;
   Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;
-  bool rebuilding_ = false, has_previous_ = false, retry_ = false;
+  bool has_previous_ = false, retry_ = false;
   PredictorMode mode_ = PredictorMode::waiting;
   PredictorState state_;
 };

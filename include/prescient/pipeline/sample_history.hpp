@@ -51,6 +51,20 @@ class SampleHistory {
     return size_ >= 2 ? (last_ - first_) / Scalar(size_ - 1) : fallback;
   }
 
+  /// Feeds `observe(t − t0, values(i))` the stored samples i from `fed` on, in store order,
+  /// skipping those sent before t0: at most `budget` samples fed per call, fewer once `more()`
+  /// (asked before each sample) is false. `fed` ends past the last sample visited, so the next
+  /// call goes on from there.
+  template <typename Observe, typename More>
+  void feed(Observe&& observe, Eigen::Index& fed, int budget, Scalar t0, More&& more) const noexcept {
+    for (int n = 0; n < budget && fed < size_ && more(); ++fed) {
+      const Scalar t = time_(fed) - t0;
+      if (t < 0) continue;
+      observe(t, values_.col(fed));
+      ++n;
+    }
+  }
+
   /// Stores sample `y` (size signals()) sent at `t`; false, storing nothing, when full.
   bool store(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
     if (full()) return false;
