@@ -26,6 +26,7 @@ add_executable(prescient_tests
   anticipation/test_prediction_composer.cpp
   anticipation/test_soft_anticipation.cpp
   recognition/test_recognition.cpp
+  recognition/test_motion_monitor.cpp
   timing/test_time_modulation.cpp
   pipeline/test_prescient_predictor.cpp
   pipeline/test_predictor_parts.cpp

@@ -12,6 +12,7 @@
 #include <prescient/pipeline/sample_history.hpp>
 #include <prescient/promp/conditioner.hpp>
 #include <prescient/promp/learn.hpp>
+#include <prescient/recognition/motion_monitor.hpp>
 
 #include "../support/synthetic.hpp"
 
@@ -343,6 +344,29 @@ TEST_CASE("folding and re-timing the decided task posterior and swapping it allo
   });
   CHECK(all_ok);
   CHECK(swaps > 10);
+  CHECK(count == 0);
+}
+
+TEST_CASE("watching the operator for a stop and a divergence allocates nothing", "[realtime]") {
+  const TaskSet<double> tasks = four_shapes();
+  MotionMonitor<double> monitor(tasks);
+  Eigen::VectorXd y(tasks.signals());
+  long stops = 0;
+  bool diverged = false;
+  const long count = allocations_in([&] {
+    for (long k = 0; k < 1000; ++k) {
+      const double t = 0.01 * double(k % 250);
+      if (k % 250 == 0) monitor.reset();
+      y.setConstant(t < 1.5 ? 3.0 * t : 4.5);  // moving, then still
+      monitor.track(t, y);
+      monitor.observe(k / 250 % tasks.tasks(), t, 2.0, y);
+      stops += monitor.stopped(t);
+      diverged |= monitor.diverged();
+    }
+  });
+  CHECK(stops > 0);
+  CHECK(monitor.divergence() > 0);
+  CHECK(diverged);  // a constant far from every task's mean
   CHECK(count == 0);
 }
 

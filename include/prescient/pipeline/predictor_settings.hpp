@@ -10,6 +10,7 @@
 #include <prescient/status.hpp>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -188,6 +189,21 @@ struct PredictorSettings {
   /// The most following samples (horizon) and stored samples (history) the settings may ask for.
   static constexpr Eigen::Index max_horizon = 1000000;
   static constexpr std::size_t max_history = 10000000;
+
+  /// The history that history = 0 gets: room for the samples, one per period_s, from
+  /// pre_onset_keep_s before the onset of a motion of mean duration `longest_s` (the longest
+  /// task's T̄) to the end of its fallback, which starts at the latest 2 T̂ after the onset (T̂ at
+  /// most the largest duration factor of the time modulation times T̄) and ramps over
+  /// max_ramp_ticks; plus 1 s. At least 4096, at most 2²⁰ samples. 0 if period_s is not positive.
+  [[nodiscard]] std::size_t default_history(double longest_s) const noexcept {
+    if (!(period_s > 0) || !std::isfinite(period_s)) return 0;
+    const double factor = std::max(timing.max_factor, grid_timing ? marginal_timing.max_factor : 0.0);
+    const double span_s =
+        std::max(0.0, pre_onset_keep_s) + 2 * factor * longest_s + double(std::max(0L, max_ramp_ticks)) * period_s + 1.0;
+    const double samples = std::ceil(span_s / period_s);
+    constexpr double lo = 4096, hi = double(1 << 20);
+    return std::size_t(std::isfinite(samples) ? std::clamp(samples, lo, hi) : hi);
+  }
 
   /// Throws Error, naming the setting, for any setting out of range (PrescientPredictor's
   /// constructor calls it before it allocates anything).

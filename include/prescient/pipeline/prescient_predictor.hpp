@@ -18,6 +18,7 @@
 #include <prescient/pipeline/retimed_posterior.hpp>
 #include <prescient/pipeline/sample_history.hpp>
 #include <prescient/promp/conditioner.hpp>
+#include <prescient/recognition/motion_monitor.hpp>
 #include <prescient/recognition/recognizer.hpp>
 #include <prescient/recognition/task_set.hpp>
 #include <prescient/status.hpp>
@@ -73,10 +74,11 @@ class PrescientPredictor {
         history_(tasks.signals(), std::max<std::size_t>(1, s_.history)),
         posterior_(tasks, RetimingSettings{s_.refold_per_tick, s_.retime_interval_s, s_.retime_tolerance, s_.sample_spacing,
                                            s_.period_s}),
+        monitor_(tasks, MotionMonitorSettings{s_.stop_fraction, s_.stop_time_s, s_.divergence_threshold,
+                                              s_.divergence_time_s, s_.period_s}),
         delayed_(Vector::Zero(tasks.signals())),
         predicted_(Vector::Zero(tasks.signals())),
         reference_(Vector::Zero(tasks.signals())),
-        previous_(Vector::Zero(tasks.signals())),
         mean_(tasks.signals()),
         var_(tasks.signals()),
         soft_(Vector::Zero(tasks.signals())),
@@ -98,25 +100,14 @@ class PrescientPredictor {
         throw Error("PrescientPredictor: lower_bounds and upper_bounds need one value per signal (" + std::to_string(n) +
                     ") or none, and lower <= upper");
     }
-    peak_speed_ = MotionOnsetDetector<Scalar>::typical_peak_speed(tasks);
     if (s_.grid_timing) marginal_.emplace(tasks, s_.marginal_timing);
     reset();
   }
 
-  /// The history PredictorSettings::history = 0 gets: room for the samples, one per period_s,
-  /// from pre_onset_keep_s before the onset of the longest task's motion to the end of its
-  /// fallback, which starts at the latest 2 T̂ after the onset (T̂ at most the largest duration
-  /// factor of the time modulation times the task's T̄) and ramps over max_ramp_ticks; plus 1 s.
-  /// At least 4096, at most 2²⁰ samples. 0 if period_s is not positive (the constructor throws).
+  /// The history PredictorSettings::history = 0 gets (PredictorSettings::default_history() for
+  /// the longest task's mean duration T̄).
   [[nodiscard]] static std::size_t history_for(const Tasks& tasks, const PredictorSettings& s) noexcept {
-    if (!(s.period_s > 0) || !std::isfinite(s.period_s)) return 0;
-    const double longest = longest_duration_s(tasks);
-    const double factor = std::max(s.timing.max_factor, s.grid_timing ? s.marginal_timing.max_factor : 0.0);
-    const double span_s = std::max(0.0, s.pre_onset_keep_s) + 2 * factor * longest +
-                          double(std::max(0L, s.max_ramp_ticks)) * s.period_s + 1.0;
-    const double samples = std::ceil(span_s / s.period_s);
-    constexpr double lo = 4096, hi = double(1 << 20);
-    return std::size_t(std::isfinite(samples) ? std::clamp(samples, lo, hi) : hi);
+    return s.default_history(longest_duration_s(tasks));
   }
 
   /// Samples the history holds (PredictorSettings::history, or history_for() when it is 0).
@@ -145,7 +136,7 @@ class PrescientPredictor {
     backward_.add(double(now_s - sent));
     const bool newest = verdict == PacketReceiver<Scalar>::Verdict::newest;
     const bool kept = store(sent, p.values);
-    if (newest) track_speed(sent, p.values);
+    if (newest) monitor_.track(sent, p.values);
     else reordered_ = true;
     if (!onset_.started()) {
       if (newest && onset_.observe(sent, p.values) == Status::ok) {
@@ -172,7 +163,7 @@ class PrescientPredictor {
         static_cast<void>(timing_.observe(t, p.values));
         ++timing_fed_;
       }
-      update_divergence(t, p.values);
+      monitor_.observe(task_, t, posterior_.duration(), p.values);
       // Fold directly once a posterior has caught up with the history; otherwise the builder
       // reaches this sample from the history.
       if (timing_ready_) posterior_.observe_newest(history_.size(), t, p.values);
@@ -214,8 +205,7 @@ class PrescientPredictor {
     if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && !state_.unknown_task && catch_up())
       try_lock(now_s);
     // Re-arm for the next motion when the operator rests in delayed mode (e.g. after an unknown one).
-    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && still_since_ >= 0 &&
-        receiver_.newest_send_time_s() - still_since_ >= Scalar(s_.stop_time_s))
+    if (mode_ == PredictorMode::delayed && onset_.started() && task_ < 0 && monitor_.stopped(receiver_.newest_send_time_s()))
       new_motion();
     update_soft(now_s);
     // What the prediction is blended in from: the soft anticipation while it runs, else the
@@ -264,7 +254,7 @@ class PrescientPredictor {
     state_.duration_s = double(posterior_.duration());
     state_.duration_log_sigma = double(log_sigma_);
     state_.onset_s = double(onset_.onset_time_s());
-    state_.divergence = double(divergence_);
+    state_.divergence = double(monitor_.divergence());
     state_.blend = double(blender_.weights().mean());
     state_.soft = soft_on_;
     if (state_.unknown_task) return Status::unknown_task;
@@ -329,9 +319,7 @@ class PrescientPredictor {
     timing_ready_ = false;
     excluding_ = -1;
     retry_ = false;
-    divergence_ = 0;
-    still_since_ = -1;
-    has_previous_ = false;
+    monitor_.reset();
     reordered_ = decided_once_ = false;
     state_.unknown_task = false;
     mode_ = receiver_.has_sample() ? PredictorMode::delayed : PredictorMode::waiting;
@@ -348,7 +336,7 @@ class PrescientPredictor {
     task_ = -1;
     static_cast<void>(catch_up());
     posterior_.clear();
-    divergence_ = 0;
+    monitor_.clear_divergence();
     retry_ = false;
     blender_.reset();
     buffer_.invalidate();
@@ -409,20 +397,6 @@ class PrescientPredictor {
     if (history_.store(t, y)) return true;
     ++state_.unstored;
     return false;
-  }
-
-  void track_speed(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
-    if (has_previous_ && t > previous_t_) {
-      const Scalar speed = (y - previous_).norm() / (t - previous_t_);
-      if (speed < Scalar(s_.stop_fraction) * peak_speed_) {
-        if (still_since_ < 0) still_since_ = previous_t_;
-      } else {
-        still_since_ = -1;
-      }
-    }
-    previous_ = y;
-    previous_t_ = t;
-    has_previous_ = true;
   }
 
   void try_lock(Scalar now_s) noexcept {
@@ -549,24 +523,10 @@ class PrescientPredictor {
     }));
   }
 
-
-  /// Normalised squared residual of a sample under the task's prior, taking the best phase
-  /// within ±0.1 of the current one: a timing error is not a divergence from the demonstrations.
-  void update_divergence(Scalar t, const Eigen::Ref<const Vector>& y) noexcept {
-    Scalar r = std::numeric_limits<Scalar>::infinity();
-    for (int i = -10; i <= 10; ++i) {
-      tasks_->prior_at(task_, t / posterior_.duration() + Scalar(0.01) * Scalar(i), mean_, var_);
-      r = std::min(r, Scalar(((y - mean_).array().square() / var_.array()).mean()));
-    }
-    const Scalar a = std::min(Scalar(1), Scalar(s_.period_s / s_.divergence_time_s));
-    divergence_ = divergence_ == 0 ? r : divergence_ + a * (r - divergence_);
-  }
-
   void check_fallback() noexcept {
     const Scalar newest_t = receiver_.newest_send_time_s();
     const Scalar t = newest_t - onset_.onset_time_s();
-    const bool diverged = divergence_ > Scalar(s_.divergence_threshold);
-    const bool stopped = still_since_ >= 0 && newest_t - still_since_ >= Scalar(s_.stop_time_s);
+    const bool diverged = monitor_.diverged(), stopped = monitor_.stopped(newest_t);
     if (diverged || stopped || t > Scalar(2) * posterior_.duration()) {
       static_cast<void>(blender_.start(Scalar(0), delayed_, predicted_));
       mode_ = PredictorMode::falling_back;
@@ -653,7 +613,8 @@ class PrescientPredictor {
   ReferenceBuffer<Scalar> buffer_;
   SampleHistory<Scalar> history_;  // the motion's samples in store (arrival) order
   RetimedPosterior<Scalar, Bases> posterior_;  // the decided task's, at T̂
-  Vector delayed_, predicted_, reference_, previous_, mean_, var_, soft_, soft_ref_, soft_disp_;
+  MotionMonitor<Scalar, Bases> monitor_;  // stopped, diverged
+  Vector delayed_, predicted_, reference_, mean_, var_, soft_, soft_ref_, soft_disp_;
   PredictionComposer<Scalar> composer_;  // anchoring, the continuation, velocity matching, the offset fade
   JumpAbsorber<Scalar> jumps_;  // PredictorSettings::jump_time_constant_s (0: passes the reference)
   std::optional<SoftAnticipation<Scalar, Bases>> soft_mix_;  // with soft_anticipation and a scoring recognizer
@@ -666,11 +627,10 @@ class PrescientPredictor {
   bool timing_ready_ = false;     // the fit has caught up after the decision: the posterior is built
   int received_since_tick_ = 0;   // packets receive() has taken since the last tick
   Eigen::Index excluding_ = -1;   // the failed task to rule out once the recognizer has caught up
-  Scalar divergence_ = 0, peak_speed_ = 1;
   Scalar log_sigma_ = 0;  // uncertainty of log T̂ (time modulation), refreshed with T̂
   Scalar last_redate_ = 0;
-  Scalar still_since_ = -1, previous_t_ = 0, buffer_filled_at_ = 0;
-  bool has_previous_ = false, retry_ = false;
+  Scalar buffer_filled_at_ = 0;
+  bool retry_ = false;
   PredictorMode mode_ = PredictorMode::waiting;
   PredictorState state_;
 };
