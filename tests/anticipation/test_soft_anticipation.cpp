@@ -3,9 +3,8 @@
 /// @brief Tests of soft anticipation: the mixture displacement against its formula recomputed
 /// from the scores, the weights, ruled-out tasks, and bad input.
 #include <prescient/anticipation/soft_anticipation.hpp>
-#include <prescient/promp/learn.hpp>
 
-#include "../support/synthetic.hpp"
+#include "../support/shape_tasks.hpp"
 
 #include <catch2/catch.hpp>
 #include <algorithm>
@@ -17,11 +16,7 @@ using namespace prescient;
 
 namespace {
 
-TaskSet<double> three_shapes() {
-  std::vector<ProMP<double>> models;
-  for (int k = 0; k < 3; ++k) models.push_back(learn_promp(test::shape_demos(k, 5, 60 + k, 2.0, 3.0, 3)));
-  return TaskSet<double>(std::move(models), {"a", "b", "c"});
-}
+TaskSet<double> three_shapes() { return test::shape_tasks(3, 60, 3); }
 
 /// d recomputed from the scores, as the class comment writes it.
 Eigen::VectorXd expected(const TaskSet<double>& tasks, const HypothesisScores<double>& sc, double tau, int ruled_out,

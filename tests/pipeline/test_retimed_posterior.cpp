@@ -4,9 +4,8 @@
 /// directly, the newest sample, the background rebuild and its swap, the sample spacing, and
 /// bad settings.
 #include <prescient/pipeline/retimed_posterior.hpp>
-#include <prescient/promp/learn.hpp>
 
-#include "../support/synthetic.hpp"
+#include "../support/shape_tasks.hpp"
 
 #include <catch2/catch.hpp>
 #include <algorithm>
@@ -17,16 +16,13 @@ using namespace prescient;
 
 namespace {
 
-TaskSet<double> three_shapes() {
-  std::vector<ProMP<double>> models;
-  for (int k = 0; k < 3; ++k) models.push_back(learn_promp(test::shape_demos(k, 5, 80 + k, 2.0, 3.0, 3)));
-  return TaskSet<double>(std::move(models), {"a", "b", "c"});
-}
+TaskSet<double> retimed_tasks() { return test::shape_tasks(3, 80, 3); }
 
 /// A conditioner of task k fed directly, at phase t / duration, the samples of `h` sent at or
 /// after onset_s (spacing: set_sample_spacing(mean interval / duration) first).
-ProMPConditioner<double> direct(const TaskSet<double>& tasks, Eigen::Index k, const SampleHistory<double>& h, double onset_s,
-                                double duration, bool spacing = false) {
+ProMPConditioner<double> directly_conditioned(const TaskSet<double>& tasks, Eigen::Index k,
+                                              const SampleHistory<double>& h, double onset_s, double duration,
+                                              bool spacing = false) {
   ProMPConditioner<double> c(tasks.model(k));
   c.reset();
   if (spacing) REQUIRE(c.set_sample_spacing(h.mean_interval(0.01) / duration) == Status::ok);
@@ -38,7 +34,7 @@ ProMPConditioner<double> direct(const TaskSet<double>& tasks, Eigen::Index k, co
 }
 
 /// The largest difference of the two posteriors' means over the phase.
-double mean_gap(const ProMPConditioner<double>& a, const ProMPConditioner<double>& b) {
+double posterior_mean_gap(const ProMPConditioner<double>& a, const ProMPConditioner<double>& b) {
   Eigen::VectorXd ya(a.signals()), yb(b.signals());
   double gap = 0;
   for (int i = 0; i <= 20; ++i) {
@@ -50,7 +46,7 @@ double mean_gap(const ProMPConditioner<double>& a, const ProMPConditioner<double
 }
 
 /// Stores the performance's samples sent in [from, to) s (100 Hz; the motion starts at 1 s).
-void store_between(SampleHistory<double>& h, const Demonstration& demo, double from, double to) {
+void store_motion_between(SampleHistory<double>& h, const Demonstration& demo, double from, double to) {
   for (long k = long(std::lround(from * 100)); k < long(std::lround(to * 100)); ++k) {
     const Eigen::Index j = std::clamp<Eigen::Index>(k - 100, 0, demo.samples() - 1);
     REQUIRE(h.store(0.01 * double(k), demo.values.row(j).transpose()));
@@ -60,10 +56,10 @@ void store_between(SampleHistory<double>& h, const Demonstration& demo, double f
 }  // namespace
 
 TEST_CASE("the re-timed posterior folds the stored samples within its budget, as a conditioner fed directly", "[pipeline]") {
-  const TaskSet<double> tasks = three_shapes();
+  const TaskSet<double> tasks = retimed_tasks();
   const Demonstration demo = test::shape_demos(1, 1, 7, 2.5, 2.5, 3)[0];
   SampleHistory<double> h(tasks.signals(), 1000);
-  store_between(h, demo, 0.5, 2.0);  // 50 samples before the onset at 1 s, 100 after
+  store_motion_between(h, demo, 0.5, 2.0);  // 50 samples before the onset at 1 s, 100 after
   const double onset = 1.0, duration = tasks.model(1).mean_duration_s();
   RetimingSettings rs;
   rs.refold_per_tick = 7;
@@ -85,19 +81,19 @@ TEST_CASE("the re-timed posterior folds the stored samples within its budget, as
     before = post.built();
   }
   CHECK(calls == (100 + 6) / 7);  // the 50 skipped samples cost nothing
-  CHECK(mean_gap(post.posterior(), direct(tasks, 1, h, onset, duration)) < 1e-12);
+  CHECK(posterior_mean_gap(post.posterior(), directly_conditioned(tasks, 1, h, onset, duration)) < 1e-12);
 
   // A sample stored once caught up is folded at once; one stored while behind waits for build().
-  store_between(h, demo, 2.0, 2.01);
+  store_motion_between(h, demo, 2.0, 2.01);
   post.observe_newest(h.size(), h.time(h.size() - 1) - onset, h.values(h.size() - 1));
   CHECK(post.built() == h.size());
-  CHECK(mean_gap(post.posterior(), direct(tasks, 1, h, onset, duration)) < 1e-12);
-  store_between(h, demo, 2.01, 2.03);
+  CHECK(posterior_mean_gap(post.posterior(), directly_conditioned(tasks, 1, h, onset, duration)) < 1e-12);
+  store_motion_between(h, demo, 2.01, 2.03);
   post.observe_newest(h.size(), h.time(h.size() - 1) - onset, h.values(h.size() - 1));
   CHECK(post.built() == h.size() - 2);
   post.build(h, onset);
   CHECK(post.built() == h.size());
-  CHECK(mean_gap(post.posterior(), direct(tasks, 1, h, onset, duration)) < 1e-12);
+  CHECK(posterior_mean_gap(post.posterior(), directly_conditioned(tasks, 1, h, onset, duration)) < 1e-12);
 
   // clear(): nothing folded; a new start() begins from scratch at another task.
   post.clear();
@@ -105,16 +101,16 @@ TEST_CASE("the re-timed posterior folds the stored samples within its budget, as
   post.select(2);
   post.start(2.0, h, 5.0);
   while (post.built() < h.size()) post.build(h, onset);
-  CHECK(mean_gap(post.posterior(), direct(tasks, 2, h, onset, 2.0)) < 1e-12);
+  CHECK(posterior_mean_gap(post.posterior(), directly_conditioned(tasks, 2, h, onset, 2.0)) < 1e-12);
 }
 
 TEST_CASE("the re-timed posterior rebuilds at a new duration in the background and swaps once caught up", "[pipeline]") {
-  const TaskSet<double> tasks = three_shapes();
+  const TaskSet<double> tasks = retimed_tasks();
   const Demonstration demo = test::shape_demos(0, 1, 9, 2.5, 2.5, 3)[0];
   for (const bool spacing : {false, true}) {
     CAPTURE(spacing);
     SampleHistory<double> h(tasks.signals(), 1000);
-    store_between(h, demo, 1.0, 2.2);
+    store_motion_between(h, demo, 1.0, 2.2);
     const double onset = 1.0, t1 = 2.4, t2 = 2.9;
     RetimingSettings rs;
     rs.refold_per_tick = 10;
@@ -125,8 +121,8 @@ TEST_CASE("the re-timed posterior rebuilds at a new duration in the background a
     post.select(0);
     post.start(t1, h, 3.0);
     while (post.built() < h.size()) post.build(h, onset);
-    const ProMPConditioner<double> at_t1 = direct(tasks, 0, h, onset, t1, spacing);
-    CHECK(mean_gap(post.posterior(), at_t1) < 1e-12);
+    const ProMPConditioner<double> at_t1 = directly_conditioned(tasks, 0, h, onset, t1, spacing);
+    CHECK(posterior_mean_gap(post.posterior(), at_t1) < 1e-12);
 
     int asked = 0;
     double next = t1 * 1.01;  // within the tolerance: no rebuild
@@ -151,7 +147,7 @@ TEST_CASE("the re-timed posterior rebuilds at a new duration in the background a
     bool swapped = false;
     while (!swapped) {
       CHECK(post.duration() == t1);
-      CHECK(mean_gap(post.posterior(), at_t1) < 1e-12);
+      CHECK(posterior_mean_gap(post.posterior(), at_t1) < 1e-12);
       swapped = post.retime(3.3 + 0.01 * ticks, h, onset, estimate);
       ++ticks;
       REQUIRE(ticks < 100);
@@ -161,15 +157,15 @@ TEST_CASE("the re-timed posterior rebuilds at a new duration in the background a
     CHECK_FALSE(post.rebuilding());
     CHECK(post.duration() == t2);
     CHECK(post.built() == h.size());
-    CHECK(mean_gap(post.posterior(), direct(tasks, 0, h, onset, t2, spacing)) < 1e-12);
-    CHECK(mean_gap(post.posterior(), at_t1) > 1e-3);  // the durations differ by a fifth
+    CHECK(posterior_mean_gap(post.posterior(), directly_conditioned(tasks, 0, h, onset, t2, spacing)) < 1e-12);
+    CHECK(posterior_mean_gap(post.posterior(), at_t1) > 1e-3);  // the durations differ by a fifth
 
     // A sample stored during a rebuild reaches the rebuild once it has caught up.
     next = t1;
     CHECK_FALSE(post.retime(5.0, h, onset, estimate));
     REQUIRE(post.rebuilding());
     while (post.rebuilding()) {
-      store_between(h, demo, 0.01 * double(h.size()) + 1.0, 0.01 * double(h.size()) + 1.01);
+      store_motion_between(h, demo, 0.01 * double(h.size()) + 1.0, 0.01 * double(h.size()) + 1.01);
       post.observe_newest(h.size(), h.time(h.size() - 1) - onset, h.values(h.size() - 1));
       static_cast<void>(post.retime(5.01, h, onset, estimate));
     }
@@ -177,12 +173,12 @@ TEST_CASE("the re-timed posterior rebuilds at a new duration in the background a
     CHECK(post.built() == h.size());
     // With the spacing on, the rebuild took the history's mean interval when it began: the same
     // 10 ms up to rounding.
-    CHECK(mean_gap(post.posterior(), direct(tasks, 0, h, onset, t1, spacing)) < (spacing ? 1e-9 : 1e-12));
+    CHECK(posterior_mean_gap(post.posterior(), directly_conditioned(tasks, 0, h, onset, t1, spacing)) < (spacing ? 1e-9 : 1e-12));
   }
 }
 
 TEST_CASE("the re-timed posterior refuses bad settings", "[pipeline]") {
-  const TaskSet<double> tasks = three_shapes();
+  const TaskSet<double> tasks = retimed_tasks();
   const auto make = [&](auto change) {
     RetimingSettings s;
     change(s);

@@ -3,10 +3,9 @@
 /// @brief Tests of the motion monitor: stillness timed from the last moving sample, the
 /// divergence against its formula recomputed from the prior, a timing error that is not one,
 /// and bad settings.
-#include <prescient/promp/learn.hpp>
 #include <prescient/recognition/motion_monitor.hpp>
 
-#include "../support/synthetic.hpp"
+#include "../support/shape_tasks.hpp"
 
 #include <catch2/catch.hpp>
 #include <algorithm>
@@ -18,14 +17,10 @@ using namespace prescient;
 
 namespace {
 
-TaskSet<double> three_shapes() {
-  std::vector<ProMP<double>> models;
-  for (int k = 0; k < 3; ++k) models.push_back(learn_promp(test::shape_demos(k, 5, 70 + k, 2.0, 3.0, 3)));
-  return TaskSet<double>(std::move(models), {"a", "b", "c"});
-}
+TaskSet<double> monitor_tasks() { return test::shape_tasks(3, 70, 3); }
 
 /// The normalised squared residual at the best of the 21 phases, written out.
-double residual(const TaskSet<double>& tasks, Eigen::Index k, double z, const Eigen::VectorXd& y) {
+double best_phase_residual(const TaskSet<double>& tasks, Eigen::Index k, double z, const Eigen::VectorXd& y) {
   double best = std::numeric_limits<double>::infinity();
   Eigen::VectorXd mean(tasks.signals()), var(tasks.signals());
   for (int i = -10; i <= 10; ++i) {
@@ -40,7 +35,7 @@ double residual(const TaskSet<double>& tasks, Eigen::Index k, double z, const Ei
 }  // namespace
 
 TEST_CASE("the motion monitor times the operator's stillness from the last moving sample", "[recognition]") {
-  const TaskSet<double> tasks = three_shapes();
+  const TaskSet<double> tasks = monitor_tasks();
   MotionMonitorSettings s;
   s.stop_fraction = 0.02;
   s.stop_time_s = 0.4;
@@ -88,7 +83,7 @@ TEST_CASE("the motion monitor times the operator's stillness from the last movin
 }
 
 TEST_CASE("the motion monitor's divergence is the weighted mean of the best-phase residuals", "[recognition]") {
-  const TaskSet<double> tasks = three_shapes();
+  const TaskSet<double> tasks = monitor_tasks();
   MotionMonitorSettings s;
   s.divergence_threshold = 9.0;
   s.divergence_time_s = 0.3;
@@ -113,7 +108,7 @@ TEST_CASE("the motion monitor's divergence is the weighted mean of the best-phas
     const double t = 0.02 * k, z = t / duration;
     tasks.prior_at(2, z, mean, var);
     y = mean + (k < 70 ? 1.0 : 6.0) * var.cwiseSqrt();
-    const double r = residual(tasks, 2, z, y);
+    const double r = best_phase_residual(tasks, 2, z, y);
     expected = expected == 0 ? r : expected + a * (r - expected);
     m.observe(2, t, duration, y);
     CHECK(m.divergence() == Approx(expected).epsilon(1e-9));
@@ -129,11 +124,11 @@ TEST_CASE("the motion monitor's divergence is the weighted mean of the best-phas
   tasks.prior_at(1, 0.5, mean, var);
   y = mean + 2.0 * var.cwiseSqrt();
   m.observe(1, 0.5 * duration, duration, y);
-  CHECK(m.divergence() == Approx(residual(tasks, 1, 0.5, y)).epsilon(1e-9));
+  CHECK(m.divergence() == Approx(best_phase_residual(tasks, 1, 0.5, y)).epsilon(1e-9));
 }
 
 TEST_CASE("the motion monitor refuses bad settings", "[recognition]") {
-  const TaskSet<double> tasks = three_shapes();
+  const TaskSet<double> tasks = monitor_tasks();
   const auto make = [&](auto change) {
     MotionMonitorSettings s;
     change(s);
